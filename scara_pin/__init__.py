@@ -1,0 +1,45 @@
+"""scara_pin: model-based sliding-mode control of robot arms on Pinocchio.
+
+Implements, reproduces and generalises Mendes, Kraus and de Pieri (2002), "Variable
+Structure Position Control of an Industrial Robotic Manipulator".
+"""
+
+from .catalog import CATALOG, known_robot_names
+from .errors import (
+    DivergenceError,
+    IncompleteModel,
+    InvalidArgument,
+    InvalidGain,
+    InvalidReference,
+    InvalidScenario,
+    InvalidState,
+    InvalidURDF,
+    MissingDependency,
+    RobotNotFound,
+    ScaraPinError,
+    UnknownJoint,
+)
+from .robot import JointKind, ModelProblem, Robot, load_robot
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "CATALOG",
+    "DivergenceError",
+    "IncompleteModel",
+    "InvalidArgument",
+    "InvalidGain",
+    "InvalidReference",
+    "InvalidScenario",
+    "InvalidState",
+    "InvalidURDF",
+    "JointKind",
+    "MissingDependency",
+    "ModelProblem",
+    "Robot",
+    "RobotNotFound",
+    "ScaraPinError",
+    "UnknownJoint",
+    "known_robot_names",
+    "load_robot",
+]

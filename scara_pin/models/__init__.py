@@ -1,0 +1,3 @@
+"""Robot models the library ships: :mod:`scara_pin.models.scara`, the paper's SCARA."""
+
+__all__: list[str] = []

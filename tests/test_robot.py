@@ -1,0 +1,229 @@
+"""Robot loading and dynamics against independent truth (Tables A1-A2 by hand, energy, FD)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import scara_pin
+from scara_pin import catalog
+from scara_pin.models import scara as tables
+
+from .conftest import random_state
+
+ARMS = ["scara", "scara-4dof", "ur5", "panda", "kinova", "z1", "xarm7"]
+
+
+def planar_two_link(q, v):
+    """H(q) and C(q, v) v of links 1-2 with links 3+4 as a point load with inertia at the tip."""
+    (l1, r1, m1, i1), (l2, r2, m2, i2) = tables.LINKS[0], tables.LINKS[1]
+    load_mass = tables.LINKS[2].mass + tables.LINKS[3].mass
+    load_inertia = tables.LINKS[2].inertia_zz + tables.LINKS[3].inertia_zz
+    c2, s2 = np.cos(q[1]), np.sin(q[1])
+    h22 = i2 + m2 * r2**2 + load_inertia + load_mass * l2**2
+    h12 = h22 + (m2 * r2 + load_mass * l2) * l1 * c2
+    h11 = i1 + m1 * r1**2 + (m2 + load_mass) * l1**2 + h22 + 2 * (m2 * r2 + load_mass * l2) * l1 * c2
+    h = (m2 * r2 + load_mass * l2) * l1 * s2
+    coriolis = np.array([-h * (2 * v[0] * v[1] + v[1] ** 2), h * v[0] ** 2])
+    return np.array([[h11, h12], [h12, h22]]), coriolis
+
+
+@pytest.mark.parametrize(
+    "q, v",
+    [([0.0, 0.0], [0.0, 0.0]), ([0.3, -1.2], [1.0, -2.0]), ([2.0, 1.5], [-3.0, 3.0]), ([-2.2, 1.9], [0.4, 0.1])],
+)
+def test_two_dof_scara_matches_hand_derived_model(scara, q, v):
+    inertia, coriolis = planar_two_link(np.array(q), np.array(v))
+    np.testing.assert_allclose(scara.mass_matrix(q), inertia, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(scara.bias(q, v), coriolis, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(scara.coriolis_matrix(q, v) @ np.array(v), coriolis, atol=1e-9)
+    np.testing.assert_allclose(scara.gravity(q), 0.0, atol=1e-12)
+
+
+def test_two_dof_scara_locks_joints_3_and_4_at_documented_values(scara):
+    assert scara.joint_names == ("joint1", "joint2")
+    assert scara.locked_joints == catalog.SCARA_2DOF_LOCK
+    np.testing.assert_allclose(scara.effort_limit, [333.0, 157.0])
+    np.testing.assert_allclose(scara.position_upper, [2.25, 1.90])
+    np.testing.assert_allclose(scara.velocity_limit, [3.0, 3.0])
+
+
+def test_four_dof_gravity_on_quill_is_carried_weight(scara4):
+    carried = tables.LINKS[2].mass + tables.LINKS[3].mass
+    gravity = scara4.gravity([0.4, -0.7, 0.2, 1.0])
+    # The quill's axis points down (-z): holding it up takes a negative force.
+    np.testing.assert_allclose(gravity, [0.0, 0.0, -carried * 9.81, 0.0], atol=1e-9)
+
+
+@pytest.mark.parametrize("name", ARMS)
+def test_mass_matrix_is_symmetric_positive_definite(load, rng, name):
+    robot = load(name)
+    for _ in range(10):
+        q, _ = random_state(robot, rng)
+        inertia = robot.mass_matrix(q)
+        np.testing.assert_array_equal(inertia, inertia.T)
+        assert np.linalg.eigvalsh(inertia).min() > 0
+
+
+@pytest.mark.parametrize("name", ARMS)
+def test_aba_agrees_with_crba_and_rnea(load, rng, name):
+    robot = load(name)
+    q, v = random_state(robot, rng)
+    tau = rng.uniform(-1, 1, robot.nv) * robot.effort_limit * 0.1
+    a = robot.forward_dynamics(q, v, tau)
+    np.testing.assert_allclose(robot.mass_matrix(q) @ a + robot.bias(q, v), tau, atol=1e-8)
+    np.testing.assert_allclose(robot.inverse_dynamics(q, v, a), tau, atol=1e-8)
+
+
+@pytest.mark.parametrize("name", ARMS)
+def test_mass_matrix_matches_finite_difference_of_inverse_dynamics(load, rng, name):
+    robot = load(name)
+    q, v = random_state(robot, rng)
+    zero = np.zeros(robot.nv)
+    step = 1e-3
+    columns = [
+        (robot.inverse_dynamics(q, zero, step * e) - robot.inverse_dynamics(q, zero, -step * e)) / (2 * step)
+        for e in np.eye(robot.nv)
+    ]
+    np.testing.assert_allclose(np.array(columns).T, robot.mass_matrix(q), atol=1e-7)
+
+
+@pytest.mark.parametrize("name", ["scara", "scara-4dof", "panda", "kinova"])
+def test_unforced_plant_conserves_energy(load, rng, name):
+    robot = load(name)
+    q, v = random_state(robot, rng, speed=0.5)
+    zero = np.zeros(robot.nv)
+
+    def energy(q, v):
+        return robot.kinetic_energy(q, v) + robot.potential_energy(q)
+
+    def deriv(q, v):
+        return v, robot.forward_dynamics(q, v, zero)
+
+    e0, dt = energy(q, v), 1e-3
+    for _ in range(300):  # classical RK4 on the manifold, 0.3 s
+        k1q, k1v = deriv(q, v)
+        k2q, k2v = deriv(robot.integrate(q, k1q, dt / 2), v + dt / 2 * k1v)
+        k3q, k3v = deriv(robot.integrate(q, k2q, dt / 2), v + dt / 2 * k2v)
+        k4q, k4v = deriv(robot.integrate(q, k3q, dt), v + dt * k3v)
+        q = robot.integrate(q, (k1q + 2 * k2q + 2 * k3q + k4q) / 6, dt)
+        v = v + dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+    scale = max(abs(e0), robot.kinetic_energy(*random_state(robot, rng, speed=0.5)), 1.0)
+    assert abs(energy(q, v) - e0) < 1e-6 * scale
+
+
+def test_continuous_joints_round_trip_and_wrap(load):
+    robot = load("kinova")
+    assert robot.nq == 9 and robot.nv == 6
+    kinds = [k.value for k in robot.joint_kinds]
+    assert kinds.count("continuous") == 3
+    coords = np.array([3.0, 1.0, 2.0, -3.0, 1.5, 0.5])
+    q = robot.configuration(coords)
+    np.testing.assert_allclose(robot.coordinates(q), coords, atol=1e-12)
+    desired = coords.copy()
+    desired[0] = -3.0  # 3.0 and -3.0 are 2 pi - 6 = 0.283 rad apart the short way
+    error = robot.position_error(q, desired)
+    assert error[0] == pytest.approx(6.0 - 2 * np.pi)
+    np.testing.assert_allclose(error[1:], 0.0, atol=1e-12)
+
+
+def test_mass_scale_scales_the_plant_only(scara):
+    heavy = scara.with_mass_scale(1.5)
+    q = [0.2, 0.9]
+    np.testing.assert_allclose(heavy.mass_matrix(q), 1.5 * scara.mass_matrix(q), rtol=1e-12)
+    assert scara.mass_matrix(q)[0, 0] == pytest.approx(planar_two_link(np.array(q), np.zeros(2))[0][0, 0])
+
+
+def test_geometry_models_load_with_package_meshes(load):
+    robot = load("ur5")
+    assert robot.visual_model.ngeoms > 0
+    assert all(g.meshPath == "" or not g.meshPath.startswith("package://") for g in robot.visual_model.geometryObjects)
+
+
+def test_completeness_reports_massless_links_and_missing_limits(tmp_path):
+    urdf = tmp_path / "incomplete.urdf"
+    urdf.write_text(
+        """<robot name="incomplete">
+          <link name="base"/>
+          <link name="arm"><inertial><mass value="1"/><inertia ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial></link>
+          <link name="tip"/>
+          <joint name="shoulder" type="revolute"><parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>
+            <limit lower="-1" upper="1" effort="0" velocity="0"/></joint>
+          <joint name="tool" type="fixed"><parent link="arm"/><child link="tip"/></joint>
+        </robot>"""
+    )
+    robot = scara_pin.load_robot(urdf)
+    problems = {(p.item, p.blocking) for p in robot.completeness()}
+    assert ("shoulder", True) in problems and ("tip", False) in problems
+    with pytest.raises(scara_pin.IncompleteModel, match="shoulder: effort limit"):
+        robot.check_complete()
+
+
+# ---------------------------------------------------------------------------- bad input
+def test_unknown_robot_lists_known_names():
+    with pytest.raises(scara_pin.RobotNotFound, match="unknown robot 'pandaa'.*known: scara, scara-4dof"):
+        scara_pin.load_robot("pandaa")
+    assert issubclass(scara_pin.RobotNotFound, LookupError)
+
+
+def test_unknown_joint_to_lock_lists_joints():
+    with pytest.raises(scara_pin.UnknownJoint, match=r"'elbow'.*joints are \['joint1', 'joint2'"):
+        scara_pin.load_robot("scara-4dof", locked_joints=["elbow"])
+
+
+def test_lock_value_outside_limits_is_rejected():
+    with pytest.raises(scara_pin.InvalidArgument, match="joint3.*outside its limits"):
+        scara_pin.load_robot("scara-4dof", locked_joints={"joint3": 1.0})
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(scara_pin.RobotNotFound, match="not a URDF file"):
+        scara_pin.load_robot(tmp_path / "nothing.urdf")
+
+
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ("<robot name='x'><link name='a'>", "malformed XML"),
+        ("<notarobot/>", "expected <robot>"),
+        ("<robot name='x'><link name='a'/></robot>", "no movable joint"),
+    ],
+)
+def test_bad_urdf(tmp_path, text, match):
+    path = tmp_path / "bad.urdf"
+    path.write_text(text)
+    with pytest.raises(scara_pin.InvalidURDF, match=match):
+        scara_pin.load_robot(path)
+    assert issubclass(scara_pin.InvalidURDF, ValueError)
+
+
+def test_external_entities_are_never_expanded(tmp_path):
+    secret = tmp_path / "secret.txt"
+    secret.write_text("TOP-SECRET")
+    path = tmp_path / "xxe.urdf"
+    path.write_text(
+        f"""<?xml version="1.0"?>
+        <!DOCTYPE robot [<!ENTITY leak SYSTEM "file://{secret}">]>
+        <robot name="x"><link name="a"/><link name="b"><inertial><mass value="1"/>
+        <inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial></link>
+        <joint name="&leak;" type="revolute"><parent link="a"/><child link="b"/>
+        <limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>"""
+    )
+    with pytest.raises(scara_pin.InvalidURDF, match="entity declarations are not allowed") as info:
+        scara_pin.load_robot(path)
+    assert "TOP-SECRET" not in str(info.value)
+
+
+@pytest.mark.parametrize(
+    "call, match",
+    [
+        (lambda r: r.mass_matrix([0.0]), r"q must have shape \(2,\)"),
+        (lambda r: r.bias([0.0, 0.0], [np.nan, 0.0]), "v must be finite"),
+        (lambda r: r.forward_dynamics([0, 0], [0, 0], [1, 2, 3]), r"tau must have shape"),
+        (lambda r: r.inverse_dynamics([0, np.inf], [0, 0], [0, 0]), "q must be finite"),
+        (lambda r: r.with_mass_scale(0.0), "mass scale must be a finite number > 0"),
+    ],
+)
+def test_dynamics_reject_bad_shapes_and_values(scara, call, match):
+    with pytest.raises(scara_pin.InvalidArgument, match=match):
+        call(scara)
