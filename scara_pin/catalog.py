@@ -14,7 +14,7 @@ from typing import NamedTuple
 
 from .errors import MissingDependency
 
-__all__ = ["CatalogEntry", "CATALOG", "SCARA_2DOF_LOCK", "example_robot_data_root", "known_robot_names"]
+__all__ = ["CATALOG", "SCARA_2DOF_LOCK", "CatalogEntry", "example_robot_data_root", "known_robot_names"]
 
 SCARA_2DOF_LOCK = {"joint3": 0.14, "joint4": 0.0}
 """Where the paper's 2-DOF case holds the quill (top of stroke [m]) and the wrist [rad]."""
@@ -46,14 +46,10 @@ CATALOG: dict[str, CatalogEntry] = {
         "panda_description/urdf/panda.urdf",
         {"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0},
     ),
-    "kinova": CatalogEntry(
-        "Kinova Jaco 2 (three continuous joints)", "kinova_description/robots/kinova.urdf", {}
-    ),
+    "kinova": CatalogEntry("Kinova Jaco 2 (three continuous joints)", "kinova_description/robots/kinova.urdf", {}),
     "z1": CatalogEntry("Unitree Z1 (gripper locked)", "z1_description/urdf/z1.urdf", {"jointGripper": 0.0}),
     "xarm7": CatalogEntry("UFactory xArm 7", "xarm_description/urdf/xarm7.urdf", {}),
-    "so101": CatalogEntry(
-        "SO-101 hobby arm (gripper locked)", "so_arm_description/urdf/so101.urdf", {"gripper": 0.0}
-    ),
+    "so101": CatalogEntry("SO-101 hobby arm (gripper locked)", "so_arm_description/urdf/so101.urdf", {"gripper": 0.0}),
 }
 
 
@@ -72,9 +68,7 @@ def example_robot_data_root() -> Path:
     try:
         dist = importlib.metadata.distribution("example-robot-data")
     except importlib.metadata.PackageNotFoundError:
-        raise MissingDependency(
-            "example-robot-data is not installed; pip install example-robot-data"
-        ) from None
+        raise MissingDependency("example-robot-data is not installed; pip install example-robot-data") from None
     for file in dist.files or ():
         parts = file.parts
         if "robots" in parts and parts[parts.index("robots") - 1] == "example-robot-data":
@@ -83,6 +77,5 @@ def example_robot_data_root() -> Path:
                 robots = robots.parent
             return robots.parent.parent
     raise MissingDependency(
-        "example-robot-data is installed but ships no robots/ folder; "
-        "pip install --force-reinstall example-robot-data"
+        "example-robot-data is installed but ships no robots/ folder; pip install --force-reinstall example-robot-data"
     )

@@ -28,24 +28,214 @@ def _cmd_robots(args: argparse.Namespace) -> int:
     return 0
 
 
+_GAIN_OPTIONS = {
+    "k1": "k1",
+    "k2": "k2",
+    "u0": "switching_gain",
+    "eps": "boundary_layer",
+    "kp": "kp",
+    "ki": "ki",
+    "kd": "kd",
+}
+
+
+def _numbers(text: str) -> float | list[float]:
+    """A scalar or a comma-separated list of per-joint numbers."""
+    try:
+        values = [float(part) for part in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number or comma-separated numbers, got '{text}'") from None
+    return values[0] if len(values) == 1 else values
+
+
+def _scenario_from_args(args: argparse.Namespace):
+    import dataclasses
+
+    from .scenario import Scenario, load_scenario
+
+    scenario = load_scenario(args.config) if args.config else Scenario()
+    changes: dict = {}
+    for option, field in (
+        ("robot", "robot"),
+        ("controller", "controller"),
+        ("control_period", "control_period"),
+        ("duration", "duration"),
+        ("hold", "hold"),
+        ("mass_scale", "mass_scale"),
+        ("plant_substeps", "plant_substeps"),
+        ("integrator", "integrator"),
+    ):
+        value = getattr(args, option)
+        if value is not None:
+            changes[field] = value
+    if args.lock is not None:
+        locked = {}
+        for item in args.lock:
+            name, _, value = item.partition("=")
+            try:
+                locked[name] = float(value) if value else 0.0
+            except ValueError:
+                raise argparse.ArgumentTypeError(f"--lock takes NAME or NAME=VALUE, got '{item}'") from None
+        changes["locked_joints"] = locked
+    gains = {} if "controller" in changes and changes["controller"] != scenario.controller else dict(scenario.gains)
+    for option, name in _GAIN_OPTIONS.items():
+        value = getattr(args, option)
+        if value is not None:
+            gains[name] = value
+    if args.no_gravity_compensation:
+        gains["gravity_compensation"] = False
+    changes["gains"] = gains
+    return dataclasses.replace(scenario, **changes)
+
+
+def _format_summary(result, metrics) -> str:
+    lines = [
+        f"robot {result.robot}, controller {result.controller}, control period {result.control_period * 1e3:g} ms, "
+        f"plant step {result.plant_step * 1e3:g} ms ({result.integrator}), {result.sim_time_s:.3f} s simulated "
+        f"in {result.wall_time_s:.3f} s ({result.sim_time_s / result.wall_time_s:.1f}x real time)",
+        f"{'joint':<20}{'max|e| ':>12}{'max|de|':>12}{'rms e':>12}{'final e':>12}{'max|u|':>10}{'limit':>10}"
+        f"{'TV(u)':>12}{'sat':>6}",
+    ]
+    for i, name in enumerate(result.joint_names):
+        lines.append(
+            f"{name:<20}{metrics.max_abs_position_error[i]:>12.3e}{metrics.max_abs_velocity_error[i]:>12.3e}"
+            f"{metrics.rms_position_error[i]:>12.3e}{metrics.final_position_error[i]:>12.2e}"
+            f"{metrics.max_abs_torque[i]:>10.2f}{result.effort_limit[i]:>10.1f}"
+            f"{metrics.torque_total_variation[i]:>12.1f}{metrics.saturated_fraction[i]:>6.0%}"
+        )
+    lines.append("units: rad, rad/s, N m (m, m/s, N for prismatic joints); TV(u) = sum |u[k+1] - u[k]|")
+    return "\n".join(lines)
+
+
+def summary_json(result, metrics) -> dict:
+    """The ``--json`` object: per-joint lists plus run facts."""
+    out = {
+        "robot": result.robot,
+        "controller": result.controller,
+        "joint_names": list(result.joint_names),
+        "control_period": result.control_period,
+        "plant_step": result.plant_step,
+        "integrator": result.integrator,
+        "effort_limit": result.effort_limit.tolist(),
+        "parameters": result.parameters,
+        "sim_time_s": result.sim_time_s,
+        "wall_time_s": result.wall_time_s,
+    }
+    out.update(metrics.as_dict())
+    return out
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    import json
+
+    from .metrics import tracking_metrics
+    from .results import save_csv, save_npz
+
+    scenario = _scenario_from_args(args)
+    _check_outputs(args)
+    simulation = scenario.build()
+    result = simulation.run()
+    metrics = tracking_metrics(result)
+    if args.out:
+        save_npz(result, args.out)
+    if args.csv:
+        save_csv(result, args.csv)
+    _visual_outputs(args, result)
+    if args.json:
+        print(json.dumps(summary_json(result, metrics)))
+    else:
+        print(_format_summary(result, metrics))
+    return 0
+
+
+def _check_outputs(args: argparse.Namespace) -> None:
+    """Reject output paths before the run, so a long run never ends in a write error."""
+    from pathlib import Path
+
+    from .errors import InvalidArgument
+
+    for option, suffixes in (
+        ("out", (".npz",)),
+        ("csv", (".csv",)),
+        ("plot", (".png", ".svg", ".pdf")),
+        ("html", (".html",)),
+    ):
+        value = getattr(args, option, None)
+        if value is None:
+            continue
+        path = Path(value)
+        if path.suffix.lower() not in suffixes:
+            raise InvalidArgument(f"--{option} must end in {' or '.join(suffixes)}, got '{value}'")
+        if not path.parent.is_dir() and str(path.parent) != "":
+            raise InvalidArgument(f"--{option}: folder '{path.parent}' does not exist")
+
+
+def _visual_outputs(args: argparse.Namespace, result) -> None:
+    """Figures and meshcat outputs (see :mod:`scara_pin.viz`)."""
+
+
+def _add_simulate_options(parser: argparse.ArgumentParser) -> None:
+    from .controllers import CONTROLLERS
+
+    parser.add_argument("--config", metavar="SCENARIO.toml", help="a TOML scenario; options given here override it")
+    parser.add_argument("--robot", help="catalog name (see `scara-pin robots`) or URDF path [default: scara]")
+    parser.add_argument("--lock", action="append", metavar="JOINT[=VALUE]", help="lock a joint (repeatable)")
+    parser.add_argument("--controller", choices=list(CONTROLLERS), help="controller [default: vs]")
+    parser.add_argument("--control-period", type=float, metavar="S", help="controller period [s] [default: 0.001]")
+    parser.add_argument("--duration", type=float, metavar="S", help="simulated time [s] [default: reference + hold]")
+    parser.add_argument("--hold", type=float, metavar="S", help="time the goal is held after the motion [default: 0.5]")
+    parser.add_argument(
+        "--mass-scale", type=float, metavar="S", help="plant masses/inertias times S; model stays nominal"
+    )
+    parser.add_argument("--plant-substeps", type=int, metavar="N", help="plant steps per control period [default: 1]")
+    parser.add_argument("--integrator", choices=["rk4", "euler"], help="plant integrator [default: rk4]")
+    gains = parser.add_argument_group("gains (a number, or one per joint comma-separated)")
+    gains.add_argument("--k1", type=_numbers, help="vs: position weight of sigma")
+    gains.add_argument("--k2", type=_numbers, help="vs: velocity weight of sigma")
+    gains.add_argument("--u0", type=_numbers, help="vs: switching torque amplitude [N m]")
+    gains.add_argument("--eps", type=_numbers, help="vs: boundary layer (0 = ideal relay)")
+    gains.add_argument("--kp", type=_numbers, help="pd/pdg/pid/ct: proportional gain")
+    gains.add_argument("--ki", type=_numbers, help="pid: integral gain")
+    gains.add_argument("--kd", type=_numbers, help="pd/pdg/pid/ct: derivative gain")
+    gains.add_argument("--no-gravity-compensation", action="store_true", help="vs: do not add G(q)")
+    out = parser.add_argument_group("outputs")
+    out.add_argument("--out", metavar="FILE.npz", help="save the full result with its metadata")
+    out.add_argument("--csv", metavar="FILE.csv", help="save the time series as CSV")
+    out.add_argument("--json", action="store_true", help="print one JSON object instead of the summary")
+
+
+class _OneLineParser(argparse.ArgumentParser):
+    """Usage errors as one line on stderr and exit code 2."""
+
+    def error(self, message: str):  # type: ignore[override]
+        """Print ``message`` on one line and exit 2."""
+        self.exit(2, f"scara-pin: error: {message} (see `{self.prog} --help`)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``scara-pin`` (all subcommands)."""
-    parser = argparse.ArgumentParser(
+    parser = _OneLineParser(
         prog="scara-pin", description="Sliding-mode control of robot arms on Pinocchio (Mendes et al. 2002)."
     )
     sub = parser.add_subparsers(dest="command", required=True)
     robots = sub.add_parser("robots", help="list the arms that load, with their DOF")
     robots.set_defaults(func=_cmd_robots)
+    simulate = sub.add_parser("simulate", help="run a closed-loop simulation (default: the paper's case)")
+    _add_simulate_options(simulate)
+    simulate.set_defaults(func=_cmd_simulate)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code (2 for bad input)."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, or a usage error already printed on one line
+        return int(exc.code or 0)
     try:
         return int(args.func(args))
-    except ScaraPinError as exc:
+    except (ScaraPinError, argparse.ArgumentTypeError) as exc:
         print(f"scara-pin: error: {exc}", file=sys.stderr)
         return 2
 

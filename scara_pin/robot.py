@@ -463,7 +463,9 @@ def _link_inertials(urdf_xml: str) -> dict[str, bool]:
     }
 
 
-def _build(name: str, source: str, urdf_xml: str, locked: Mapping[str, float | None], package_dirs: Sequence[str]) -> Robot:
+def _build(
+    name: str, source: str, urdf_xml: str, locked: Mapping[str, float | None], package_dirs: Sequence[str]
+) -> Robot:
     try:
         full_model = pin.buildModelFromXML(urdf_xml)
     except (RuntimeError, ValueError) as exc:
@@ -535,7 +537,7 @@ def load_robot(
         dirs.extend(str(p) for p in path.resolve().parents)
         try:
             dirs.append(str(catalog.example_robot_data_root()))
-        except Exception:  # noqa: BLE001 - meshes of other packages simply stay unresolved
+        except Exception:
             pass
         default_lock = {}
     locked: dict[str, float | None]

@@ -78,7 +78,7 @@ def test_aba_agrees_with_crba_and_rnea(load, rng, name):
 @pytest.mark.parametrize("name", ARMS)
 def test_mass_matrix_matches_finite_difference_of_inverse_dynamics(load, rng, name):
     robot = load(name)
-    q, v = random_state(robot, rng)
+    q, _ = random_state(robot, rng)
     zero = np.zeros(robot.nv)
     step = 1e-3
     columns = [
@@ -145,7 +145,8 @@ def test_completeness_reports_massless_links_and_missing_limits(tmp_path):
     urdf.write_text(
         """<robot name="incomplete">
           <link name="base"/>
-          <link name="arm"><inertial><mass value="1"/><inertia ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial></link>
+          <link name="arm"><inertial><mass value="1"/>
+            <inertia ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial></link>
           <link name="tip"/>
           <joint name="shoulder" type="revolute"><parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>
             <limit lower="-1" upper="1" effort="0" velocity="0"/></joint>
@@ -161,7 +162,7 @@ def test_completeness_reports_massless_links_and_missing_limits(tmp_path):
 
 # ---------------------------------------------------------------------------- bad input
 def test_unknown_robot_lists_known_names():
-    with pytest.raises(scara_pin.RobotNotFound, match="unknown robot 'pandaa'.*known: scara, scara-4dof"):
+    with pytest.raises(scara_pin.RobotNotFound, match=r"unknown robot 'pandaa'.*known: scara, scara-4dof"):
         scara_pin.load_robot("pandaa")
     assert issubclass(scara_pin.RobotNotFound, LookupError)
 
@@ -172,7 +173,7 @@ def test_unknown_joint_to_lock_lists_joints():
 
 
 def test_lock_value_outside_limits_is_rejected():
-    with pytest.raises(scara_pin.InvalidArgument, match="joint3.*outside its limits"):
+    with pytest.raises(scara_pin.InvalidArgument, match=r"joint3.*outside its limits"):
         scara_pin.load_robot("scara-4dof", locked_joints={"joint3": 1.0})
 
 

@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 import yourdfpy
 
-
 from scara_pin.models import scara
 
 

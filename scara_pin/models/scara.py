@@ -35,20 +35,20 @@ import yourdfpy
 
 __all__ = [
     "BASE_HEIGHT",
-    "JOINT_NAMES",
-    "LINKS",
-    "LIMITS",
-    "MOTORS",
     "JOINT_MOTORS",
+    "JOINT_NAMES",
+    "LIMITS",
+    "LINKS",
+    "MOTORS",
     "QUILL_MOTOR_TORQUE",
     "QUILL_SCREW_LEAD",
-    "LinkData",
     "JointLimits",
+    "LinkData",
     "MotorTimeConstants",
     "build_urdf",
+    "repository_urdf_path",
     "urdf_string",
     "write_urdf",
-    "repository_urdf_path",
 ]
 
 

@@ -1,0 +1,229 @@
+"""Sampled-data closed loop: a controller at a fixed period with zero-order hold, a plant on ABA.
+
+The controller runs every ``control_period`` and its torque is held constant until the next
+tick (zero-order hold). Between ticks the plant, a :class:`~scara_pin.robot.Robot` that may
+differ from the controller's model (``with_mass_scale``), is integrated by Pinocchio's ABA with
+a fixed-step integrator: classical RK4 by default, ``plant_substeps`` steps per control period
+(plant step = control_period / plant_substeps). Because the torque is constant over a tick, the
+plant's right-hand side is smooth inside each step and RK4 keeps its fourth order.
+
+Build and run are separate: a :class:`Simulation` can be inspected before :meth:`Simulation.run`.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+import time
+
+import numpy as np
+import pinocchio as pin
+
+from .controllers import Controller
+from .errors import DivergenceError, InvalidArgument, InvalidState
+from .results import SimulationResult
+from .robot import JointKind, Robot
+from .trajectories import Reference, Trajectory
+
+__all__ = ["Integrator", "Simulation", "simulate"]
+
+
+class Integrator(enum.Enum):
+    """Fixed-step plant integrators."""
+
+    RK4 = "rk4"
+    SEMI_IMPLICIT_EULER = "euler"
+
+
+class Simulation:
+    """A configured closed-loop run; call :meth:`run` to execute it.
+
+    Args:
+        plant: the simulated robot (may differ from ``controller.robot``).
+        controller: the controller, called once per control period.
+        reference: the desired trajectory (joint coordinates of the plant).
+        duration: simulated time [s], > 0.
+        control_period: controller sampling period [s], > 0 (the paper: 1 ms).
+        plant_substeps: plant integration steps per control period, >= 1.
+        integrator: :class:`Integrator` or its name (``"rk4"``, ``"euler"``).
+        initial_position: start joint coordinates; default ``reference.start``.
+        initial_velocity: start joint velocity; default zero.
+        metadata: extra facts saved with the result (scenario, command line ...).
+    """
+
+    def __init__(
+        self,
+        plant: Robot,
+        controller: Controller,
+        reference: Trajectory,
+        *,
+        duration: float,
+        control_period: float = 1e-3,
+        plant_substeps: int = 1,
+        integrator: Integrator | str = Integrator.RK4,
+        initial_position=None,
+        initial_velocity=None,
+        metadata: dict | None = None,
+    ) -> None:
+        plant.check_complete()
+        if controller.robot.nv != plant.nv or controller.robot.joint_names != plant.joint_names:
+            raise InvalidArgument(
+                f"controller model joints {list(controller.robot.joint_names)} differ from the plant's "
+                f"{list(plant.joint_names)}"
+            )
+        if reference.nv != plant.nv:
+            raise InvalidArgument(f"reference has {reference.nv} joints, the plant {plant.nv}")
+        for name, value in (("duration", duration), ("control_period", control_period)):
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise InvalidArgument(f"{name} must be a finite number > 0 [s], got {value!r}")
+        if control_period > duration:
+            raise InvalidArgument(f"control_period {control_period} s is longer than the duration {duration} s")
+        if not (isinstance(plant_substeps, int) and plant_substeps >= 1):
+            raise InvalidArgument(f"plant_substeps must be an integer >= 1, got {plant_substeps!r}")
+        try:
+            self.integrator = Integrator(integrator)
+        except ValueError:
+            raise InvalidArgument(
+                f"unknown integrator {integrator!r}; known: {[i.value for i in Integrator]}"
+            ) from None
+        self.plant = plant
+        self.controller = controller
+        self.reference = reference
+        self.duration = float(duration)
+        self.control_period = float(control_period)
+        self.plant_substeps = plant_substeps
+        self.plant_step = self.control_period / plant_substeps
+        start = reference.start if initial_position is None else initial_position
+        velocity = np.zeros(plant.nv) if initial_velocity is None else initial_velocity
+        self.initial_q, self.initial_v = plant.check_state(plant.configuration(start), velocity)
+        self.metadata = dict(metadata or {})
+        self.n_ticks = round(self.duration / self.control_period)
+        self._divergence_bounds()
+
+    def _divergence_bounds(self) -> None:
+        """Per bounded joint: a run ends once the joint is a whole joint range past a limit."""
+        plant = self.plant
+        bounded = [i for i, k in enumerate(plant.joint_kinds) if k is not JointKind.CONTINUOUS]
+        self._bounded = np.array(bounded, dtype=int)
+        self._bounded_q = plant._idx_q[self._bounded]
+        span = plant.position_upper[self._bounded] - plant.position_lower[self._bounded]
+        self._far_lower = plant.position_lower[self._bounded] - span
+        self._far_upper = plant.position_upper[self._bounded] + span
+
+    def __repr__(self) -> str:
+        return (
+            f"Simulation(plant={self.plant.name!r}, controller={self.controller.name!r}, duration={self.duration}, "
+            f"control_period={self.control_period}, plant_step={self.plant_step}, integrator={self.integrator.value})"
+        )
+
+    def run(self) -> SimulationResult:
+        """Simulate and return the result; the controller is reset first.
+
+        Raises:
+            DivergenceError: the state became non-finite or a joint went a whole range past its
+                limit; the message names the time and the joint.
+        """
+        plant, controller = self.plant, self.controller
+        model, data = plant.model, plant.data
+        controller.reset()
+        n = self.n_ticks + 1
+        times = np.arange(n) * self.control_period
+        ref = self.reference.sample_many(times)
+        nq, nv = plant.nq, plant.nv
+        q_log = np.empty((n, nq))
+        v_log = np.empty((n, nv))
+        tau_log = np.empty((n, nv))
+        has_sigma = controller.sigma is not None
+        sigma_log = np.empty((n, nv))
+        q, v = self.initial_q.copy(), self.initial_v.copy()
+        h = self.plant_step
+        substeps = self.plant_substeps
+        continuous = plant.has_continuous
+        rk4 = self.integrator is Integrator.RK4
+        aba = pin.aba
+        integrate = pin.integrate
+        bounded_q, far_lo, far_hi = self._bounded_q, self._far_lower, self._far_upper
+        ref_q, ref_v, ref_a = ref.q, ref.v, ref.a
+        half, sixth = 0.5 * h, h / 6.0
+        wall_start = time.perf_counter()
+        for k in range(n):
+            q_log[k] = q
+            v_log[k] = v
+            tau = controller.compute(times[k], q, v, Reference(ref_q[k], ref_v[k], ref_a[k]))
+            tau_log[k] = tau
+            if has_sigma:
+                sigma_log[k] = controller.sigma
+            if k == n - 1:
+                break
+            for _ in range(substeps):
+                if rk4:
+                    a1 = aba(model, data, q, v, tau)
+                    v2 = v + half * a1
+                    if continuous:
+                        a2 = aba(model, data, integrate(model, q, v * half), v2, tau)
+                        v3 = v + half * a2
+                        a3 = aba(model, data, integrate(model, q, v2 * half), v3, tau)
+                        v4 = v + h * a3
+                        a4 = aba(model, data, integrate(model, q, v3 * h), v4, tau)
+                        q = integrate(model, q, (v + 2.0 * (v2 + v3) + v4) * sixth)
+                    else:
+                        a2 = aba(model, data, q + half * v, v2, tau)
+                        v3 = v + half * a2
+                        a3 = aba(model, data, q + half * v2, v3, tau)
+                        v4 = v + h * a3
+                        a4 = aba(model, data, q + h * v3, v4, tau)
+                        q = q + (v + 2.0 * (v2 + v3) + v4) * sixth
+                    v = v + (a1 + 2.0 * (a2 + a3) + a4) * sixth
+                else:
+                    v = v + h * aba(model, data, q, v, tau)
+                    q = integrate(model, q, v * h) if continuous else q + h * v
+            if not math.isfinite(q.sum() + v.sum()):
+                self._diverged(times[k + 1], q, v, "the state is not finite")
+            if bounded_q.size:
+                position = q[bounded_q]
+                if (position < far_lo).any() or (position > far_hi).any():
+                    self._diverged(times[k + 1], q, v, "a joint is a whole joint range past its limit")
+        wall_time = time.perf_counter() - wall_start
+        position = q_log if not continuous else np.array([plant.coordinates(row) for row in q_log])
+        return SimulationResult(
+            robot=plant.name,
+            controller=controller.name,
+            joint_names=plant.joint_names,
+            joint_kinds=tuple(k.value for k in plant.joint_kinds),
+            t=times,
+            q=q_log,
+            position=position,
+            v=v_log,
+            reference=Reference(ref_q, ref_v, ref_a),
+            tau=tau_log,
+            saturated=np.abs(tau_log) >= controller.robot.effort_limit,
+            sigma=sigma_log if has_sigma else None,
+            effort_limit=np.array(controller.robot.effort_limit),
+            control_period=self.control_period,
+            plant_step=self.plant_step,
+            integrator=self.integrator.value,
+            wall_time_s=wall_time,
+            parameters=controller.parameters(),
+            metadata=self.metadata,
+        )
+
+    def _diverged(self, t: float, q: np.ndarray, v: np.ndarray, why: str) -> None:
+        plant = self.plant
+        with np.errstate(invalid="ignore"):
+            bad = ~np.isfinite(v)
+            if plant.has_continuous:
+                bad |= ~np.isfinite(q[plant._idx_q])
+            else:
+                bad |= ~np.isfinite(q)
+            if self._bounded.size:
+                position = q[self._bounded_q]
+                bad[self._bounded] |= (position < self._far_lower) | (position > self._far_upper)
+        joints = [plant.joint_names[i] for i in np.flatnonzero(bad)] or list(plant.joint_names)
+        raise DivergenceError(f"simulation diverged at t={t:.4f} s on joint(s) {joints}: {why}")
+
+
+def simulate(plant: Robot, controller: Controller, reference: Trajectory, **options) -> SimulationResult:
+    """Build a :class:`Simulation` and run it (options as for :class:`Simulation`)."""
+    if not isinstance(reference, Trajectory):
+        raise InvalidState(f"reference must be a Trajectory, got {type(reference).__name__}")
+    return Simulation(plant, controller, reference, **options).run()

@@ -1,0 +1,131 @@
+"""Reference trajectories: the interface every profile implements, and the sampled reference."""
+
+from __future__ import annotations
+
+import abc
+from typing import TYPE_CHECKING, NamedTuple
+
+import numpy as np
+
+from ..errors import InvalidReference
+
+if TYPE_CHECKING:
+    from ..robot import Robot
+
+__all__ = ["PointToPoint", "Reference", "Trajectory"]
+
+
+class Reference(NamedTuple):
+    """Desired joint motion at one instant (or, as 2-D arrays, at many).
+
+    Attributes:
+        q: desired joint coordinates [rad or m], size nv (one angle per continuous joint).
+        v: desired joint velocities [rad/s or m/s].
+        a: desired joint accelerations [rad/s^2 or m/s^2].
+    """
+
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+
+
+def _per_joint(name: str, value, size: int, *, positive: bool) -> np.ndarray:
+    array = np.broadcast_to(np.asarray(value, dtype=float), (size,)).copy() if np.ndim(value) == 0 else None
+    if array is None:
+        array = np.asarray(value, dtype=float)
+        if array.shape != (size,):
+            raise InvalidReference(f"{name} must be a scalar or have {size} entries (one per joint), got {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise InvalidReference(f"{name} must be finite, got {array}")
+    if positive and not np.all(array > 0):
+        raise InvalidReference(f"{name} must be > 0 for every joint, got {array}")
+    return array
+
+
+class Trajectory(abc.ABC):
+    """A point-to-point joint trajectory from ``start`` to ``goal`` over ``duration`` [s].
+
+    Before ``t = 0`` it holds the start; after ``duration`` it holds the goal.
+
+    Args:
+        start: start joint coordinates, size n.
+        goal: goal joint coordinates, size n.
+        robot: if given, start and goal must lie inside its position limits.
+    """
+
+    def __init__(self, start, goal, robot: Robot | None = None) -> None:
+        start = np.asarray(start, dtype=float).copy()
+        goal = np.asarray(goal, dtype=float).copy()
+        if start.ndim != 1 or start.shape != goal.shape or start.size == 0:
+            raise InvalidReference(f"start and goal must be 1-D of equal size, got {start.shape} and {goal.shape}")
+        if not (np.all(np.isfinite(start)) and np.all(np.isfinite(goal))):
+            raise InvalidReference("start and goal must be finite")
+        if robot is not None:
+            if start.size != robot.nv:
+                raise InvalidReference(f"{robot.name} has {robot.nv} joints; start and goal have {start.size}")
+            for label, point in (("start", start), ("goal", goal)):
+                outside = (point < robot.position_lower) | (point > robot.position_upper)
+                if outside.any():
+                    details = ", ".join(
+                        f"{robot.joint_names[i]}={point[i]:g} not in [{robot.position_lower[i]:g}, "
+                        f"{robot.position_upper[i]:g}]"
+                        for i in np.flatnonzero(outside)
+                    )
+                    raise InvalidReference(f"{label} outside the joint limits: {details}")
+        self._start = start
+        self._goal = goal
+        self._start.flags.writeable = False
+        self._goal.flags.writeable = False
+
+    @property
+    def start(self) -> np.ndarray:
+        """Start joint coordinates (read-only)."""
+        return self._start
+
+    @property
+    def goal(self) -> np.ndarray:
+        """Goal joint coordinates (read-only)."""
+        return self._goal
+
+    @property
+    def nv(self) -> int:
+        """Number of joints."""
+        return self._start.size
+
+    @property
+    @abc.abstractmethod
+    def duration(self) -> float:
+        """Time from start to goal [s]."""
+
+    def sample(self, t: float) -> Reference:
+        """The reference at time ``t`` [s]."""
+        ref = self.sample_many(np.array([t], dtype=float))
+        return Reference(ref.q[0], ref.v[0], ref.a[0])
+
+    @abc.abstractmethod
+    def sample_many(self, times) -> Reference:
+        """The reference at each of ``times`` [s], as arrays of shape (len(times), n)."""
+
+
+class PointToPoint(Trajectory):
+    """A rest-to-rest move whose joints share one normalised path ``s(t)`` from 0 to 1."""
+
+    @abc.abstractmethod
+    def _path(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Normalised path s, ds/dt, d2s/dt2 per joint at times ``tau`` in [0, duration].
+
+        Returns arrays of shape (len(tau), n); s goes from 0 to 1 for each joint.
+        """
+
+    def sample_many(self, times) -> Reference:
+        """The reference at each of ``times`` [s], as arrays of shape (len(times), n)."""
+        times = np.asarray(times, dtype=float)
+        tau = np.clip(times, 0.0, self.duration)
+        s, ds, dds = self._path(tau)
+        moving = ((times >= 0.0) & (times <= self.duration))[:, None]
+        delta = self._goal - self._start
+        return Reference(
+            q=self._start + s * delta,
+            v=np.where(moving, ds * delta, 0.0),
+            a=np.where(moving, dds * delta, 0.0),
+        )

@@ -1,0 +1,182 @@
+"""Default gains: the paper's (23) for its SCARA, and documented rules for any other arm.
+
+The rules use the arm's own dynamics sampled along the reference:
+
+* ``m_i``: the largest diagonal entry ``H_ii(q)`` over the sampled configurations [kg m^2].
+* ``h_max``: the largest ``||H(q)^-1||_2`` over them (the most mobile direction) [1/(kg m^2)].
+* ``tau_ff_i``: the largest ``|H(q_d) a_d + C(q_d, v_d) v_d|`` along the reference, the torque
+  beyond gravity that following it takes [N m or N].
+
+Classical controllers (bandwidth ``omega`` = :data:`DEFAULT_BANDWIDTH`, critically damped):
+``pd``/``pdg``: ``Kp = m omega^2``, ``Kd = 2 m omega``; ``pid`` adds ``Ki = 0.1 Kp omega``;
+``ct``: ``Kp = omega^2``, ``Kd = 2 omega``.
+
+Sliding mode (``vs``), for arms other than the paper's:
+
+* ``k1 = 10``, ``k2 = 1`` per joint: the paper's surface, errors decaying at 10 rad/s.
+* ``u0 = min(2 tau_ff + 0.05 effort, 0.9 effort - max|G|)``: twice the torque the motion needs,
+  kept inside the effort limit with the gravity compensation on top.
+* ``eps`` from the sampled-data stability of the boundary layer: inside it the law is a
+  velocity feedback of gain ``u0 k2 / eps``; with a hold of period ``T`` the error map is
+  ``I - T H^-1 diag(u0 k2 / eps)``, which stays contracting without sign flips when
+  ``T h_max u0 k2 / eps <= 1/2``. So ``eps = 2 T h_max u0 k2``: the thinnest layer that does
+  not chatter. (The paper's (23) violates this near ``q2 = 0``, which is why its torques chatter
+  at the beginning of the motion.)
+
+``vs-eq`` (model-based equivalent control) needs only to reject model error: it takes a
+quarter of that ``u0`` and the matching thinner ``eps``.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import IncompleteModel, InvalidArgument
+from .paper import PAPER_GAINS
+from .robot import Robot
+from .trajectories import Trajectory
+
+__all__ = [
+    "DEFAULT_BANDWIDTH",
+    "DynamicsEnvelope",
+    "boundary_layer_contraction",
+    "default_gains",
+    "dynamics_envelope",
+    "is_paper_scara",
+    "sampled_loop_gain",
+]
+
+DEFAULT_BANDWIDTH = 20.0
+"""Closed-loop bandwidth of the classical controllers' default gains [rad/s]."""
+
+_SAMPLES = 41
+_STABILITY_MARGIN = 0.5
+_EQUIVALENT_CONTROL_SHARE = 0.25
+
+
+class DynamicsEnvelope(NamedTuple):
+    """Bounds of the arm's dynamics along a reference (see the module docstring).
+
+    Attributes:
+        inertia_diagonal: ``m_i``, largest ``H_ii`` [kg m^2 or kg].
+        min_inertia_diagonal: smallest ``H_ii``.
+        mobility: ``h_i``, largest ``(H^-1)_ii``.
+        inverse_inertias: ``H(q)^-1`` at each sample, shape (samples, nv, nv).
+        feedforward_torque: ``tau_ff_i``.
+        max_gravity: largest ``|G_i(q_d)|``.
+    """
+
+    inertia_diagonal: np.ndarray
+    min_inertia_diagonal: np.ndarray
+    mobility: np.ndarray
+    inverse_inertias: np.ndarray
+    feedforward_torque: np.ndarray
+    max_gravity: np.ndarray
+
+
+def dynamics_envelope(robot: Robot, reference: Trajectory) -> DynamicsEnvelope:
+    """Sample the robot's dynamics at evenly spaced instants of ``reference``."""
+    samples = reference.sample_many(np.linspace(0.0, reference.duration, _SAMPLES))
+    inertia_diagonal = np.zeros(robot.nv)
+    min_diagonal = np.full(robot.nv, np.inf)
+    inverses = []
+    feedforward = np.zeros(robot.nv)
+    gravity = np.zeros(robot.nv)
+    for coords, velocity, acceleration in zip(samples.q, samples.v, samples.a, strict=True):
+        q = robot.configuration(coords)
+        inertia = robot.mass_matrix(q)
+        inertia_diagonal = np.maximum(inertia_diagonal, np.diag(inertia))
+        min_diagonal = np.minimum(min_diagonal, np.diag(inertia))
+        inverses.append(np.linalg.inv(inertia))
+        g = pin.computeGeneralizedGravity(robot.model, robot.data, q)
+        tau = pin.rnea(robot.model, robot.data, q, velocity, acceleration) - g
+        feedforward = np.maximum(feedforward, np.abs(tau))
+        gravity = np.maximum(gravity, np.abs(g))
+    inverse_inertias = np.array(inverses)
+    mobility = np.max(np.diagonal(inverse_inertias, axis1=1, axis2=2), axis=0)
+    return DynamicsEnvelope(inertia_diagonal, min_diagonal, mobility, inverse_inertias, feedforward, gravity)
+
+
+def sampled_loop_gain(envelope: DynamicsEnvelope, velocity_gain: np.ndarray, control_period: float) -> float:
+    """Worst spectral radius of ``T H(q)^-1 diag(velocity_gain)`` over the sampled configurations.
+
+    Inside the boundary layer the sliding-mode law is a velocity feedback of gain
+    ``u0 k2 / eps``; held for a period ``T``, the velocity error maps by ``I - T H^-1 K``.
+    Above 1 that map flips sign every tick, above 2 it grows: the torque then chatters between
+    the switching limits.
+    """
+    products = control_period * envelope.inverse_inertias * velocity_gain[None, None, :]
+    return float(max(np.abs(np.linalg.eigvals(p)).max() for p in products))
+
+
+def is_paper_scara(robot: Robot) -> bool:
+    """True for the paper's 2-DOF SCARA (catalog name ``scara``)."""
+    return robot.name == "scara" and robot.joint_names == ("joint1", "joint2") and robot.source == "generated"
+
+
+def default_gains(controller: str, robot: Robot, reference: Trajectory, control_period: float) -> dict:
+    """Gains for ``controller`` by the rules of this module.
+
+    Args:
+        controller: a name of :data:`scara_pin.controllers.CONTROLLERS`.
+        robot: the controller's model.
+        reference: the motion to follow (the rules sample it).
+        control_period: the controller's sampling period [s].
+
+    Raises:
+        IncompleteModel: the arm cannot hold itself against gravity within 90 % of its limits.
+        InvalidArgument: unknown controller name.
+    """
+    if controller == "vs" and is_paper_scara(robot):
+        return {key: list(value) for key, value in PAPER_GAINS.items()}
+    envelope = dynamics_envelope(robot, reference)
+    omega = DEFAULT_BANDWIDTH
+    m = envelope.inertia_diagonal
+    if controller in ("pd", "pdg"):
+        return {"kp": (m * omega**2).tolist(), "kd": (2 * m * omega).tolist()}
+    if controller == "pid":
+        kp = m * omega**2
+        return {"kp": kp.tolist(), "ki": (0.1 * kp * omega).tolist(), "kd": (2 * m * omega).tolist()}
+    if controller == "ct":
+        return {"kp": [omega**2] * robot.nv, "kd": [2 * omega] * robot.nv}
+    if controller in ("vs", "vs-eq"):
+        k1, k2 = np.full(robot.nv, 10.0), np.ones(robot.nv)
+        if is_paper_scara(robot):
+            k1, k2 = np.array(PAPER_GAINS["k1"]), np.array(PAPER_GAINS["k2"])
+        effort = np.asarray(robot.effort_limit)
+        room = 0.9 * effort - envelope.max_gravity
+        if np.any(room <= 0):
+            weak = [robot.joint_names[i] for i in np.flatnonzero(room <= 0)]
+            raise IncompleteModel(
+                f"{robot.name}: joints {weak} cannot hold the arm against gravity within 90% of their effort limit"
+            )
+        u0 = np.minimum(2.0 * envelope.feedforward_torque + 0.05 * effort, room)
+        if controller == "vs-eq":
+            u0 = _EQUIVALENT_CONTROL_SHARE * u0
+        velocity_gain = _STABILITY_MARGIN * envelope.min_inertia_diagonal / control_period
+        # Coupling through H^-1 can raise the loop gain above the per-joint estimate.
+        velocity_gain *= min(1.0, _STABILITY_MARGIN / sampled_loop_gain(envelope, velocity_gain, control_period))
+        eps = u0 * k2 / velocity_gain
+        return {"k1": k1.tolist(), "k2": k2.tolist(), "switching_gain": u0.tolist(), "boundary_layer": eps.tolist()}
+    raise InvalidArgument(f"unknown controller '{controller}'; known: vs, vs-eq, pd, pid, pdg, ct")
+
+
+def boundary_layer_contraction(robot: Robot, q, velocity_gain, control_period: float) -> float:
+    """Spectral radius of ``I - T H(q)^-1 diag(velocity_gain)`` at configuration ``q``.
+
+    The velocity-error map of one held tick inside the boundary layer (the position term,
+    ``T k1 / k2`` smaller, is left out). Below 1 the layer is reached and kept; above 1 the
+    error grows with alternating sign until the law saturates at ``+-u0``: chattering.
+
+    Args:
+        robot: the plant.
+        q: configuration (size nq).
+        velocity_gain: ``u0 k2 / eps`` per joint [N m s/rad].
+        control_period: the hold period ``T`` [s].
+    """
+    inverse = np.linalg.inv(robot.mass_matrix(q))
+    step = np.eye(robot.nv) - control_period * inverse * np.asarray(velocity_gain, dtype=float)[None, :]
+    return float(np.abs(np.linalg.eigvals(step)).max())

@@ -1,0 +1,141 @@
+"""Speed of the controllers and of the closed-loop simulation, each beside a same-run baseline.
+
+These machines are shared and noisy: compare ratios, not absolute times.
+
+* Controller tick: ``compute(t, q, v, ref)`` per controller on the 2-DOF SCARA and on Panda,
+  beside one bare ``pinocchio.rnea`` call on the same arm.
+* Real-time factor of the paper's case (1.914 s simulated, 1 ms hold, RK4 at 1 ms), beside a
+  plain Python RK4 loop over ``pinocchio.aba`` at 0.1 ms with the same controller.
+* Accuracy: the paper's case against a 10x finer plant step (max state difference).
+
+    python scripts/benchmark.py [--repeat N] [--json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+import timeit
+
+import numpy as np
+import pinocchio as pin
+
+from scara_pin import load_robot
+from scara_pin.controllers import CONTROLLERS
+from scara_pin.scenario import Scenario
+from scara_pin.trajectories import Reference
+
+
+def best_of(function, number: int, repeat: int) -> float:
+    """Fastest mean time of one call over ``repeat`` batches of ``number`` calls [s]."""
+    return min(timeit.repeat(function, number=number, repeat=repeat)) / number
+
+
+def controller_ticks(robot_name: str, repeat: int) -> dict:
+    robot = load_robot(robot_name)
+    scenario = Scenario(robot=robot_name)
+    reference = scenario.trajectory(robot)
+    samples = reference.sample_many(np.linspace(0.0, reference.duration, 64))
+    rng = np.random.default_rng(0)
+    states = [
+        (robot.configuration(q + rng.normal(0, 1e-3, robot.nv)), v + rng.normal(0, 1e-2, robot.nv), Reference(q, v, a))
+        for q, v, a in zip(samples.q, samples.v, samples.a, strict=True)
+    ]
+    model, data = robot.model, robot.data
+    zero = np.zeros(robot.nv)
+
+    def baseline():
+        for q, v, _ in states:
+            pin.rnea(model, data, q, v, zero)
+
+    out = {"rnea_us": best_of(baseline, 20, repeat) / len(states) * 1e6}
+    for name in CONTROLLERS:
+        controller = Scenario(robot=robot_name, controller=name).build_controller(robot, reference)
+        clock = [0.0]
+
+        def tick(controller=controller, clock=clock):
+            for q, v, ref in states:
+                clock[0] += 1e-3
+                controller.compute(clock[0], q, v, ref)
+
+        out[f"{name}_us"] = best_of(tick, 20, repeat) / len(states) * 1e6
+    return out
+
+
+def plain_rk4_loop(scenario: Scenario, plant_step: float) -> tuple[float, float]:
+    """The peer baseline: RK4 over pinocchio.aba, controller held for 1 ms; (wall s, sim s)."""
+    simulation = scenario.build()
+    robot, controller = simulation.plant, simulation.controller
+    model, data = robot.model, robot.data
+    substeps = round(simulation.control_period / plant_step)
+    q, v = simulation.initial_q.copy(), simulation.initial_v.copy()
+    controller.reset()
+    start = time.perf_counter()
+
+    def f(q, v, tau):
+        return v, pin.aba(model, data, q, v, tau)
+
+    for k in range(simulation.n_ticks):
+        t = k * simulation.control_period
+        tau = controller.compute(t, q, v, simulation.reference.sample(t))
+        for _ in range(substeps):
+            k1q, k1v = f(q, v, tau)
+            k2q, k2v = f(q + 0.5 * plant_step * k1q, v + 0.5 * plant_step * k1v, tau)
+            k3q, k3v = f(q + 0.5 * plant_step * k2q, v + 0.5 * plant_step * k2v, tau)
+            k4q, k4v = f(q + plant_step * k3q, v + plant_step * k3v, tau)
+            q = q + plant_step / 6 * (k1q + 2 * k2q + 2 * k3q + k4q)
+            v = v + plant_step / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+    return time.perf_counter() - start, simulation.n_ticks * simulation.control_period
+
+
+def real_time_factor(repeat: int) -> dict:
+    scenario = Scenario()
+    ours = []
+    for _ in range(repeat):
+        result = scenario.build().run()
+        ours.append(result.sim_time_s / result.wall_time_s)
+    baseline = []
+    for _ in range(max(1, repeat // 2)):
+        wall, sim = plain_rk4_loop(scenario, 1e-4)
+        baseline.append(sim / wall)
+    coarse = scenario.build().run()
+    import dataclasses
+
+    fine = dataclasses.replace(scenario, plant_substeps=10).build().run()
+    return {
+        "scara_pin_rtf": max(ours),
+        "plain_rk4_0p1ms_rtf": max(baseline),
+        "max_q_difference_vs_10x_finer_rad": float(np.abs(coarse.q - fine.q).max()),
+        "max_v_difference_vs_10x_finer_rad_s": float(np.abs(coarse.v - fine.v).max()),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=5, help="batches per timing; the best is kept")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    args = parser.parse_args()
+    report = {robot: controller_ticks(robot, args.repeat) for robot in ("scara", "panda")}
+    report["simulation"] = real_time_factor(args.repeat)
+    if args.json:
+        print(json.dumps(report, indent=2))
+        return
+    print("Controller tick [us] (ratio to one bare pinocchio.rnea call on the same arm, same run)")
+    for robot in ("scara", "panda"):
+        base = report[robot]["rnea_us"]
+        cells = ", ".join(f"{k[:-3]} {v:.1f} ({v / base:.1f}x)" for k, v in report[robot].items() if k != "rnea_us")
+        print(f"  {robot:<6} rnea {base:.2f} | {cells}")
+    sim = report["simulation"]
+    print(
+        f"Paper case real-time factor: scara_pin {sim['scara_pin_rtf']:.1f}x, plain Python RK4 at 0.1 ms "
+        f"{sim['plain_rk4_0p1ms_rtf']:.1f}x (ratio {sim['scara_pin_rtf'] / sim['plain_rk4_0p1ms_rtf']:.1f})"
+    )
+    print(
+        f"Plant accuracy vs a 10x finer step: max |dq| {sim['max_q_difference_vs_10x_finer_rad']:.1e} rad, "
+        f"max |dv| {sim['max_v_difference_vs_10x_finer_rad_s']:.1e} rad/s"
+    )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,82 @@
+"""The command line: JSON keys, outputs, one-line errors with exit code 2."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from scara_pin.cli import main
+from scara_pin.results import load_result
+
+JSON_KEYS = {
+    "robot",
+    "controller",
+    "joint_names",
+    "control_period",
+    "max_abs_position_error",
+    "max_abs_velocity_error",
+    "rms_position_error",
+    "max_abs_torque",
+    "effort_limit",
+    "torque_total_variation",
+    "final_position_error",
+    "sim_time_s",
+    "wall_time_s",
+}
+
+
+def test_simulate_json_defaults_to_the_paper_case(capsys):
+    assert main(["simulate", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert JSON_KEYS <= set(out)
+    assert out["robot"] == "scara" and out["controller"] == "vs" and out["control_period"] == 0.001
+    assert out["parameters"]["switching_gain"] == [70.0, 50.0]
+    assert all(len(out[k]) == 2 for k in JSON_KEYS if k.startswith(("max", "rms", "final", "torque", "effort")))
+    assert out["sim_time_s"] == pytest.approx(2 * np.sqrt(0.5) + 0.5, abs=1e-3)
+
+
+def test_simulate_writes_a_loadable_result(tmp_path, capsys):
+    path = tmp_path / "run.npz"
+    assert main(["simulate", "--controller", "pid", "--kp", "2000,400", "--duration", "0.2", "--out", str(path)]) == 0
+    result = load_result(path)
+    assert result.controller == "pid" and result.parameters["kp"] == [2000.0, 400.0]
+    assert "max|e|" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    "argv, match",
+    [
+        (["simulate", "--robot", "pandaa"], "unknown robot 'pandaa'"),
+        (["simulate", "--k1", "1,2,3"], "gain k1 must be a scalar or have 2 entries"),
+        (["simulate", "--controller", "pd", "--u0", "3"], "do not apply to controller 'pd'"),
+        (["simulate", "--mass-scale", "0"], "mass_scale must be a finite number > 0"),
+        (["simulate", "--control-period", "-1"], "control_period must be a finite number > 0"),
+        (["simulate", "--out", "run.txt"], "--out must end in .npz"),
+        (["simulate", "--kp", "abc", "--controller", "pd"], "expected a number"),
+        (["simulate", "--robot", "scara-4dof", "--lock", "elbow=1"], "unknown joint 'elbow'"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(argv, match, capsys):
+    code = main(argv)
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err.count("\n") == 1 and err.startswith("scara-pin: error:")
+    assert match in err
+
+
+def test_robots_lists_arms_with_dof(capsys):
+    assert main(["robots"]) == 0
+    out = capsys.readouterr().out
+    assert "scara        2 DOF" in out and "panda        7 DOF" in out and "kinova       6 DOF" in out
+
+
+def test_console_script_has_no_traceback_on_bad_input():
+    proc = subprocess.run(
+        [sys.executable, "-m", "scara_pin.cli", "simulate", "--robot", "/no/such.urdf"], capture_output=True, text=True
+    )
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr and proc.stderr.count("\n") == 1

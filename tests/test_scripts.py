@@ -1,0 +1,27 @@
+"""The example scripts run (non-interactive flags), as CI runs them."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
+
+
+def run(*args):
+    proc = subprocess.run([sys.executable, *map(str, args)], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    return proc.stdout
+
+
+def test_reproduce_paper_quick():
+    out = run(SCRIPTS / "reproduce_paper.py", "--quick")
+    assert "paper (23), T = 1 ms" in out and "predicted: chattering stops once q2 passes" in out
+
+
+def test_benchmark_reports_ratios_and_accuracy():
+    report = json.loads(run(SCRIPTS / "benchmark.py", "--repeat", "1", "--json"))
+    assert set(report["scara"]) >= {"rnea_us", "vs_us", "ct_us"}
+    assert report["simulation"]["max_q_difference_vs_10x_finer_rad"] < 1e-6

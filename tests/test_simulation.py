@@ -1,0 +1,124 @@
+"""Closed-loop simulation: the paper's case, integration accuracy, plant/model seam, divergence."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from scara_pin import DivergenceError, InvalidArgument, paper
+from scara_pin.controllers import ComputedTorqueController, Controller, PDController, PDGravityController
+from scara_pin.metrics import tracking_metrics
+from scara_pin.scenario import Scenario
+from scara_pin.simulation import Simulation
+from scara_pin.trajectories import LSPB
+
+
+@pytest.fixture(scope="module")
+def paper_run():
+    return Scenario().build().run()
+
+
+def test_paper_case_tracks_within_a_few_milliradians(paper_run):
+    metrics = tracking_metrics(paper_run)
+    assert np.all(metrics.max_abs_position_error < 5e-3)
+    assert np.all(np.abs(metrics.final_position_error) < 1e-4)
+    # G(q) = 0 in the planar case, so |u| <= u0 whatever the state, eq. (8).
+    assert np.all(metrics.max_abs_torque <= np.array(paper.PAPER_GAINS["switching_gain"]) + 1e-9)
+    assert not paper_run.saturated.any()
+
+
+def test_paper_case_chatters_only_at_the_beginning(paper_run):
+    # With a 1 ms hold the boundary layer is unstable near q2 = 0 (see tuning.sampled_loop_gain).
+    early = tracking_metrics(paper_run, stop=0.5).torque_total_variation
+    late = tracking_metrics(paper_run, start=0.8).torque_total_variation
+    assert np.all(early > 100 * late)
+
+
+def test_plant_integration_converges_to_a_finer_step(scara):
+    coarse = Scenario().build()
+    fine = Scenario(plant_substeps=10).build()
+    a, b = coarse.run(), fine.run()
+    assert fine.plant_step == pytest.approx(coarse.plant_step / 10)
+    assert np.abs(a.q - b.q).max() < 1e-6
+    assert np.abs(a.v - b.v).max() < 1e-5
+
+
+def test_euler_integrator_is_first_order():
+    truth = Scenario(controller="ct", plant_substeps=40).build().run().q
+    errors = [
+        np.abs(Scenario(controller="ct", integrator="euler", plant_substeps=n).build().run().q - truth).max()
+        for n in (2, 4)
+    ]
+    assert 1.6 < errors[0] / errors[1] < 2.4
+
+
+def test_computed_torque_with_exact_model_tracks_closely(scara):
+    run = Scenario(controller="ct").build().run()
+    assert tracking_metrics(run).max_abs_position_error.max() < 5e-4
+
+
+def test_mass_error_hurts_computed_torque_more_than_sliding_mode():
+    metrics = {}
+    for controller in ("vs", "ct"):
+        run = Scenario(controller=controller, mass_scale=1.5).build().run()
+        metrics[controller] = tracking_metrics(run).max_abs_position_error.max()
+    assert metrics["vs"] < 6e-3
+    assert metrics["vs"] < metrics["ct"]
+
+
+def test_controller_keeps_the_nominal_model(scara):
+    simulation = Scenario(mass_scale=2.0).build()
+    q = np.array([0.3, 0.4])
+    np.testing.assert_allclose(simulation.plant.mass_matrix(q), 2.0 * simulation.controller.robot.mass_matrix(q))
+
+
+def test_pd_steady_state_error_against_gravity_is_g_over_kp(scara4):
+    kp = np.array([1e3, 1e3, 2e4, 1e2])
+    start = np.array([0.0, 0.0, 0.25, 0.0])
+    hold = LSPB(start, start, 1.0, 1.0)
+    pd = PDController(scara4, kp=kp, kd=2 * np.sqrt(kp * 4.0))
+    run = Simulation(scara4, pd, hold, duration=3.0).run()
+    expected = -scara4.gravity(scara4.configuration(start)) / kp  # equilibrium: -Kp e = G
+    np.testing.assert_allclose(run.position_error[-1], expected, atol=1e-6)
+    pdg = PDGravityController(scara4, kp=kp, kd=2 * np.sqrt(kp * 4.0))
+    assert np.abs(Simulation(scara4, pdg, hold, duration=3.0).run().position_error[-1]).max() < 1e-9
+
+
+def test_continuous_joint_arm_runs(load):
+    run = Scenario(robot="kinova", controller="ct").build().run()
+    assert run.q.shape[1] == 9 and run.position.shape[1] == 6
+    assert tracking_metrics(run).max_abs_position_error.max() < 1e-2
+
+
+class FullTorque(Controller):
+    name = "full"
+
+    def _control(self, t, q, v, ref):
+        return self._limit.copy()
+
+
+def test_divergence_names_time_and_joint(scara):
+    hold = LSPB([0.0, 0.0], [0.0, 0.0], 1.0, 1.0)
+    with pytest.raises(DivergenceError, match=r"diverged at t=0\.\d+ s on joint\(s\) \['joint1'"):
+        Simulation(scara, FullTorque(scara), hold, duration=5.0).run()
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"duration": 0.0}, "duration must be a finite number > 0"),
+        ({"duration": 1.0, "control_period": -1e-3}, "control_period must be"),
+        ({"duration": 1.0, "plant_substeps": 0}, "plant_substeps must be an integer >= 1"),
+        ({"duration": 1.0, "integrator": "rk45"}, "unknown integrator 'rk45'"),
+    ],
+)
+def test_bad_simulation_settings(scara, kwargs, match):
+    hold = LSPB([0.0, 0.0], [0.0, 0.0], 1.0, 1.0)
+    with pytest.raises(InvalidArgument, match=match):
+        Simulation(scara, PDController(scara, kp=1.0, kd=1.0), hold, **kwargs)
+
+
+def test_model_and_plant_must_have_the_same_joints(scara, scara4):
+    hold = LSPB([0.0, 0.0], [0.0, 0.0], 1.0, 1.0)
+    with pytest.raises(InvalidArgument, match="differ from the plant"):
+        Simulation(scara, ComputedTorqueController(scara4, kp=1.0, kd=1.0), hold, duration=1.0)

@@ -1,0 +1,100 @@
+"""Reference trajectories: closed-form durations, limits kept, derivatives consistent."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from scara_pin import InvalidReference
+from scara_pin.trajectories import LSPB, Piecewise, Quintic
+
+
+def finite_difference(values, dt):
+    return (values[2:] - values[:-2]) / (2 * dt)
+
+
+def test_paper_reference_is_triangular_and_synchronised():
+    lspb = LSPB([0, 0], [2.0, 1.5], 3.0, 4.0)
+    # Joint 1 alone: 2 sqrt(D/a) = 2 sqrt(0.5) s; joint 2 keeps a = 4 and lowers its cruise speed.
+    assert lspb.duration == pytest.approx(2 * np.sqrt(0.5))
+    assert lspb.cruise_velocity[0] == pytest.approx(2 * np.sqrt(0.5) * 2)  # a * T / 2 = 2.83 < 3
+    a, T, D = 4.0, lspb.duration, 1.5
+    assert lspb.cruise_velocity[1] == pytest.approx((a * T - np.sqrt(a**2 * T**2 - 4 * a * D)) / 2)
+    end = lspb.sample(T)
+    np.testing.assert_allclose(end.q, [2.0, 1.5], atol=1e-12)
+    np.testing.assert_allclose(end.v, 0.0, atol=1e-12)
+
+
+def test_trapezoid_reaches_cruise_velocity():
+    lspb = LSPB([0.0], [10.0], 1.0, 2.0)
+    assert lspb.duration == pytest.approx(10.0 / 1.0 + 1.0 / 2.0)
+    assert lspb.sample(5.0).v[0] == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("profile", [LSPB, Quintic])
+def test_limits_and_derivatives(profile):
+    start, goal = np.array([0.0, 1.0, -0.5]), np.array([2.0, -1.0, -0.4])
+    trajectory = profile(start, goal, [3.0, 2.0, 1.0], [4.0, 6.0, 8.0])
+    dt = 1e-4
+    t = np.arange(0, trajectory.duration + dt / 2, dt)
+    ref = trajectory.sample_many(t)
+    assert np.all(np.abs(ref.v) <= np.array([3.0, 2.0, 1.0]) + 1e-9)
+    assert np.all(np.abs(ref.a) <= np.array([4.0, 6.0, 8.0]) + 1e-9)
+    np.testing.assert_allclose(ref.q[0], start, atol=1e-12)
+    np.testing.assert_allclose(ref.q[-1], goal, atol=1e-9)
+    np.testing.assert_allclose(finite_difference(ref.q, dt), ref.v[1:-1], atol=1e-3)
+    smooth = np.all(np.abs(np.diff(ref.a, axis=0)) < 1e-2, axis=1)  # skip the LSPB's acceleration steps
+    inner = smooth[1:] & smooth[:-1]
+    np.testing.assert_allclose(finite_difference(ref.v, dt)[inner], ref.a[1:-1][inner], atol=1e-3)
+
+
+def test_quintic_uses_the_binding_limit():
+    quintic = Quintic([0.0], [1.0], 1.0, 100.0)
+    peak = np.abs(quintic.sample_many(np.linspace(0, quintic.duration, 2001)).v).max()
+    assert peak == pytest.approx(1.0, rel=1e-5)
+
+
+def test_holds_before_and_after():
+    lspb = LSPB([0.0], [1.0], 1.0, 1.0)
+    before, after = lspb.sample(-1.0), lspb.sample(lspb.duration + 3.0)
+    assert (before.q[0], before.v[0], after.q[0], after.v[0], after.a[0]) == (0.0, 0.0, 1.0, 0.0, 0.0)
+
+
+def test_longer_duration_is_honoured_and_shorter_rejected():
+    lspb = LSPB([0.0], [1.0], 1.0, 1.0, duration=5.0)
+    assert lspb.duration == 5.0 and lspb.sample(5.0).q[0] == pytest.approx(1.0)
+    with pytest.raises(InvalidReference, match="shorter than"):
+        LSPB([0.0], [1.0], 1.0, 1.0, duration=0.5)
+
+
+def test_piecewise_passes_through_waypoints():
+    a = LSPB([0.0, 0.0], [1.0, 0.5], 1.0, 2.0)
+    b = Quintic([1.0, 0.5], [0.0, 1.0], 1.0, 2.0)
+    path = Piecewise([a, b])
+    assert path.duration == pytest.approx(a.duration + b.duration)
+    np.testing.assert_allclose(path.sample(a.duration).q, [1.0, 0.5], atol=1e-12)
+    np.testing.assert_allclose(path.sample(path.duration).q, [0.0, 1.0], atol=1e-12)
+    with pytest.raises(InvalidReference, match="does not start where"):
+        Piecewise([a, Quintic([0.0, 0.0], [1.0, 1.0], 1.0, 1.0)])
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"max_velocity": 0.0}, "max_velocity must be > 0"),
+        ({"acceleration": -1.0}, "acceleration must be > 0"),
+        ({"max_velocity": [1.0, 2.0, 3.0]}, "one per joint"),
+        ({"acceleration": np.nan}, "must be finite"),
+    ],
+)
+def test_bad_limits(kwargs, match):
+    args = {"max_velocity": 1.0, "acceleration": 1.0, **kwargs}
+    with pytest.raises(InvalidReference, match=match):
+        LSPB([0.0, 0.0], [1.0, 1.0], args["max_velocity"], args["acceleration"])
+
+
+def test_goal_outside_joint_limits_is_rejected(scara):
+    with pytest.raises(InvalidReference, match=r"goal outside the joint limits: joint1=3 not in \[-2.25, 2.25\]"):
+        LSPB([0, 0], [3.0, 0.0], 1.0, 1.0, robot=scara)
+    with pytest.raises(InvalidReference, match="scara has 2 joints"):
+        Quintic([0, 0, 0], [0, 0, 0], 1.0, 1.0, robot=scara)
