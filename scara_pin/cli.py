@@ -140,7 +140,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         save_npz(result, args.out)
     if args.csv:
         save_csv(result, args.csv)
-    _visual_outputs(args, result)
+    _visual_outputs(args, result, simulation.controller.robot)
     if args.json:
         print(json.dumps(summary_json(result, metrics)))
     else:
@@ -170,8 +170,52 @@ def _check_outputs(args: argparse.Namespace) -> None:
             raise InvalidArgument(f"--{option}: folder '{path.parent}' does not exist")
 
 
-def _visual_outputs(args: argparse.Namespace, result) -> None:
-    """Figures and meshcat outputs (see :mod:`scara_pin.viz`)."""
+def _visual_outputs(args: argparse.Namespace, result, robot=None) -> None:
+    """Figure, playback page and live view, as the options ask (see :mod:`scara_pin.viz`)."""
+    if getattr(args, "plot", None):
+        from .viz import plot_result
+
+        plot_result(result, args.plot)
+    wants_html, wants_view = getattr(args, "html", None), getattr(args, "view", False)
+    if not (wants_html or wants_view):
+        return
+    from .viz import TrackingScene, export_html, robot_for_result
+
+    robot = robot if robot is not None else robot_for_result(result)
+    if wants_html:
+        export_html(result, robot, args.html)
+    if wants_view:
+        import time
+
+        scene = TrackingScene(robot)
+        try:
+            scene.show_result(result)
+            print(f"meshcat: {scene.url} (localhost only; Ctrl-C to stop)", file=sys.stderr, flush=True)
+            deadline = None if args.view_seconds is None else time.monotonic() + args.view_seconds
+            while deadline is None or time.monotonic() < deadline:
+                time.sleep(0.2)
+        except KeyboardInterrupt:
+            pass
+        finally:
+            scene.close()
+
+
+def _cmd_view(args: argparse.Namespace) -> int:
+    from .results import load_result
+
+    _check_outputs(args)
+    result = load_result(args.result)
+    args.view = not args.html or args.view
+    _visual_outputs(args, result)
+    return 0
+
+
+def _add_visual_options(parser: argparse.ArgumentParser, *, live_flag: bool) -> None:
+    group = parser.add_argument_group("seeing the run")
+    if live_flag:
+        group.add_argument("--view", action="store_true", help="show the run in a live meshcat viewer")
+    group.add_argument("--html", metavar="PAGE.html", help="write a self-contained playback page")
+    group.add_argument("--view-seconds", type=float, metavar="S", help="close the live viewer after S seconds")
 
 
 def _add_simulate_options(parser: argparse.ArgumentParser) -> None:
@@ -202,6 +246,8 @@ def _add_simulate_options(parser: argparse.ArgumentParser) -> None:
     out.add_argument("--out", metavar="FILE.npz", help="save the full result with its metadata")
     out.add_argument("--csv", metavar="FILE.csv", help="save the time series as CSV")
     out.add_argument("--json", action="store_true", help="print one JSON object instead of the summary")
+    out.add_argument("--plot", metavar="FIG.png", help="paper-style figures (PNG, SVG or PDF by extension)")
+    _add_visual_options(parser, live_flag=True)
 
 
 class _OneLineParser(argparse.ArgumentParser):
@@ -223,6 +269,10 @@ def build_parser() -> argparse.ArgumentParser:
     simulate = sub.add_parser("simulate", help="run a closed-loop simulation (default: the paper's case)")
     _add_simulate_options(simulate)
     simulate.set_defaults(func=_cmd_simulate)
+    view = sub.add_parser("view", help="replay a saved run in meshcat (live, or as a playback page)")
+    view.add_argument("result", metavar="RUN.npz", help="a result saved by `simulate --out`")
+    _add_visual_options(view, live_flag=True)
+    view.set_defaults(func=_cmd_view)
     return parser
 
 

@@ -97,6 +97,13 @@ class Simulation:
         velocity = np.zeros(plant.nv) if initial_velocity is None else initial_velocity
         self.initial_q, self.initial_v = plant.check_state(plant.configuration(start), velocity)
         self.metadata = dict(metadata or {})
+        self.metadata.setdefault(
+            "robot",
+            {
+                "spec": plant.name if plant.source == "generated" else plant.source,
+                "locked_joints": plant.locked_joints,
+            },
+        )
         self.n_ticks = round(self.duration / self.control_period)
         self._divergence_bounds()
 

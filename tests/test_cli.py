@@ -80,3 +80,19 @@ def test_console_script_has_no_traceback_on_bad_input():
     )
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr and proc.stderr.count("\n") == 1
+
+
+def test_simulate_writes_figure_and_page_then_view_replays(tmp_path, capsys):
+    run, figure, page = tmp_path / "run.npz", tmp_path / "fig.png", tmp_path / "page.html"
+    assert main(["simulate", "--duration", "0.3", "--out", str(run), "--plot", str(figure), "--html", str(page)]) == 0
+    assert figure.read_bytes()[:4] == b"\x89PNG" and "MeshCat.Viewer" in page.read_text()
+    replay = tmp_path / "replay.html"
+    assert main(["view", str(run), "--html", str(replay)]) == 0
+    assert replay.stat().st_size == pytest.approx(page.stat().st_size, rel=0.05)
+    assert main(["view", str(run), "--view-seconds", "0.2"]) == 0
+    assert "meshcat: http://127.0.0.1:" in capsys.readouterr().err
+
+
+def test_view_of_missing_file_is_one_line(capsys):
+    assert main(["view", "missing.npz"]) == 2
+    assert "no result file 'missing.npz'" in capsys.readouterr().err

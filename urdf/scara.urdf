@@ -6,7 +6,7 @@
       <geometry>
         <cylinder radius="0.09" length="0.5"/>
       </geometry>
-      <origin xyz="0.0 0.0 -0.25" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0.0 0.0 0.25" rpy="0.0 -0.0 0.0"/>
       <material name="base_link_color">
         <color rgba="0.35 0.35 0.38 1.0"/>
       </material>
@@ -79,9 +79,9 @@
     </inertial>
     <visual name="link3_rod">
       <geometry>
-        <cylinder radius="0.015" length="0.55"/>
+        <cylinder radius="0.015" length="0.45"/>
       </geometry>
-      <origin xyz="0.0 0.0 0.275" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0.0 0.0 0.225" rpy="0.0 -0.0 0.0"/>
       <material name="link3_color">
         <color rgba="0.75 0.75 0.78 1.0"/>
       </material>
@@ -124,7 +124,7 @@
   <joint name="joint1" type="revolute">
     <parent link="base_link"/>
     <child link="link1"/>
-    <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+    <origin xyz="0.0 0.0 0.5" rpy="0.0 -0.0 0.0"/>
     <axis xyz="0.0 0.0 1.0"/>
     <limit effort="333.0" velocity="3.0" lower="-2.25" upper="2.25"/>
   </joint>

@@ -123,7 +123,7 @@ MOTORS = {
 JOINT_MOTORS = {"joint1": "bls72", "joint2": "bls55", "joint3": "bls55", "joint4": "bls55"}
 
 BASE_HEIGHT = 0.5
-"""Height of joint 1 above the floor [m]; display only."""
+"""Height of joint 1 above the floor (the world frame) [m]; it moves no joint's dynamics."""
 
 _LINK_NAMES = ("base_link", "link1", "link2", "link3", "link4")
 _COLORS = {
@@ -159,7 +159,7 @@ def _links() -> list[yourdfpy.Link]:
     l1, l2 = LINKS[0].length, LINKS[1].length
     base = yourdfpy.Link(
         name="base_link",
-        visuals=[_visual("base_link", "column", _origin(z=-BASE_HEIGHT / 2), cylinder=(0.09, BASE_HEIGHT))],
+        visuals=[_visual("base_link", "column", _origin(z=BASE_HEIGHT / 2), cylinder=(0.09, BASE_HEIGHT))],
     )
     link1 = yourdfpy.Link(
         name="link1",
@@ -179,7 +179,7 @@ def _links() -> list[yourdfpy.Link]:
         ],
     )
     # The quill frame sits q3 below the link-2 plane; its rod reaches up through link 2.
-    quill_length = 0.55
+    quill_length = 0.45
     link3 = yourdfpy.Link(
         name="link3",
         inertial=_inertial(LINKS[2]),
@@ -198,7 +198,7 @@ def _links() -> list[yourdfpy.Link]:
 
 
 def _joints() -> list[yourdfpy.Joint]:
-    origins = (_origin(), _origin(x=LINKS[0].length), _origin(x=LINKS[1].length), _origin())
+    origins = (_origin(z=BASE_HEIGHT), _origin(x=LINKS[0].length), _origin(x=LINKS[1].length), _origin())
     kinds = ("revolute", "revolute", "prismatic", "revolute")
     axes = ((0, 0, 1), (0, 0, 1), (0, 0, -1), (0, 0, 1))
     joints = []

@@ -1,0 +1,120 @@
+"""The paper's Figures 6-11 for any run: positions, velocities, errors, sigma, torques."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InvalidArgument, MissingDependency
+from ..results import SimulationResult, _atomic_write
+
+__all__ = ["FIGURE_FORMATS", "plot_result", "result_figure"]
+
+FIGURE_FORMATS = (".png", ".svg", ".pdf")
+
+
+def plot_result(result: SimulationResult, path: str | Path, *, switching_gain=None, boundary_layer=None) -> Path:
+    """Save :func:`result_figure` of ``result``; the format follows the extension (PNG, SVG, PDF).
+
+    Raises:
+        InvalidArgument: the extension is not one of :data:`FIGURE_FORMATS`.
+    """
+    path = Path(path)
+    if path.suffix.lower() not in FIGURE_FORMATS:
+        raise InvalidArgument(f"figure must end in {', '.join(FIGURE_FORMATS)}, got '{path}'")
+    figure = result_figure(result, switching_gain=switching_gain, boundary_layer=boundary_layer)
+    import matplotlib.pyplot as plt
+
+    def write(tmp: str) -> None:
+        figure.savefig(tmp, format=path.suffix.lower()[1:], dpi=110)
+
+    try:
+        return _atomic_write(path, write)
+    finally:
+        plt.close(figure)
+
+
+def result_figure(result: SimulationResult, *, switching_gain=None, boundary_layer=None):
+    """The paper's Figures 6-11 for ``result`` as one matplotlib figure (Agg backend).
+
+    Rows: joint positions (desired dotted, actual solid), velocities, position errors,
+    velocity errors, the sliding variable sigma with its +-eps band (sliding-mode runs), and
+    torques with +-u0 (sliding-mode runs) and the effort limits. One column per joint.
+
+    Args:
+        result: the run.
+        switching_gain: u0 per joint for the torque band (default: the run's parameters).
+        boundary_layer: eps per joint for the sigma band (default: the run's parameters).
+    """
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        raise MissingDependency("matplotlib is not installed; pip install 'scara_pin[plot]'") from None
+
+    params = result.parameters
+    u0 = np.asarray(switching_gain if switching_gain is not None else params.get("switching_gain", []), float)
+    eps = np.asarray(boundary_layer if boundary_layer is not None else params.get("boundary_layer", []), float)
+    units = ["m" if kind == "prismatic" else "rad" for kind in result.joint_kinds]
+    effort_units = ["N" if kind == "prismatic" else "N m" for kind in result.joint_kinds]
+    rows = [
+        ("position", lambda i: (result.position[:, i], result.reference.q[:, i]), lambda i: f"[{units[i]}]"),
+        ("velocity", lambda i: (result.v[:, i], result.reference.v[:, i]), lambda i: f"[{units[i]}/s]"),
+        ("position error", lambda i: (result.position_error[:, i], None), lambda i: f"[{units[i]}]"),
+        ("velocity error", lambda i: (result.velocity_error[:, i], None), lambda i: f"[{units[i]}/s]"),
+    ]
+    sigma = result.sigma
+    if sigma is not None:
+        rows.append(("sigma", lambda i: (sigma[:, i], None), lambda i: "[-]"))
+    rows.append(("torque", lambda i: (result.tau[:, i], None), lambda i: f"[{effort_units[i]}]"))
+
+    n = len(result.joint_names)
+    figure, axes = plt.subplots(len(rows), n, figsize=(4.2 * n, 2.1 * len(rows)), sharex=True, squeeze=False)
+    for r, (label, series, unit) in enumerate(rows):
+        for i in range(n):
+            ax = axes[r][i]
+            actual, desired = series(i)
+            ax.plot(result.t, actual, color="C0", linewidth=1.0, label="actual")
+            if desired is not None:
+                ax.plot(result.t, desired, color="k", linestyle=":", linewidth=1.4, label="desired")
+            if label == "sigma" and eps.size == n:
+                ax.axhline(eps[i], color="C3", linestyle="--", linewidth=0.8, label="+-eps")
+                ax.axhline(-eps[i], color="C3", linestyle="--", linewidth=0.8)
+            if label == "torque":
+                if u0.size == n:
+                    ax.axhline(u0[i], color="C2", linestyle="--", linewidth=0.8, label="+-u0")
+                    ax.axhline(-u0[i], color="C2", linestyle="--", linewidth=0.8)
+                limit = result.effort_limit[i]
+                peak = max(np.abs(result.tau[:, i]).max(), u0[i] if u0.size == n else 0.0, 1e-9)
+                if limit <= 3.0 * peak:
+                    ax.axhline(limit, color="C3", linewidth=0.8, label="effort limit")
+                    ax.axhline(-limit, color="C3", linewidth=0.8)
+                    ax.set_ylim(-1.1 * limit, 1.1 * limit)
+                else:  # the limit would squash the torque to a line: state it instead
+                    ax.set_ylim(-1.15 * peak, 1.15 * peak)
+                    ax.text(
+                        0.99,
+                        0.03,
+                        f"effort limit +-{limit:g} {effort_units[i]} (off scale)",
+                        transform=ax.transAxes,
+                        ha="right",
+                        va="bottom",
+                        fontsize=7,
+                        color="C3",
+                    )
+                ax.set_xlabel("time [s]")
+            if r == 0:
+                ax.set_title(result.joint_names[i])
+            ax.set_ylabel(f"{label} {unit(i)}")
+            ax.grid(True, linewidth=0.3)
+            if (i == n - 1 and r in (0, len(rows) - 1)) or (label == "sigma" and i == n - 1):
+                ax.legend(fontsize=7, loc="best")
+    figure.suptitle(
+        f"{result.robot}, controller {result.controller}, control period {result.control_period * 1e3:g} ms",
+        fontsize=10,
+    )
+    figure.tight_layout()
+    return figure
