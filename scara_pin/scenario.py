@@ -27,7 +27,14 @@ from .simulation import Integrator, Simulation
 from .trajectories import LSPB, Piecewise, Quintic, Trajectory
 from .tuning import default_gains, is_paper_scara
 
-__all__ = ["ReferenceSpec", "Scenario", "default_reference", "load_scenario"]
+__all__ = [
+    "ReferenceSpec",
+    "Scenario",
+    "default_reference",
+    "load_scenario",
+    "scenario_from_dict",
+    "shipped_scenarios",
+]
 
 TRAJECTORY_KINDS = {"lspb": LSPB, "quintic": Quintic}
 
@@ -40,11 +47,11 @@ GAIN_NAMES = {
     "ct": ("kp", "kd"),
 }
 
-DEFAULT_SPEED_FRACTION = 0.5
+DEFAULT_SPEED_FRACTION = 0.25
 """Default cruise velocity as a fraction of each joint's URDF velocity limit."""
 
-DEFAULT_ACCELERATION_RATE = 1.0
-"""Default acceleration as velocity limit times this rate [1/s]: full speed in one second."""
+DEFAULT_ACCELERATION_RATE = 0.5
+"""Default acceleration as velocity limit times this rate [1/s]: the cruise speed in half a second."""
 
 DEFAULT_TRAVEL_FRACTION = 0.25
 """Default travel of each joint as a fraction of its range (at most 2 pi)."""
@@ -77,7 +84,8 @@ class Scenario:
 
     Attributes:
         robot: catalog name or URDF path.
-        locked_joints: ``{name: value}`` to lock; ``None`` for the catalog's default.
+        locked_joints: ``{name: value}`` to lock, or names (held at zero, clipped into the
+            limits); ``None`` for the catalog's default.
         reference: the desired motion.
         hold: time the goal is held after the reference ends [s].
         duration: simulated time [s]; ``None`` for the reference's duration plus ``hold``.
@@ -90,7 +98,7 @@ class Scenario:
     """
 
     robot: str = "scara"
-    locked_joints: Mapping[str, float] | None = None
+    locked_joints: Mapping[str, float] | tuple[str, ...] | None = None
     reference: ReferenceSpec = ReferenceSpec()
     hold: float = paper.HOLD_TIME
     duration: float | None = None
@@ -188,7 +196,8 @@ class Scenario:
     def as_dict(self) -> dict[str, Any]:
         """Plain data (lists, numbers, strings) that :func:`scenario_from_dict` reads back."""
         out = dataclasses.asdict(self)
-        out["locked_joints"] = None if self.locked_joints is None else dict(self.locked_joints)
+        locked = self.locked_joints
+        out["locked_joints"] = None if locked is None else dict(locked) if isinstance(locked, Mapping) else list(locked)
         out["gains"] = {k: (np.asarray(v).tolist() if not isinstance(v, bool) else v) for k, v in self.gains.items()}
         out["reference"] = {k: (np.asarray(v).tolist() if v is not None else None) for k, v in out["reference"].items()}
         out["reference"]["kind"] = self.reference.kind
@@ -229,6 +238,9 @@ def scenario_from_dict(data: Mapping[str, Any], *, origin: str = "scenario") -> 
     if unknown:
         raise InvalidScenario(f"{origin}: unknown keys {unknown}; allowed: {sorted(fields)}")
     values = dict(data)
+    for key in ("robot", "controller", "integrator"):
+        if key in values and not isinstance(values[key], str):
+            raise InvalidScenario(f"{origin}: {key} must be a string, got {values[key]!r}")
     reference = values.pop("reference", {})
     if not isinstance(reference, Mapping):
         raise InvalidScenario(f"{origin}: [reference] must be a table")
@@ -251,7 +263,7 @@ def scenario_from_dict(data: Mapping[str, Any], *, origin: str = "scenario") -> 
         )
         locked = values.pop("locked_joints", None)
         if locked is not None and not isinstance(locked, Mapping):
-            locked = {str(name): 0.0 for name in locked}
+            locked = tuple(str(name) for name in locked)
         gains = values.pop("gains", {})
         if not isinstance(gains, Mapping):
             raise InvalidScenario(f"{origin}: [gains] must be a table")
@@ -262,8 +274,21 @@ def scenario_from_dict(data: Mapping[str, Any], *, origin: str = "scenario") -> 
         raise InvalidScenario(f"{origin}: {exc}") from None
 
 
+SHIPPED_SCENARIOS = Path(__file__).resolve().parent / "scenarios"
+"""Example scenario files shipped with the package (``--config NAME`` finds them)."""
+
+
+def shipped_scenarios() -> list[str]:
+    """Names of the shipped example scenarios."""
+    return sorted(p.stem for p in SHIPPED_SCENARIOS.glob("*.toml"))
+
+
 def load_scenario(path: str | Path) -> Scenario:
-    """Read a TOML scenario file (format: ``scenarios/README.md``).
+    """Read a TOML scenario file (format: ``scara_pin/scenarios/README.md``).
+
+    Args:
+        path: a ``.toml`` file, or the name of a shipped scenario (see :func:`shipped_scenarios`).
+            A relative URDF path in the file is taken relative to the file's folder.
 
     Raises:
         InvalidScenario: missing file, TOML syntax error, unknown keys or bad values.
@@ -274,11 +299,18 @@ def load_scenario(path: str | Path) -> Scenario:
         import tomli as tomllib  # type: ignore[no-redef]
 
     path = Path(path)
+    if not path.exists() and path.suffix == "" and (SHIPPED_SCENARIOS / f"{path}.toml").is_file():
+        path = SHIPPED_SCENARIOS / f"{path}.toml"
     try:
         with path.open("rb") as handle:
             data = tomllib.load(handle)
     except FileNotFoundError:
-        raise InvalidScenario(f"no scenario file '{path}'") from None
+        raise InvalidScenario(
+            f"no scenario file '{path}'; shipped scenarios: {', '.join(shipped_scenarios())}"
+        ) from None
     except tomllib.TOMLDecodeError as exc:
         raise InvalidScenario(f"{path}: not valid TOML: {exc}") from None
+    robot = data.get("robot")
+    if isinstance(robot, str) and robot.endswith(".urdf") and not Path(robot).is_absolute():
+        data["robot"] = str((path.parent / robot).resolve())
     return scenario_from_dict(data, origin=str(path))

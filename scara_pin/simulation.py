@@ -191,7 +191,7 @@ class Simulation:
                 if (position < far_lo).any() or (position > far_hi).any():
                     self._diverged(times[k + 1], q, v, "a joint is a whole joint range past its limit")
         wall_time = time.perf_counter() - wall_start
-        position = q_log if not continuous else np.array([plant.coordinates(row) for row in q_log])
+        position = q_log if not continuous else self._unwrapped_coordinates(q_log, ref_q[0])
         return SimulationResult(
             robot=plant.name,
             controller=controller.name,
@@ -213,6 +213,16 @@ class Simulation:
             parameters=controller.parameters(),
             metadata=self.metadata,
         )
+
+    def _unwrapped_coordinates(self, q_log: np.ndarray, desired_start: np.ndarray) -> np.ndarray:
+        """Joint coordinates over time, continuous joints unwrapped and on the reference's turn."""
+        plant = self.plant
+        position = np.array([plant.coordinates(row) for row in q_log])
+        for j in plant._continuous:
+            angle = np.unwrap(position[:, j])
+            turns = np.round((desired_start[j] - angle[0]) / (2 * np.pi))
+            position[:, j] = angle + 2 * np.pi * turns
+        return position
 
     def _diverged(self, t: float, q: np.ndarray, v: np.ndarray, why: str) -> None:
         plant = self.plant

@@ -11,20 +11,24 @@ Classical controllers (bandwidth ``omega`` = :data:`DEFAULT_BANDWIDTH`, critical
 ``pd``/``pdg``: ``Kp = m omega^2``, ``Kd = 2 m omega``; ``pid`` adds ``Ki = 0.1 Kp omega``;
 ``ct``: ``Kp = omega^2``, ``Kd = 2 omega``.
 
-Sliding mode (``vs``), for arms other than the paper's:
+Sliding mode (``vs``), for arms other than the paper's. Inside the boundary layer the law is
+a PD, ``u = -(u0/eps)(k1 e + k2 e') + G``: a velocity feedback of gain ``K = u0 k2 / eps`` and a
+position feedback ``K k1 / k2``. Held for a period ``T``, one tick maps the velocity error by
+``I - T H(q)^-1 K``: its eigenvalues flip sign once ``T H^-1 K`` passes 1 and grow past 2, and
+the torque then chatters between ``+-u0`` (the paper's (23) reach 2.6 near ``q2 = 0``). So:
 
-* ``k1 = 10``, ``k2 = 1`` per joint: the paper's surface, errors decaying at 10 rad/s.
+* ``k2 = 1`` and ``k1 = lambda = 0.05 / T`` (50 rad/s at 1 ms): the surface's error decay rate
+  stays a twentieth of the sampling rate, well inside what the hold allows.
+* ``K_i`` proportional to ``1 / h_i`` (each joint's worst mobility), scaled so that the largest
+  eigenvalue of ``T H(q)^-1 K`` over the sampled configurations is 1: the stiffest layer with
+  no sign flip, a factor 2 from chattering.
 * ``u0 = min(2 tau_ff + 0.05 effort, 0.9 effort - max|G|)``: twice the torque the motion needs,
-  kept inside the effort limit with the gravity compensation on top.
-* ``eps`` from the sampled-data stability of the boundary layer: inside it the law is a
-  velocity feedback of gain ``u0 k2 / eps``; with a hold of period ``T`` the error map is
-  ``I - T H^-1 diag(u0 k2 / eps)``, which stays contracting without sign flips when
-  ``T h_max u0 k2 / eps <= 1/2``. So ``eps = 2 T h_max u0 k2``: the thinnest layer that does
-  not chatter. (The paper's (23) violates this near ``q2 = 0``, which is why its torques chatter
-  at the beginning of the motion.)
+  inside the effort limit with the gravity compensation on top.
+* ``eps = u0 k2 / K``.
 
-``vs-eq`` (model-based equivalent control) needs only to reject model error: it takes a
-quarter of that ``u0`` and the matching thinner ``eps``.
+``vs-eq`` (model-based equivalent control) needs only to reject model error: its
+``u0 = min(0.3 (tau_ff + max|G|) + 0.05 effort, 0.9 effort - max|G|)`` covers a 30 % error in
+the model's torques, with the same ``K`` (so a thinner layer where ``u0`` is smaller).
 """
 
 from __future__ import annotations
@@ -53,8 +57,9 @@ DEFAULT_BANDWIDTH = 20.0
 """Closed-loop bandwidth of the classical controllers' default gains [rad/s]."""
 
 _SAMPLES = 41
-_STABILITY_MARGIN = 0.5
-_EQUIVALENT_CONTROL_SHARE = 0.25
+_LOOP_GAIN = 1.0
+_SURFACE_RATE_PER_SAMPLE = 0.05
+_MODEL_ERROR = 0.3
 
 
 class DynamicsEnvelope(NamedTuple):
@@ -143,9 +148,8 @@ def default_gains(controller: str, robot: Robot, reference: Trajectory, control_
     if controller == "ct":
         return {"kp": [omega**2] * robot.nv, "kd": [2 * omega] * robot.nv}
     if controller in ("vs", "vs-eq"):
-        k1, k2 = np.full(robot.nv, 10.0), np.ones(robot.nv)
-        if is_paper_scara(robot):
-            k1, k2 = np.array(PAPER_GAINS["k1"]), np.array(PAPER_GAINS["k2"])
+        k1 = np.full(robot.nv, _SURFACE_RATE_PER_SAMPLE / control_period)
+        k2 = np.ones(robot.nv)
         effort = np.asarray(robot.effort_limit)
         room = 0.9 * effort - envelope.max_gravity
         if np.any(room <= 0):
@@ -153,12 +157,13 @@ def default_gains(controller: str, robot: Robot, reference: Trajectory, control_
             raise IncompleteModel(
                 f"{robot.name}: joints {weak} cannot hold the arm against gravity within 90% of their effort limit"
             )
-        u0 = np.minimum(2.0 * envelope.feedforward_torque + 0.05 * effort, room)
-        if controller == "vs-eq":
-            u0 = _EQUIVALENT_CONTROL_SHARE * u0
-        velocity_gain = _STABILITY_MARGIN * envelope.min_inertia_diagonal / control_period
-        # Coupling through H^-1 can raise the loop gain above the per-joint estimate.
-        velocity_gain *= min(1.0, _STABILITY_MARGIN / sampled_loop_gain(envelope, velocity_gain, control_period))
+        if controller == "vs":
+            u0 = np.minimum(2.0 * envelope.feedforward_torque + 0.05 * effort, room)
+        else:
+            needed = envelope.feedforward_torque + envelope.max_gravity
+            u0 = np.minimum(_MODEL_ERROR * needed + 0.05 * effort, room)
+        velocity_gain = 1.0 / envelope.mobility
+        velocity_gain *= _LOOP_GAIN / sampled_loop_gain(envelope, velocity_gain, control_period)
         eps = u0 * k2 / velocity_gain
         return {"k1": k1.tolist(), "k2": k2.tolist(), "switching_gain": u0.tolist(), "boundary_layer": eps.tolist()}
     raise InvalidArgument(f"unknown controller '{controller}'; known: vs, vs-eq, pd, pid, pdg, ct")

@@ -25,3 +25,8 @@ def test_benchmark_reports_ratios_and_accuracy():
     report = json.loads(run(SCRIPTS / "benchmark.py", "--repeat", "1", "--json"))
     assert set(report["scara"]) >= {"rnea_us", "vs_us", "ct_us"}
     assert report["simulation"]["max_q_difference_vs_10x_finer_rad"] < 1e-6
+
+
+def test_control_loop_keeps_its_rate_and_counts_overruns():
+    out = run(SCRIPTS / "control_loop.py", "--duration", "0.2", "--rate", "500")
+    assert "100 ticks of vs on scara at 500 Hz" in out and "overruns:" in out

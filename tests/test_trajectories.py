@@ -98,3 +98,14 @@ def test_goal_outside_joint_limits_is_rejected(scara):
         LSPB([0, 0], [3.0, 0.0], 1.0, 1.0, robot=scara)
     with pytest.raises(InvalidReference, match="scara has 2 joints"):
         Quintic([0, 0, 0], [0, 0, 0], 1.0, 1.0, robot=scara)
+
+
+@pytest.mark.parametrize("profile", [LSPB, Quintic])
+def test_online_sample_matches_batch_sampling(profile):
+    trajectory = profile([0.0, 1.0, 0.3], [2.0, -1.0, 0.3], [3.0, 2.0, 1.0], [4.0, 6.0, 8.0])
+    times = np.linspace(-0.1, trajectory.duration + 0.1, 97)
+    batch = trajectory.sample_many(times)
+    for k, t in enumerate(times):
+        one = trajectory.sample(t)
+        for a, b in zip(one, batch, strict=True):
+            np.testing.assert_allclose(a, b[k], atol=1e-12)

@@ -62,10 +62,10 @@ class SlidingModeController(Controller):
     def _control(self, t, q, v, ref: Reference):
         robot = self.robot
         error = q - ref.q if self._plain_error else robot.position_error(q, ref.q)
-        switch = self._scaled_k1 * error
-        switch += self._scaled_k2 * (v - ref.v)
-        self._scaled_sigma = switch.copy()
-        np.maximum(switch, -1.0, out=switch)
+        scaled_sigma = self._scaled_k1 * error
+        scaled_sigma += self._scaled_k2 * (v - ref.v)
+        self._scaled_sigma = scaled_sigma
+        switch = np.maximum(scaled_sigma, -1.0)
         np.minimum(switch, 1.0, out=switch)
         switch *= self._negative_u0
         if self.gravity_compensation:

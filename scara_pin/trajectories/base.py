@@ -76,6 +76,7 @@ class Trajectory(abc.ABC):
         self._goal = goal
         self._start.flags.writeable = False
         self._goal.flags.writeable = False
+        self._delta = goal - start
 
     @property
     def start(self) -> np.ndarray:
@@ -102,6 +103,10 @@ class Trajectory(abc.ABC):
         ref = self.sample_many(np.array([t], dtype=float))
         return Reference(ref.q[0], ref.v[0], ref.a[0])
 
+    def __call__(self, t: float) -> Reference:
+        """Same as :meth:`sample`."""
+        return self.sample(t)
+
     @abc.abstractmethod
     def sample_many(self, times) -> Reference:
         """The reference at each of ``times`` [s], as arrays of shape (len(times), n)."""
@@ -116,6 +121,24 @@ class PointToPoint(Trajectory):
 
         Returns arrays of shape (len(tau), n); s goes from 0 to 1 for each joint.
         """
+
+    def _path_at(self, t: float) -> tuple[list[float], list[float], list[float]]:
+        """:meth:`_path` at one time ``t`` in [0, duration], per joint, as Python floats.
+
+        The default goes through :meth:`_path`; profiles override it for a fast online ``sample``.
+        """
+        s, ds, dds = self._path(np.array([t]))
+        return s[0].tolist(), ds[0].tolist(), dds[0].tolist()
+
+    def sample(self, t: float) -> Reference:
+        """The reference at time ``t`` [s] (fast path for a control loop)."""
+        if t <= 0.0 or t >= self.duration:
+            return Reference(
+                self._start.copy() if t <= 0.0 else self._goal.copy(), np.zeros(self.nv), np.zeros(self.nv)
+            )
+        s, ds, dds = self._path_at(float(t))
+        delta = self._delta
+        return Reference(self._start + np.array(s) * delta, np.array(ds) * delta, np.array(dds) * delta)
 
     def sample_many(self, times) -> Reference:
         """The reference at each of ``times`` [s], as arrays of shape (len(times), n)."""

@@ -57,11 +57,28 @@ class LSPB(PointToPoint):
         self.cruise_velocity = (a * T - np.sqrt(discriminant)) / 2.0
         self.blend_time = self.cruise_velocity / a
         self._distance = distance
+        self._a, self._vc = self.acceleration.tolist(), self.cruise_velocity.tolist()
+        self._tb, self._d = self.blend_time.tolist(), distance.tolist()
 
     @property
     def duration(self) -> float:
         """Time from start to goal [s]."""
         return self._duration
+
+    def _path_at(self, t):
+        T = self._duration
+        s, ds, dds = [], [], []
+        for a, vc, tb, d in zip(self._a, self._vc, self._tb, self._d, strict=True):
+            if d == 0.0:
+                s.append(0.0), ds.append(0.0), dds.append(0.0)
+            elif t < tb:
+                s.append(0.5 * a * t * t / d), ds.append(a * t / d), dds.append(a / d)
+            elif t > T - tb:
+                r = T - t
+                s.append(1.0 - 0.5 * a * r * r / d), ds.append(a * r / d), dds.append(-a / d)
+            else:
+                s.append((0.5 * a * tb * tb + vc * (t - tb)) / d), ds.append(vc / d), dds.append(0.0)
+        return s, ds, dds
 
     def _path(self, tau):
         T, a = self._duration, self.acceleration

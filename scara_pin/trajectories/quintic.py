@@ -59,6 +59,15 @@ class Quintic(PointToPoint):
         """Time from start to goal [s]."""
         return self._duration
 
+    def _path_at(self, t):
+        T = self._duration
+        u = t / T
+        s = u**3 * (10 - 15 * u + 6 * u * u)
+        ds = 30 * u * u * (1 - u) ** 2 / T
+        dds = 60 * u * (1 - u) * (1 - 2 * u) / (T * T)
+        n = self.nv
+        return [s] * n, [ds] * n, [dds] * n
+
     def _path(self, tau):
         T = self._duration
         u = (tau / T)[:, None] * np.ones(self.nv)

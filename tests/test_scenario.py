@@ -1,0 +1,93 @@
+"""Scenario files: the shipped examples run, every inconsistency is a clear error at load or build."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from scara_pin import InvalidGain, InvalidReference, InvalidScenario, UnknownJoint
+from scara_pin.metrics import tracking_metrics
+from scara_pin.scenario import Scenario, load_scenario, scenario_from_dict, shipped_scenarios
+
+
+def test_three_example_scenarios_ship():
+    assert {"paper", "ur5_waypoints", "panda_default"} <= set(shipped_scenarios())
+
+
+@pytest.mark.parametrize("name", shipped_scenarios())
+def test_shipped_scenarios_run_and_track(name):
+    result = load_scenario(name).build().run()
+    metrics = tracking_metrics(result)
+    assert metrics.max_abs_position_error.max() < 0.05
+    assert np.all(metrics.max_abs_torque < result.effort_limit)
+
+
+def test_paper_file_is_the_default_case():
+    from_file = load_scenario("paper").build().run()
+    default = Scenario().build().run()
+    np.testing.assert_array_equal(from_file.q, default.q)
+
+
+def test_waypoints_are_visited(tmp_path):
+    scenario = load_scenario("ur5_waypoints")
+    robot = scenario.load_robot()
+    trajectory = scenario.trajectory(robot)
+    first = trajectory.segments[0]
+    np.testing.assert_allclose(trajectory.sample(first.duration).q, scenario.reference.waypoints[0])
+
+
+def write(tmp_path, text):
+    path = tmp_path / "scenario.toml"
+    path.write_text(text)
+    return path
+
+
+def test_relative_urdf_path_is_taken_from_the_file(tmp_path):
+    from scara_pin.models import scara
+
+    (tmp_path / "arm.urdf").write_text(scara.urdf_string())
+    scenario = load_scenario(write(tmp_path, 'robot = "arm.urdf"\nlocked_joints = ["joint3", "joint4"]\nhold = 0.1\n'))
+    assert scenario.robot == str(tmp_path / "arm.urdf")
+    assert scenario.load_robot().joint_names == ("joint1", "joint2")
+
+
+@pytest.mark.parametrize(
+    "text, error, match",
+    [
+        ("robot = 'scara'\ncontroler = 'vs'\n", InvalidScenario, r"unknown keys \['controler'\]"),
+        ("[reference]\ngoall = [1, 1]\n", InvalidScenario, r"unknown keys \['goall'\] in \[reference\]"),
+        ("controller = 'smc'\n", InvalidScenario, "unknown controller 'smc'; known: vs, vs-eq"),
+        ("controller = 'pd'\n[gains]\nk1 = 3.0\n", InvalidScenario, r"gains \['k1'\] do not apply to controller 'pd'"),
+        ("robot = 5\n", InvalidScenario, "robot must be a string"),
+        ("hold = -1\n", InvalidScenario, "hold must be a finite number >= 0"),
+        ("robot = 'scara'\n[reference\n", InvalidScenario, "not valid TOML"),
+    ],
+)
+def test_bad_files_fail_at_load(tmp_path, text, error, match):
+    with pytest.raises(error, match=match):
+        load_scenario(write(tmp_path, text))
+
+
+@pytest.mark.parametrize(
+    "changes, error, match",
+    [
+        ({"gains": {"k1": [10.0, 10.0, 10.0]}}, InvalidGain, "gain k1 must be a scalar or have 2 entries"),
+        ({"robot": "scara-4dof", "locked_joints": {"wrist": 0.0}}, UnknownJoint, "cannot lock unknown joint 'wrist'"),
+        ({"reference": {"goal": [2.0, 2.5]}}, InvalidReference, r"goal outside the joint limits: joint2=2.5"),
+        ({"reference": {"goal": [2.0]}}, InvalidReference, "start and goal must be 1-D of equal size"),
+        ({"reference": {"start": [0.0], "goal": [1.0]}}, InvalidReference, "scara has 2 joints; start and goal have 1"),
+        ({"robot": "ur5", "reference": {"start": [0.0] * 6, "goal": [0.0] * 5}}, InvalidReference, "equal size"),
+    ],
+)
+def test_inconsistent_scenarios_fail_at_build(changes, error, match):
+    scenario = scenario_from_dict({"hold": 0.1, **changes})
+    with pytest.raises(error, match=match):
+        scenario.build()
+
+
+def test_scenario_round_trips_through_plain_data():
+    scenario = Scenario(robot="ur5", controller="pid", gains={"kp": 50.0}, mass_scale=1.1, hold=0.2)
+    again = scenario_from_dict(scenario.as_dict())
+    assert dataclasses.asdict(again) == dataclasses.asdict(scenario)
