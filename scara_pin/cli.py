@@ -6,6 +6,7 @@ Library errors become one line on stderr and exit code 2; no traceback for bad i
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 
@@ -168,6 +169,18 @@ def _check_outputs(args: argparse.Namespace) -> None:
             raise InvalidArgument(f"--{option} must end in {' or '.join(suffixes)}, got '{value}'")
         if not path.parent.is_dir() and str(path.parent) != "":
             raise InvalidArgument(f"--{option}: folder '{path.parent}' does not exist")
+    # Optional dependencies are checked before a long run, not after it.
+    from .errors import MissingDependency
+
+    for needed, module, extra in (
+        (getattr(args, "plot", None), "matplotlib", "plot"),
+        (getattr(args, "html", None) or getattr(args, "view", False), "meshcat", "viz"),
+    ):
+        if needed:
+            try:
+                __import__(module)
+            except ImportError:
+                raise MissingDependency(f"{module} is not installed; pip install 'scara_pin[{extra}]'") from None
 
 
 def _visual_outputs(args: argparse.Namespace, result, robot=None) -> None:
@@ -288,6 +301,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ScaraPinError, argparse.ArgumentTypeError) as exc:
         print(f"scara-pin: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # `scara-pin ... | head`: the reader left; not an error of ours
+        sys.stdout = open(os.devnull, "w")
+        return 0
 
 
 if __name__ == "__main__":

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 import tempfile
@@ -125,8 +126,11 @@ def screenshot(page: Path, out: Path) -> np.ndarray:
     return matplotlib.image.imread(out)[:, :, :3]
 
 
-@pytest.mark.skipif(CHROMIUM is None, reason="needs Debian's chromium (.ci/run installs it)")
 def test_browser_draws_the_arm(pages, tmp_path):
+    if CHROMIUM is None:
+        if os.environ.get("CI"):
+            pytest.fail("CI must have Debian's chromium (.ci/run installs it)")
+        pytest.skip("needs Debian's chromium: apt-get install chromium")
     drawn = screenshot(pages[0], tmp_path / "drawn.png")
     empty = screenshot(pages[1], tmp_path / "empty.png")
     changed = np.abs(drawn - empty).max(axis=2) > 0.1

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import abc
+import math
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
@@ -113,7 +114,44 @@ class Trajectory(abc.ABC):
 
 
 class PointToPoint(Trajectory):
-    """A rest-to-rest move whose joints share one normalised path ``s(t)`` from 0 to 1."""
+    """A rest-to-rest move whose joints share one normalised path ``s(t)`` from 0 to 1.
+
+    The duration is the shortest that keeps every joint within ``max_velocity`` and
+    ``acceleration`` (the slowest joint's), or a longer ``duration`` if given.
+
+    Args:
+        start: start joint coordinates, size n [rad or m].
+        goal: goal joint coordinates, size n.
+        max_velocity: velocity limit, scalar or per joint [rad/s or m/s], > 0.
+        acceleration: acceleration limit, scalar or per joint [rad/s^2 or m/s^2], > 0.
+        duration: optional longer duration [s]; shorter than the minimum is an error.
+        robot: if given, start and goal must be inside its limits.
+    """
+
+    def __init__(
+        self, start, goal, max_velocity, acceleration, *, duration: float | None = None, robot: Robot | None = None
+    ) -> None:
+        super().__init__(start, goal, robot)
+        self.max_velocity = _per_joint("max_velocity", max_velocity, self.nv, positive=True)
+        self.acceleration = _per_joint("acceleration", acceleration, self.nv, positive=True)
+        self._distance = np.abs(self.goal - self.start)
+        self.minimum_duration = float(self._joint_durations(self._distance).max())
+        if duration is None:
+            duration = self.minimum_duration
+        elif not (math.isfinite(duration) and duration >= self.minimum_duration * (1 - 1e-12)):
+            raise InvalidReference(
+                f"duration {duration} s is shorter than the {self.minimum_duration:.6g} s these limits allow"
+            )
+        self._duration = max(float(duration), 1e-12)
+
+    @property
+    def duration(self) -> float:
+        """Time from start to goal [s]."""
+        return self._duration
+
+    @abc.abstractmethod
+    def _joint_durations(self, distance: np.ndarray) -> np.ndarray:
+        """The shortest time each joint alone needs to travel ``distance`` within its limits."""
 
     @abc.abstractmethod
     def _path(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import math
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..errors import InvalidReference
-from .base import PointToPoint, _per_joint
+from .base import PointToPoint
 
 if TYPE_CHECKING:
     from ..robot import Robot
@@ -24,46 +22,25 @@ class LSPB(PointToPoint):
     longer ``duration``); every joint keeps its acceleration and lowers its cruise velocity to
     ``v_c = (a T - sqrt(a^2 T^2 - 4 a D)) / 2`` so that it arrives on time.
 
-    Args:
-        start: start joint coordinates, size n [rad or m].
-        goal: goal joint coordinates, size n.
-        max_velocity: cruise velocity limit, scalar or per joint [rad/s or m/s], > 0.
-        acceleration: blend acceleration, scalar or per joint [rad/s^2 or m/s^2], > 0.
-        duration: optional longer duration [s]; shorter than the minimum is an error.
-        robot: if given, start and goal must be inside its limits.
+    Arguments as for :class:`~scara_pin.trajectories.base.PointToPoint` (``max_velocity`` is the
+    cruise limit, ``acceleration`` the blend acceleration).
     """
 
     def __init__(
         self, start, goal, max_velocity, acceleration, *, duration: float | None = None, robot: Robot | None = None
     ):
-        super().__init__(start, goal, robot)
-        n = self.nv
-        self.max_velocity = _per_joint("max_velocity", max_velocity, n, positive=True)
-        self.acceleration = _per_joint("acceleration", acceleration, n, positive=True)
-        distance = np.abs(self.goal - self.start)
-        v, a = self.max_velocity, self.acceleration
-        trapezoid = distance >= v**2 / a
-        alone = np.where(trapezoid, distance / v + v / a, 2.0 * np.sqrt(distance / a))
-        self.minimum_duration = float(alone.max())
-        if duration is None:
-            duration = self.minimum_duration
-        elif not (math.isfinite(duration) and duration >= self.minimum_duration * (1 - 1e-12)):
-            raise InvalidReference(
-                f"duration {duration} s is shorter than the {self.minimum_duration:.6g} s these limits allow"
-            )
-        self._duration = max(float(duration), 1e-12)
+        super().__init__(start, goal, max_velocity, acceleration, duration=duration, robot=robot)
+        a, distance = self.acceleration, self._distance
         T = self._duration
         discriminant = np.maximum(a**2 * T**2 - 4.0 * a * distance, 0.0)
         self.cruise_velocity = (a * T - np.sqrt(discriminant)) / 2.0
         self.blend_time = self.cruise_velocity / a
-        self._distance = distance
         self._a, self._vc = self.acceleration.tolist(), self.cruise_velocity.tolist()
         self._tb, self._d = self.blend_time.tolist(), distance.tolist()
 
-    @property
-    def duration(self) -> float:
-        """Time from start to goal [s]."""
-        return self._duration
+    def _joint_durations(self, distance):
+        v, a = self.max_velocity, self.acceleration
+        return np.where(distance >= v**2 / a, distance / v + v / a, 2.0 * np.sqrt(distance / a))
 
     def _path_at(self, t):
         T = self._duration
