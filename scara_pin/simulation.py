@@ -20,7 +20,7 @@ import numpy as np
 import pinocchio as pin
 
 from .controllers import Controller
-from .errors import DivergenceError, InvalidArgument, InvalidState
+from .errors import DivergenceError, InvalidArgument
 from .results import SimulationResult
 from .robot import JointKind, Robot
 from .trajectories import Reference, Trajectory
@@ -71,6 +71,8 @@ class Simulation:
                 f"controller model joints {list(controller.robot.joint_names)} differ from the plant's "
                 f"{list(plant.joint_names)}"
             )
+        if not isinstance(reference, Trajectory):
+            raise InvalidArgument(f"reference must be a Trajectory, got {type(reference).__name__}")
         if reference.nv != plant.nv:
             raise InvalidArgument(f"reference has {reference.nv} joints, the plant {plant.nv}")
         for name, value in (("duration", duration), ("control_period", control_period)):
@@ -241,6 +243,4 @@ class Simulation:
 
 def simulate(plant: Robot, controller: Controller, reference: Trajectory, **options) -> SimulationResult:
     """Build a :class:`Simulation` and run it (options as for :class:`Simulation`)."""
-    if not isinstance(reference, Trajectory):
-        raise InvalidState(f"reference must be a Trajectory, got {type(reference).__name__}")
     return Simulation(plant, controller, reference, **options).run()

@@ -3,7 +3,7 @@
 The rules use the arm's own dynamics sampled along the reference:
 
 * ``m_i``: the largest diagonal entry ``H_ii(q)`` over the sampled configurations [kg m^2].
-* ``h_max``: the largest ``||H(q)^-1||_2`` over them (the most mobile direction) [1/(kg m^2)].
+* ``h_i``: the largest ``(H(q)^-1)_ii`` over them, joint i's worst mobility [1/(kg m^2)].
 * ``tau_ff_i``: the largest ``|H(q_d) a_d + C(q_d, v_d) v_d|`` along the reference, the torque
   beyond gravity that following it takes [N m or N].
 
@@ -17,8 +17,8 @@ position feedback ``K k1 / k2``. Held for a period ``T``, one tick maps the velo
 ``I - T H(q)^-1 K``: its eigenvalues flip sign once ``T H^-1 K`` passes 1 and grow past 2, and
 the torque then chatters between ``+-u0`` (the paper's (23) reach 2.6 near ``q2 = 0``). So:
 
-* ``k2 = 1`` and ``k1 = lambda = 0.05 / T`` (50 rad/s at 1 ms): the surface's error decay rate
-  stays a twentieth of the sampling rate, well inside what the hold allows.
+* ``k2 = 1`` and ``k1 = lambda = 0.05 / T`` (50 rad/s at 1 ms): on the surface the error decays
+  by 5 % per tick, slow against the hold, and the layer's position stiffness is ``lambda K``.
 * ``K_i`` proportional to ``1 / h_i`` (each joint's worst mobility), scaled so that the largest
   eigenvalue of ``T H(q)^-1 K`` over the sampled configurations is 1: the stiffest layer with
   no sign flip, a factor 2 from chattering.
@@ -50,6 +50,7 @@ __all__ = [
     "default_gains",
     "dynamics_envelope",
     "is_paper_scara",
+    "rule_gains",
     "sampled_loop_gain",
 ]
 
@@ -67,7 +68,6 @@ class DynamicsEnvelope(NamedTuple):
 
     Attributes:
         inertia_diagonal: ``m_i``, largest ``H_ii`` [kg m^2 or kg].
-        min_inertia_diagonal: smallest ``H_ii``.
         mobility: ``h_i``, largest ``(H^-1)_ii``.
         inverse_inertias: ``H(q)^-1`` at each sample, shape (samples, nv, nv).
         feedforward_torque: ``tau_ff_i``.
@@ -75,7 +75,6 @@ class DynamicsEnvelope(NamedTuple):
     """
 
     inertia_diagonal: np.ndarray
-    min_inertia_diagonal: np.ndarray
     mobility: np.ndarray
     inverse_inertias: np.ndarray
     feedforward_torque: np.ndarray
@@ -86,7 +85,6 @@ def dynamics_envelope(robot: Robot, reference: Trajectory) -> DynamicsEnvelope:
     """Sample the robot's dynamics at evenly spaced instants of ``reference``."""
     samples = reference.sample_many(np.linspace(0.0, reference.duration, _SAMPLES))
     inertia_diagonal = np.zeros(robot.nv)
-    min_diagonal = np.full(robot.nv, np.inf)
     inverses = []
     feedforward = np.zeros(robot.nv)
     gravity = np.zeros(robot.nv)
@@ -94,7 +92,6 @@ def dynamics_envelope(robot: Robot, reference: Trajectory) -> DynamicsEnvelope:
         q = robot.configuration(coords)
         inertia = robot.mass_matrix(q)
         inertia_diagonal = np.maximum(inertia_diagonal, np.diag(inertia))
-        min_diagonal = np.minimum(min_diagonal, np.diag(inertia))
         inverses.append(np.linalg.inv(inertia))
         g = pin.computeGeneralizedGravity(robot.model, robot.data, q)
         tau = pin.rnea(robot.model, robot.data, q, velocity, acceleration) - g
@@ -102,7 +99,7 @@ def dynamics_envelope(robot: Robot, reference: Trajectory) -> DynamicsEnvelope:
         gravity = np.maximum(gravity, np.abs(g))
     inverse_inertias = np.array(inverses)
     mobility = np.max(np.diagonal(inverse_inertias, axis1=1, axis2=2), axis=0)
-    return DynamicsEnvelope(inertia_diagonal, min_diagonal, mobility, inverse_inertias, feedforward, gravity)
+    return DynamicsEnvelope(inertia_diagonal, mobility, inverse_inertias, feedforward, gravity)
 
 
 def sampled_loop_gain(envelope: DynamicsEnvelope, velocity_gain: np.ndarray, control_period: float) -> float:
@@ -137,6 +134,14 @@ def default_gains(controller: str, robot: Robot, reference: Trajectory, control_
     """
     if controller == "vs" and is_paper_scara(robot):
         return {key: list(value) for key, value in PAPER_GAINS.items()}
+    return rule_gains(controller, robot, reference, control_period)
+
+
+def rule_gains(controller: str, robot: Robot, reference: Trajectory, control_period: float) -> dict:
+    """Gains for ``controller`` by this module's rules, for any arm (the paper's SCARA too).
+
+    Arguments and errors as for :func:`default_gains`.
+    """
     envelope = dynamics_envelope(robot, reference)
     omega = DEFAULT_BANDWIDTH
     m = envelope.inertia_diagonal

@@ -18,7 +18,7 @@ import numpy as np
 from scara_pin import paper
 from scara_pin.metrics import tracking_metrics
 from scara_pin.scenario import Scenario
-from scara_pin.tuning import boundary_layer_contraction
+from scara_pin.tuning import boundary_layer_contraction, rule_gains
 
 
 def row(label, result):
@@ -85,6 +85,9 @@ def main() -> None:
         row("paper (23), T = 0.1 ms", dataclasses.replace(base, control_period=1e-4).build().run())
         experiment = dict(paper.PAPER_GAINS, boundary_layer=paper.EXPERIMENT_BOUNDARY_LAYER)
         row("experiment eps (25), T = 1 ms", dataclasses.replace(base, gains=experiment).build().run())
+        robot = base.load_robot()
+        tuned = rule_gains("vs", robot, base.trajectory(robot), base.control_period)
+        row("vs, gains by scara_pin.tuning, 1 ms", dataclasses.replace(base, gains=tuned).build().run())
         for scale in (1.0, 1.3):
             for name in ("vs", "vs-eq", "ct", "pdg", "pid"):
                 scenario = dataclasses.replace(base, controller=name, mass_scale=scale)
