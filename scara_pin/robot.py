@@ -23,7 +23,15 @@ import numpy as np
 import pinocchio as pin
 
 from . import catalog
-from .errors import IncompleteModel, InvalidArgument, InvalidState, InvalidURDF, RobotNotFound, UnknownJoint
+from .errors import (
+    IncompleteModel,
+    InvalidArgument,
+    InvalidState,
+    InvalidURDF,
+    MissingDependency,
+    RobotNotFound,
+    UnknownJoint,
+)
 
 __all__ = ["JointKind", "ModelProblem", "Robot", "load_robot"]
 
@@ -537,7 +545,7 @@ def load_robot(
         dirs.extend(str(p) for p in path.resolve().parents)
         try:
             dirs.append(str(catalog.example_robot_data_root()))
-        except Exception:
+        except MissingDependency:  # meshes of example-robot-data simply stay unresolved
             pass
         default_lock = {}
     locked: dict[str, float | None]
