@@ -363,7 +363,7 @@ class Robot:
     def completeness(self) -> list[ModelProblem]:
         """What the model lacks for simulation and control.
 
-        Blocking problems: a movable joint without a positive effort or velocity limit, a
+        Blocking problems: a movable joint without a finite positive effort or velocity limit, a
         bounded joint without ``lower < upper``, a moving body with zero mass and zero
         rotational inertia (forward dynamics would be singular). Non-blocking: a moving link
         whose URDF gives no inertial or a zero mass (it is carried as massless).
@@ -371,9 +371,9 @@ class Robot:
         problems = []
         model = self.model
         for i, name in enumerate(self.joint_names):
-            if not self._effort_limit[i] > 0:
+            if not 0 < self._effort_limit[i] < math.inf:
                 problems.append(ModelProblem(name, "effort limit missing or not > 0", True))
-            if not self._velocity_limit[i] > 0:
+            if not 0 < self._velocity_limit[i] < math.inf:
                 problems.append(ModelProblem(name, "velocity limit missing or not > 0", True))
             kind = self.joint_kinds[i]
             if kind is not JointKind.CONTINUOUS and not self._position_lower[i] < self._position_upper[i]:

@@ -179,6 +179,7 @@ class Scenario:
     def build(self) -> Simulation:
         """The configured simulation (nothing has run yet)."""
         robot = self.load_robot()
+        robot.check_complete()  # missing limits or masses are reported before any default is derived
         reference = self.trajectory(robot)
         controller = self.build_controller(robot, reference)
         plant = robot if self.mass_scale == 1.0 else robot.with_mass_scale(self.mass_scale)

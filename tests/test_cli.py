@@ -96,3 +96,17 @@ def test_simulate_writes_figure_and_page_then_view_replays(tmp_path, capsys):
 def test_view_of_missing_file_is_one_line(capsys):
     assert main(["view", "missing.npz"]) == 2
     assert "no result file 'missing.npz'" in capsys.readouterr().err
+
+
+def test_urdf_without_limits_is_reported_by_the_completeness_check(tmp_path, capsys):
+    urdf = tmp_path / "pendulum.urdf"
+    urdf.write_text(
+        """<robot name="pendulum"><link name="base"/>
+        <link name="bob"><inertial><origin xyz="0 0 -0.5"/><mass value="1"/>
+        <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+        <joint name="hinge" type="continuous"><parent link="base"/><child link="bob"/><axis xyz="0 1 0"/></joint>
+        </robot>"""
+    )
+    assert main(["simulate", "--robot", str(urdf)]) == 2
+    err = capsys.readouterr().err
+    assert "cannot simulate: hinge: effort limit missing or not > 0; hinge: velocity limit missing" in err
