@@ -9,7 +9,8 @@ The rules use the arm's own dynamics sampled along the reference:
 
 Classical controllers (bandwidth ``omega`` = :data:`DEFAULT_BANDWIDTH`, critically damped):
 ``pd``/``pdg``: ``Kp = m omega^2``, ``Kd = 2 m omega``; ``pid`` adds ``Ki = 0.1 Kp omega``;
-``ct``: ``Kp = omega^2``, ``Kd = 2 omega``.
+``ct``: ``Kp = omega^2``, ``Kd = 2 omega``. Where the arm's coupling makes ``T H(q)^-1 Kd`` exceed 1
+(see below), ``Kp`` and ``Kd`` are scaled down together until it does not.
 
 Sliding mode (``vs``), for arms other than the paper's. Inside the boundary layer the law is
 a PD, ``u = -(u0/eps)(k1 e + k2 e') + G``: a velocity feedback of gain ``K = u0 k2 / eps`` and a
@@ -145,11 +146,14 @@ def rule_gains(controller: str, robot: Robot, reference: Trajectory, control_per
     envelope = dynamics_envelope(robot, reference)
     omega = DEFAULT_BANDWIDTH
     m = envelope.inertia_diagonal
-    if controller in ("pd", "pdg"):
-        return {"kp": (m * omega**2).tolist(), "kd": (2 * m * omega).tolist()}
-    if controller == "pid":
-        kp = m * omega**2
-        return {"kp": kp.tolist(), "ki": (0.1 * kp * omega).tolist(), "kd": (2 * m * omega).tolist()}
+    if controller in ("pd", "pdg", "pid"):
+        kp, kd = m * omega**2, 2 * m * omega
+        # The same sampled-data bound as the sliding-mode layer: T H^-1 Kd must not flip sign.
+        scale = min(1.0, _LOOP_GAIN / sampled_loop_gain(envelope, kd, control_period))
+        kp, kd = scale * kp, scale * kd
+        if controller == "pid":
+            return {"kp": kp.tolist(), "ki": (0.1 * kp * omega).tolist(), "kd": kd.tolist()}
+        return {"kp": kp.tolist(), "kd": kd.tolist()}
     if controller == "ct":
         return {"kp": [omega**2] * robot.nv, "kd": [2 * omega] * robot.nv}
     if controller in ("vs", "vs-eq"):
