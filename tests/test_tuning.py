@@ -69,3 +69,14 @@ def test_arm_too_weak_for_its_weight_is_reported(tmp_path):
     reference = Scenario(robot=str(urdf)).trajectory(robot)
     with pytest.raises(IncompleteModel, match=r"\['shoulder'\] cannot hold the arm against gravity"):
         default_gains("vs", robot, reference, 1e-3)
+
+
+@pytest.mark.parametrize("controller", ["pd", "pdg", "pid"])
+def test_classical_defaults_respect_the_sampled_bound_on_a_coupled_arm(load, controller):
+    robot = load("xarm7")
+    reference = Scenario(robot="xarm7").trajectory(robot)
+    gains = default_gains(controller, robot, reference, 1e-3)
+    loop = sampled_loop_gain(dynamics_envelope(robot, reference), np.array(gains["kd"]), 1e-3)
+    assert loop <= 1.0 + 1e-9
+    result = Scenario(robot="xarm7", controller=controller, hold=0.2).build().run()
+    assert tracking_metrics(result).torque_total_variation.max() < 1000.0
