@@ -109,3 +109,12 @@ def test_online_sample_matches_batch_sampling(profile):
         one = trajectory.sample(t)
         for a, b in zip(one, batch, strict=True):
             np.testing.assert_allclose(a, b[k], atol=1e-12)
+
+
+def test_piecewise_online_sample_matches_batch():
+    path = Piecewise([LSPB([0.0], [1.0], 1.0, 2.0), Quintic([1.0], [-0.5], 1.0, 2.0)])
+    times = np.linspace(-0.2, path.duration + 0.2, 53)
+    batch = path.sample_many(times)
+    for k, t in enumerate(times):
+        for a, b in zip(path.sample(t), batch, strict=True):
+            np.testing.assert_allclose(a, b[k], atol=1e-12)

@@ -36,6 +36,11 @@ class Piecewise(Trajectory):
         """Sum of the segments' durations [s]."""
         return float(self._offsets[-1])
 
+    def sample(self, t: float) -> Reference:
+        """The reference at time ``t`` [s], from the segment that holds it."""
+        index = min(max(int(np.searchsorted(self._offsets, t, side="right")) - 1, 0), len(self.segments) - 1)
+        return self.segments[index].sample(t - self._offsets[index])
+
     def sample_many(self, times) -> Reference:
         """The reference at each of ``times`` [s]."""
         times = np.asarray(times, dtype=float)
