@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from .errors import InvalidArgument
+from .robot import wrap_angle
 from .trajectories import Reference
 
 __all__ = ["SimulationResult", "load_result", "save_csv", "save_npz"]
@@ -68,7 +69,7 @@ class SimulationResult:
         error = self.position - self.reference.q
         wrap = np.array([k == "continuous" for k in self.joint_kinds])
         if wrap.any():
-            error[:, wrap] = np.remainder(error[:, wrap] + np.pi, 2 * np.pi) - np.pi
+            error[:, wrap] = wrap_angle(error[:, wrap])
         return error
 
     @property

@@ -33,7 +33,7 @@ from .errors import (
     UnknownJoint,
 )
 
-__all__ = ["JointKind", "ModelProblem", "Robot", "load_robot"]
+__all__ = ["JointKind", "ModelProblem", "Robot", "load_robot", "wrap_angle"]
 
 
 class JointKind(enum.Enum):
@@ -269,7 +269,7 @@ class Robot:
             return np.subtract(q, desired)
         error = q[self._idx_q] - desired
         angle = np.arctan2(q[self._cos_index + 1], q[self._cos_index])
-        error[self._continuous] = np.remainder(angle - desired[self._continuous] + math.pi, 2 * math.pi) - math.pi
+        error[self._continuous] = wrap_angle(angle - desired[self._continuous])
         return error
 
     def integrate(self, q, v, dt: float) -> np.ndarray:
@@ -393,6 +393,11 @@ class Robot:
         blocking = [f"{p.item}: {p.message}" for p in self.completeness() if p.blocking]
         if blocking:
             raise IncompleteModel(f"{self.source}: cannot simulate: " + "; ".join(blocking))
+
+
+def wrap_angle(angle):
+    """``angle`` [rad] mapped to [-pi, pi): the short way round."""
+    return np.remainder(angle + math.pi, 2 * math.pi) - math.pi
 
 
 def _read_only(array) -> np.ndarray:
