@@ -14,11 +14,11 @@ from __future__ import annotations
 
 import enum
 import math
+import numbers
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import NamedTuple
 
-import lxml.etree as etree
 import numpy as np
 import pinocchio as pin
 
@@ -32,8 +32,18 @@ from .errors import (
     RobotNotFound,
     UnknownJoint,
 )
+from .urdf import UrdfDocument, check_urdf_text, quiet_stderr, read_urdf
 
-__all__ = ["JointKind", "ModelProblem", "Robot", "load_robot", "wrap_angle"]
+__all__ = [
+    "ALL_REQUIREMENTS",
+    "JointKind",
+    "LinkInertial",
+    "ModelProblem",
+    "Requirement",
+    "Robot",
+    "load_robot",
+    "wrap_angle",
+]
 
 
 class JointKind(enum.Enum):
@@ -44,18 +54,42 @@ class JointKind(enum.Enum):
     PRISMATIC = "prismatic"
 
 
+class Requirement(enum.Enum):
+    """What a finding of :meth:`Robot.completeness` stands in the way of."""
+
+    DYNAMICS = "dynamics"
+    """Forward dynamics would be singular: nothing that moves with a joint has mass or inertia."""
+    EFFORT = "effort"
+    """A torque law needs a finite effort limit > 0 to clamp its command."""
+    VELOCITY = "velocity"
+    """A default move needs a finite velocity limit > 0."""
+    POSITION = "position"
+    """A default move and the limit watch need ``lower < upper`` on bounded joints."""
+    NONE = "none"
+    """Nothing is blocked: a warning (a link without inertial, an unphysical inertia ...)."""
+
+
+ALL_REQUIREMENTS = (Requirement.DYNAMICS, Requirement.EFFORT, Requirement.VELOCITY, Requirement.POSITION)
+"""Everything a default scenario (reference, gains, simulation) needs."""
+
+
 class ModelProblem(NamedTuple):
     """One finding of :meth:`Robot.completeness`.
 
     Attributes:
         item: the link or joint concerned.
         message: what is wrong.
-        blocking: True if a simulation cannot run with it (missing limits, massless bodies).
+        requirement: what it blocks (:attr:`Requirement.NONE` for a warning).
     """
 
     item: str
     message: str
-    blocking: bool
+    requirement: Requirement
+
+    @property
+    def blocking(self) -> bool:
+        """True if the finding blocks something (it is not only a warning)."""
+        return self.requirement is not Requirement.NONE
 
 
 _JOINT_KINDS = {
@@ -72,6 +106,20 @@ _JOINT_KINDS = {
     "JointModelPZ": JointKind.PRISMATIC,
     "JointModelPrismaticUnaligned": JointKind.PRISMATIC,
 }
+
+
+class LinkInertial(NamedTuple):
+    """A URDF link's ``<inertial>`` as written (``None`` mass: the link has none).
+
+    Attributes:
+        mass: [kg], or None without ``<inertial>``.
+        inertia: 3 x 3 rotational inertia about the centre of mass [kg m^2], or None.
+        has_geometry: the link has visual or collision geometry (a body, not just a frame).
+    """
+
+    mass: float | None
+    inertia: np.ndarray | None
+    has_geometry: bool = False
 
 
 def _vector(name: str, value, size: int) -> np.ndarray:
@@ -109,7 +157,8 @@ class Robot:
         locked_joints: Mapping[str, float | None],
         package_dirs: Sequence[str] = (),
         motors: Mapping[str, object] | None = None,
-        link_inertials: Mapping[str, bool] | None = None,
+        link_inertials: Mapping[str, LinkInertial] | None = None,
+        missing_limits: Mapping[str, tuple[str, ...]] | None = None,
     ) -> None:
         self.name = name
         self.source = source
@@ -117,6 +166,7 @@ class Robot:
         self._full_model = full_model
         self._package_dirs = list(package_dirs)
         self._link_inertials = dict(link_inertials or {})
+        self._missing_limits = dict(missing_limits or {})
         self._lock_ids, self._lock_q = _lock_plan(full_model, locked_joints)
         self.locked_joints = {
             full_model.names[i]: float(
@@ -156,9 +206,9 @@ class Robot:
         self.joint_kinds: tuple[JointKind, ...] = tuple(kinds)
         self.nq: int = model.nq
         self.nv: int = model.nv
-        self._idx_q = np.array(idx_q)
+        self._idx_q = _read_only_int(idx_q)
         continuous = [i for i, k in enumerate(kinds) if k is JointKind.CONTINUOUS]
-        self._continuous = np.array(continuous, dtype=int)
+        self._continuous = _read_only_int(continuous)
         self._cos_index = self._idx_q[self._continuous]
         self.has_continuous = bool(continuous)
         lower = np.empty(self.nv)
@@ -173,6 +223,7 @@ class Robot:
         self._position_upper = _read_only(upper)
         self._velocity_limit = _read_only(model.velocityLimit)
         self._effort_limit = _read_only(model.effortLimit)
+        self._bounded = _read_only_int(np.flatnonzero(lower < upper))
 
     # ----------------------------------------------------------------------------- metadata
     @property
@@ -184,6 +235,21 @@ class Robot:
     def position_upper(self) -> np.ndarray:
         """Upper position limits per joint coordinate [rad or m]; +inf for continuous joints."""
         return self._position_upper
+
+    @property
+    def configuration_index(self) -> np.ndarray:
+        """Per joint coordinate, its index in Pinocchio's ``q`` (the cosine for continuous joints)."""
+        return self._idx_q
+
+    @property
+    def continuous_joints(self) -> np.ndarray:
+        """Indices (in the coordinate arrays) of the continuous joints (read-only)."""
+        return self._continuous
+
+    @property
+    def bounded_joints(self) -> np.ndarray:
+        """Indices of the joints with position limits ``lower < upper`` (read-only)."""
+        return self._bounded
 
     @property
     def velocity_limit(self) -> np.ndarray:
@@ -343,8 +409,9 @@ class Robot:
         Raises:
             InvalidArgument: ``scale`` is not a finite number > 0.
         """
-        if not (isinstance(scale, (int, float)) and math.isfinite(scale) and scale > 0):
+        if not (is_real_number(scale) and math.isfinite(scale) and scale > 0):
             raise InvalidArgument(f"mass scale must be a finite number > 0, got {scale!r}")
+        scale = float(scale)
         full = self._full_model.copy()
         for i, inertia in enumerate(full.inertias):
             full.inertias[i] = pin.Inertia(inertia.mass * scale, inertia.lever, inertia.inertia * scale)
@@ -357,42 +424,124 @@ class Robot:
             package_dirs=self._package_dirs,
             motors=self.motors,
             link_inertials=self._link_inertials,
+            missing_limits=self._missing_limits,
         )
 
     # ----------------------------------------------------------------------- completeness
     def completeness(self) -> list[ModelProblem]:
-        """What the model lacks for simulation and control.
+        """What the model lacks, each finding with what it blocks (see :class:`Requirement`).
 
-        Blocking problems: a movable joint without a finite positive effort or velocity limit, a
-        bounded joint without ``lower < upper``, a moving body with zero mass and zero
-        rotational inertia (forward dynamics would be singular). Non-blocking: a moving link
-        whose URDF gives no inertial or a zero mass (it is carried as massless).
+        * DYNAMICS: a joint with nothing of mass or inertia moving with it (``H_ii = 0``): forward
+          dynamics would be singular. This is the only finding that blocks a simulation.
+        * EFFORT, VELOCITY, POSITION: a movable joint without ``<limit>``, without ``effort`` or
+          ``velocity``, with a zero or infinite one, or a bounded joint without ``lower < upper``.
+        * NONE (warnings): a moving link without inertial or with zero mass; a negative mass; a
+          rotational inertia that is not positive definite or breaks the triangle inequality.
         """
         problems = []
-        model = self.model
         for i, name in enumerate(self.joint_names):
-            if not 0 < self._effort_limit[i] < math.inf:
-                problems.append(ModelProblem(name, "effort limit missing or not > 0", True))
-            if not 0 < self._velocity_limit[i] < math.inf:
-                problems.append(ModelProblem(name, "velocity limit missing or not > 0", True))
-            kind = self.joint_kinds[i]
-            if kind is not JointKind.CONTINUOUS and not self._position_lower[i] < self._position_upper[i]:
-                problems.append(ModelProblem(name, "position limits missing (lower must be < upper)", True))
-        for joint_id in range(1, model.njoints):
-            inertia = model.inertias[joint_id]
-            if inertia.mass <= 0 and not np.any(inertia.inertia > 0):
-                problems.append(ModelProblem(model.names[joint_id], "moving body has no mass or inertia", True))
+            lacking = self._missing_limits.get(name, ())
+            bounded = self.joint_kinds[i] is not JointKind.CONTINUOUS
+            if "<limit>" in lacking:
+                needs = [Requirement.EFFORT, Requirement.VELOCITY] + ([Requirement.POSITION] if bounded else [])
+                for requirement in needs:
+                    problems.append(
+                        ModelProblem(name, f"no <limit> element ({requirement.value} missing)", requirement)
+                    )
+                continue
+            for requirement, limits in (
+                (Requirement.EFFORT, self._effort_limit),
+                (Requirement.VELOCITY, self._velocity_limit),
+            ):
+                label = requirement.value
+                if label in lacking:
+                    problems.append(ModelProblem(name, f"<limit> has no {label} attribute", requirement))
+                elif not 0 < limits[i] < math.inf:
+                    problems.append(
+                        ModelProblem(name, f"{label} limit is {limits[i]:g}; it must be finite and > 0", requirement)
+                    )
+            if bounded and not self._position_lower[i] < self._position_upper[i]:
+                problems.append(
+                    ModelProblem(
+                        name,
+                        f"position limits [{self._position_lower[i]:g}, {self._position_upper[i]:g}]: "
+                        "lower must be < upper",
+                        Requirement.POSITION,
+                    )
+                )
+        problems.extend(self._singular_joints())
         moving = _moving_links(self.model)
-        for link, has_inertial in self._link_inertials.items():
-            if link in moving and not has_inertial:
-                problems.append(ModelProblem(link, "moving link has no inertial or zero mass", False))
+        for link, inertial in self._link_inertials.items():
+            if link not in moving:
+                continue
+            problems.extend(ModelProblem(link, message, Requirement.NONE) for message in _inertial_findings(inertial))
         return problems
 
-    def check_complete(self) -> None:
-        """Raise :class:`IncompleteModel` listing every blocking problem, if there is one."""
-        blocking = [f"{p.item}: {p.message}" for p in self.completeness() if p.blocking]
+    def _singular_joints(self) -> list[ModelProblem]:
+        """Joints whose subtree carries no mass or inertia along their axis (``H_ii = 0``)."""
+        model, data = self.model, self.model.createData()
+        q = self.configuration(np.clip(np.zeros(self.nv), self._position_lower, self._position_upper))
+        diagonal = np.diag(pin.crba(model, data, q))
+        children = {
+            model.frames[f].parentJoint: model.frames[f].name
+            for f in range(len(model.frames))
+            if model.frames[f].type == pin.FrameType.BODY
+        }
+        scale = max(float(np.abs(diagonal).max(initial=0.0)), 1.0)
+        return [
+            ModelProblem(
+                self.joint_names[i],
+                f"nothing of mass or inertia moves with it (link '{children.get(i + 1, '?')}' and below): "
+                "its forward dynamics would be singular",
+                Requirement.DYNAMICS,
+            )
+            for i in range(self.nv)
+            if not diagonal[i] > 1e-12 * scale
+        ]
+
+    def check_complete(self, needs: Sequence[Requirement] = ALL_REQUIREMENTS) -> None:
+        """Raise :class:`IncompleteModel` listing every problem that blocks one of ``needs``.
+
+        Args:
+            needs: what the caller uses: a plant needs DYNAMICS, a torque law EFFORT, a default
+                move VELOCITY and POSITION.
+        """
+        blocking = [f"{p.item}: {p.message}" for p in self.completeness() if p.requirement in needs]
         if blocking:
-            raise IncompleteModel(f"{self.source}: cannot simulate: " + "; ".join(blocking))
+            raise IncompleteModel(f"{self.source}: cannot run: " + "; ".join(blocking))
+
+    def warnings(self) -> list[str]:
+        """The non-blocking findings of :meth:`completeness`, one line each."""
+        return [f"{p.item}: {p.message}" for p in self.completeness() if not p.blocking]
+
+
+def _inertial_findings(inertial: LinkInertial) -> list[str]:
+    """What is unphysical or missing in one link's inertial."""
+    # A link without geometry and without mass is a frame (tool0, a TCP): nothing to report.
+    if inertial.mass is None:
+        return ["link has geometry but no inertial (carried as massless)"] if inertial.has_geometry else []
+    findings = []
+    if inertial.mass < 0:
+        findings.append(f"negative mass {inertial.mass:g} kg")
+    elif inertial.mass == 0 and inertial.has_geometry:
+        findings.append("link has geometry but zero mass (carried as massless)")
+    if inertial.inertia is not None and inertial.mass != 0:
+        moments = np.linalg.eigvalsh(0.5 * (inertial.inertia + inertial.inertia.T))
+        scale = max(float(np.abs(moments).max()), 1e-300)
+        if moments.min() < -1e-12 * scale:
+            findings.append(
+                f"rotational inertia is not positive definite (principal moments {moments.round(12).tolist()})"
+            )
+        elif moments[0] + moments[1] < moments[2] * (1 - 1e-9):
+            findings.append(
+                f"principal moments {moments.round(12).tolist()} break the triangle inequality (I1 + I2 >= I3)"
+            )
+    return findings
+
+
+def is_real_number(value) -> bool:
+    """True for a real number (Python or numpy int/float), False for bools, strings, arrays."""
+    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
 
 
 def wrap_angle(angle):
@@ -402,6 +551,12 @@ def wrap_angle(angle):
 
 def _read_only(array) -> np.ndarray:
     out = np.array(array, dtype=float)
+    out.flags.writeable = False
+    return out
+
+
+def _read_only_int(values) -> np.ndarray:
+    out = np.array(values, dtype=int)
     out.flags.writeable = False
     return out
 
@@ -442,47 +597,42 @@ def _lock_plan(model: pin.Model, locked: Mapping[str, float | None]) -> tuple[li
 
 
 # ----------------------------------------------------------------------------------- loading
-_FORBIDDEN_XML = etree.XMLParser(resolve_entities=False, no_network=True, load_dtd=False, huge_tree=False)
-
-
-def _read_urdf(path: Path) -> str:
-    """The URDF's text, after checking it is well-formed XML with a <robot> root and no entities."""
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise RobotNotFound(f"cannot read URDF '{path}': {exc.strerror}") from None
-    if b"<!ENTITY" in raw:
-        # Parameter and general entities alike: never expanded, so never allowed.
-        raise InvalidURDF(f"{path}: XML entity declarations are not allowed in a URDF (never expanded)")
-    try:
-        root = etree.fromstring(raw, parser=_FORBIDDEN_XML)
-    except etree.XMLSyntaxError as exc:
-        raise InvalidURDF(f"{path}: malformed XML: {exc}") from None
-    if root.tag != "robot":
-        raise InvalidURDF(f"{path}: root element is <{root.tag}>, expected <robot>")
-    return raw.decode("utf-8")
-
-
-def _link_inertials(urdf_xml: str) -> dict[str, bool]:
-    """Per URDF link: does it have an inertial with a positive mass? (yourdfpy's model)."""
+def _link_inertials(urdf_xml: str) -> dict[str, LinkInertial]:
+    """Per URDF link, its inertial as written (yourdfpy's model)."""
     import io
 
     import yourdfpy
 
     urdf = yourdfpy.URDF.load(io.BytesIO(urdf_xml.encode("utf-8")), build_scene_graph=False, load_meshes=False)
-    return {
-        link.name: bool(link.inertial is not None and link.inertial.mass is not None and link.inertial.mass > 0)
-        for link in urdf.robot.links
-    }
+    out = {}
+    for link in urdf.robot.links:
+        inertial = link.inertial
+        has_geometry = bool(link.visuals or link.collisions)
+        if inertial is None or inertial.mass is None:
+            out[link.name] = LinkInertial(None, None, has_geometry)
+        else:
+            inertia = None if inertial.inertia is None else np.asarray(inertial.inertia, dtype=float)
+            out[link.name] = LinkInertial(float(inertial.mass), inertia, has_geometry)
+    return out
 
 
 def _build(
-    name: str, source: str, urdf_xml: str, locked: Mapping[str, float | None], package_dirs: Sequence[str]
+    name: str, source: str, document: UrdfDocument, locked: Mapping[str, float | None], package_dirs: Sequence[str]
 ) -> Robot:
-    try:
-        full_model = pin.buildModelFromXML(urdf_xml)
-    except (RuntimeError, ValueError) as exc:
-        raise InvalidURDF(f"{source}: Pinocchio cannot build a model: {exc}") from None
+    urdf_xml = document.xml
+    with quiet_stderr() as parser_lines:
+        try:
+            full_model = pin.buildModelFromXML(urdf_xml)
+        except (RuntimeError, ValueError) as exc:
+            failure: str | None = str(exc)
+        else:
+            failure = None
+    if failure is not None:
+        # urdfdom's first line says what is wrong; the exception only that something is.
+        detail = next(
+            (line.removeprefix("Error:").strip() for line in parser_lines if line.startswith("Error:")), failure
+        )
+        raise InvalidURDF(f"{source}: Pinocchio cannot read it: {detail}")
     if full_model.njoints <= 1:
         raise InvalidURDF(f"{source}: the URDF has no movable joint")
     motors = {}
@@ -499,6 +649,7 @@ def _build(
         package_dirs=package_dirs,
         motors=motors,
         link_inertials=_link_inertials(urdf_xml),
+        missing_limits=document.missing_limits,
     )
 
 
@@ -532,11 +683,11 @@ def load_robot(
         if entry.urdf is None:
             from .models import scara
 
-            name, source, xml = spec_str, "generated", scara.urdf_string()
+            name, source, xml = spec_str, "generated", check_urdf_text(scara.urdf_string(), "generated SCARA")
         else:
             root = catalog.example_robot_data_root()
             path = root / "example-robot-data" / "robots" / entry.urdf
-            name, source, xml = spec_str, str(path), _read_urdf(path)
+            name, source, xml = spec_str, str(path), read_urdf(path)
             dirs.append(str(root))
         default_lock = entry.locked_joints
     else:
@@ -546,7 +697,7 @@ def load_robot(
                 f"unknown robot '{spec_str}': not a URDF file, and not a known name; "
                 f"known: {', '.join(catalog.known_robot_names())}"
             )
-        name, source, xml = path.stem, str(path), _read_urdf(path)
+        name, source, xml = path.stem, str(path), read_urdf(path)
         dirs.extend(str(p) for p in path.resolve().parents)
         try:
             dirs.append(str(catalog.example_robot_data_root()))
@@ -557,6 +708,9 @@ def load_robot(
     if locked_joints is None:
         locked = dict(default_lock)
     elif isinstance(locked_joints, Mapping):
+        bad = {k: v for k, v in locked_joints.items() if not is_real_number(v)}
+        if bad:
+            raise InvalidArgument(f"lock values must be numbers [rad or m], got {bad}")
         locked = {str(k): float(v) for k, v in locked_joints.items()}
     elif isinstance(locked_joints, str):
         raise InvalidArgument(f"locked_joints must be a list of names or a mapping, got the string {locked_joints!r}")

@@ -21,9 +21,10 @@ import numpy as np
 
 from . import paper
 from .controllers import CONTROLLERS, Controller
-from .errors import InvalidScenario, ScaraPinError
-from .robot import JointKind, Robot, load_robot
-from .simulation import Integrator, Simulation
+from .errors import InvalidScenario
+from .plant import Integrator
+from .robot import JointKind, Requirement, Robot, is_real_number, load_robot
+from .simulation import Simulation
 from .trajectories import LSPB, Piecewise, Quintic, Trajectory
 from .tuning import default_gains, is_paper_scara
 
@@ -38,14 +39,8 @@ __all__ = [
 
 TRAJECTORY_KINDS = {"lspb": LSPB, "quintic": Quintic}
 
-GAIN_NAMES = {
-    "vs": ("k1", "k2", "switching_gain", "boundary_layer", "gravity_compensation"),
-    "vs-eq": ("k1", "k2", "switching_gain", "boundary_layer"),
-    "pd": ("kp", "kd"),
-    "pdg": ("kp", "kd"),
-    "pid": ("kp", "ki", "kd"),
-    "ct": ("kp", "kd"),
-}
+GAIN_NAMES = {name: cls.gain_names() for name, cls in CONTROLLERS.items()}
+"""Each controller's gain names, from the registry's declarations."""
 
 DEFAULT_SPEED_FRACTION = 0.25
 """Default cruise velocity as a fraction of each joint's URDF velocity limit."""
@@ -110,37 +105,34 @@ class Scenario:
     mass_scale: float = 1.0
 
     def __post_init__(self) -> None:
-        if self.controller not in CONTROLLERS:
-            raise InvalidScenario(f"unknown controller '{self.controller}'; known: {', '.join(CONTROLLERS)}")
-        unknown = sorted(set(self.gains) - set(GAIN_NAMES[self.controller]))
-        if unknown:
-            raise InvalidScenario(
-                f"gains {unknown} do not apply to controller '{self.controller}'; "
-                f"its gains are {list(GAIN_NAMES[self.controller])}"
-            )
-        if self.reference.kind not in TRAJECTORY_KINDS:
-            raise InvalidScenario(
-                f"unknown reference kind '{self.reference.kind}'; known: {', '.join(TRAJECTORY_KINDS)}"
-            )
-        for name in ("hold", "control_period", "mass_scale"):
-            value = getattr(self, name)
-            ok = (
-                isinstance(value, (int, float))
-                and math.isfinite(value)
-                and (value >= 0 if name == "hold" else value > 0)
-            )
-            if not ok:
-                raise InvalidScenario(
-                    f"{name} must be a finite number {'>= 0' if name == 'hold' else '> 0'}, got {value!r}"
-                )
-        if self.duration is not None and not (
-            isinstance(self.duration, (int, float)) and math.isfinite(self.duration) and self.duration > 0
-        ):
-            raise InvalidScenario(f"duration must be a finite number > 0 [s], got {self.duration!r}")
-        if not (isinstance(self.plant_substeps, int) and self.plant_substeps >= 1):
+        """Check every value's type and range, in one place; normalise sequences to tuples."""
+        _check_string("robot", self.robot)
+        if self.controller not in CONTROLLERS or not isinstance(self.controller, str):
+            raise InvalidScenario(f"unknown controller {self.controller!r}; known: {', '.join(CONTROLLERS)}")
+        if self.integrator not in [i.value for i in Integrator] or not isinstance(self.integrator, str):
+            raise InvalidScenario(f"unknown integrator {self.integrator!r}; known: {[i.value for i in Integrator]}")
+        _check_number("hold", self.hold, minimum=0.0, inclusive=True, unit="s")
+        _check_number("control_period", self.control_period, minimum=0.0, unit="s")
+        _check_number("mass_scale", self.mass_scale, minimum=0.0)
+        if self.duration is not None:
+            _check_number("duration", self.duration, minimum=0.0, unit="s")
+        if isinstance(self.plant_substeps, bool) or not isinstance(self.plant_substeps, int) or self.plant_substeps < 1:
             raise InvalidScenario(f"plant_substeps must be an integer >= 1, got {self.plant_substeps!r}")
-        if self.integrator not in [i.value for i in Integrator]:
-            raise InvalidScenario(f"unknown integrator '{self.integrator}'; known: {[i.value for i in Integrator]}")
+        object.__setattr__(self, "locked_joints", _check_locked(self.locked_joints))
+        if not isinstance(self.reference, ReferenceSpec):
+            raise InvalidScenario(f"reference must be a ReferenceSpec, got {type(self.reference).__name__}")
+        object.__setattr__(self, "reference", _check_reference(self.reference))
+        object.__setattr__(self, "gains", _check_gains(self.controller, self.gains))
+
+    def requirements(self) -> tuple[Requirement, ...]:
+        """What this scenario needs of the URDF: defaults derived from limits need them all."""
+        needs = [Requirement.DYNAMICS, Requirement.EFFORT]
+        spec = self.reference
+        if spec.max_velocity is None or spec.acceleration is None:
+            needs.append(Requirement.VELOCITY)
+        if spec.start is None or (spec.goal is None and spec.waypoints is None):
+            needs.append(Requirement.POSITION)
+        return tuple(needs)
 
     def load_robot(self) -> Robot:
         """The controller's (nominal) robot model."""
@@ -171,15 +163,13 @@ class Scenario:
     def build_controller(self, robot: Robot, reference: Trajectory) -> Controller:
         """The controller with default gains, overridden by :attr:`gains`."""
         gains = default_gains(self.controller, robot, reference, self.control_period)
-        if self.controller == "vs":
-            gains["gravity_compensation"] = True
         gains.update(self.gains)
         return CONTROLLERS[self.controller](robot, **gains)
 
     def build(self) -> Simulation:
         """The configured simulation (nothing has run yet)."""
         robot = self.load_robot()
-        robot.check_complete()  # missing limits or masses are reported before any default is derived
+        robot.check_complete(self.requirements())  # reported before any default is derived
         reference = self.trajectory(robot)
         controller = self.build_controller(robot, reference)
         plant = robot if self.mass_scale == 1.0 else robot.with_mass_scale(self.mass_scale)
@@ -203,6 +193,87 @@ class Scenario:
         out["reference"] = {k: (np.asarray(v).tolist() if v is not None else None) for k, v in out["reference"].items()}
         out["reference"]["kind"] = self.reference.kind
         return out
+
+
+def _check_string(key: str, value) -> None:
+    if not isinstance(value, str) or not value:
+        raise InvalidScenario(f"{key} must be a non-empty string, got {value!r}")
+
+
+def _check_number(key: str, value, *, minimum: float, inclusive: bool = False, unit: str = "") -> None:
+    ok = is_real_number(value) and math.isfinite(value) and (value >= minimum if inclusive else value > minimum)
+    if not ok:
+        relation = ">=" if inclusive else ">"
+        units = f" [{unit}]" if unit else ""
+        raise InvalidScenario(f"{key} must be a finite number {relation} {minimum:g}{units}, got {value!r}")
+
+
+def _numbers(key: str, value, *, scalar_ok: bool) -> float | tuple[float, ...]:
+    """A number or a list of numbers (never a string, a boolean or a table)."""
+    if scalar_ok and is_real_number(value):
+        return float(value)
+    if isinstance(value, (str, bytes, Mapping)) or not isinstance(value, (list, tuple, np.ndarray)):
+        expected = "a number or a list of numbers" if scalar_ok else "a list of numbers"
+        raise InvalidScenario(f"{key} must be {expected}, got {value!r}")
+    if not all(is_real_number(x) for x in value):
+        raise InvalidScenario(f"{key} must hold numbers only, got {list(value)!r}")
+    return tuple(float(x) for x in value)
+
+
+def _check_locked(locked) -> Mapping[str, float] | tuple[str, ...] | None:
+    if locked is None:
+        return None
+    if isinstance(locked, Mapping):
+        out = {}
+        for name, value in locked.items():
+            if not is_real_number(value) or not math.isfinite(value):
+                raise InvalidScenario(f"locked_joints.{name} must be a finite number [rad or m], got {value!r}")
+            out[str(name)] = float(value)
+        return out
+    if isinstance(locked, (list, tuple)) and all(isinstance(name, str) for name in locked):
+        return tuple(locked)
+    raise InvalidScenario(f"locked_joints must be a table {{joint = value}} or a list of joint names, got {locked!r}")
+
+
+def _check_reference(spec: ReferenceSpec) -> ReferenceSpec:
+    if not isinstance(spec.kind, str) or spec.kind not in TRAJECTORY_KINDS:
+        raise InvalidScenario(f"unknown reference.kind {spec.kind!r}; known: {', '.join(TRAJECTORY_KINDS)}")
+    changes: dict[str, Any] = {}
+    for key in ("start", "goal"):
+        value = getattr(spec, key)
+        changes[key] = None if value is None else _numbers(f"reference.{key}", value, scalar_ok=False)
+    if spec.waypoints is not None:
+        if isinstance(spec.waypoints, (str, Mapping)) or not isinstance(spec.waypoints, (list, tuple)):
+            raise InvalidScenario(f"reference.waypoints must be a list of joint vectors, got {spec.waypoints!r}")
+        changes["waypoints"] = tuple(
+            _numbers(f"reference.waypoints[{i}]", point, scalar_ok=False) for i, point in enumerate(spec.waypoints)
+        )
+        if spec.goal is not None:
+            raise InvalidScenario("give either reference.goal or reference.waypoints, not both")
+    for key in ("max_velocity", "acceleration"):
+        value = getattr(spec, key)
+        changes[key] = None if value is None else _numbers(f"reference.{key}", value, scalar_ok=True)
+    return dataclasses.replace(spec, **changes) if any(changes[k] is not getattr(spec, k) for k in changes) else spec
+
+
+def _check_gains(controller: str, gains) -> dict[str, Any]:
+    if not isinstance(gains, Mapping):
+        raise InvalidScenario(f"gains must be a table, got {gains!r}")
+    declared = {gain.name: gain for gain in CONTROLLERS[controller].gains}
+    unknown = sorted(set(gains) - set(declared))
+    if unknown:
+        raise InvalidScenario(
+            f"gains {unknown} do not apply to controller '{controller}'; its gains are {list(declared)}"
+        )
+    out: dict[str, Any] = {}
+    for name, value in gains.items():
+        if declared[name].flag:
+            if not isinstance(value, (bool, np.bool_)):
+                raise InvalidScenario(f"gains.{name} must be true or false, got {value!r}")
+            out[name] = bool(value)
+        else:
+            out[name] = _numbers(f"gains.{name}", value, scalar_ok=True)
+    return out
 
 
 def default_reference(robot: Robot) -> dict[str, Any]:
@@ -229,49 +300,29 @@ def default_reference(robot: Robot) -> dict[str, Any]:
 
 
 def scenario_from_dict(data: Mapping[str, Any], *, origin: str = "scenario") -> Scenario:
-    """A :class:`Scenario` from plain data (a parsed TOML file), checking every key.
+    """A :class:`Scenario` from plain data (a parsed TOML file); :class:`Scenario` checks the values.
 
     Raises:
-        InvalidScenario: unknown keys, wrong types; the message names ``origin`` and the key.
+        InvalidScenario: unknown keys, a value of the wrong type or range; the message names
+            ``origin`` and the key.
     """
+    if not isinstance(data, Mapping):
+        raise InvalidScenario(f"{origin}: a scenario must be a table, got {type(data).__name__}")
     fields = {f.name for f in dataclasses.fields(Scenario)}
     unknown = sorted(set(data) - fields)
     if unknown:
         raise InvalidScenario(f"{origin}: unknown keys {unknown}; allowed: {sorted(fields)}")
     values = dict(data)
-    for key in ("robot", "controller", "integrator"):
-        if key in values and not isinstance(values[key], str):
-            raise InvalidScenario(f"{origin}: {key} must be a string, got {values[key]!r}")
     reference = values.pop("reference", {})
     if not isinstance(reference, Mapping):
-        raise InvalidScenario(f"{origin}: [reference] must be a table")
+        raise InvalidScenario(f"{origin}: [reference] must be a table, got {reference!r}")
     ref_fields = {f.name for f in dataclasses.fields(ReferenceSpec)}
     unknown = sorted(set(reference) - ref_fields)
     if unknown:
         raise InvalidScenario(f"{origin}: unknown keys {unknown} in [reference]; allowed: {sorted(ref_fields)}")
-
-    def vector(value):
-        return None if value is None else tuple(float(x) for x in value)
-
     try:
-        spec = ReferenceSpec(
-            kind=str(reference.get("kind", "lspb")),
-            start=vector(reference.get("start")),
-            goal=vector(reference.get("goal")),
-            waypoints=None if reference.get("waypoints") is None else tuple(vector(p) for p in reference["waypoints"]),
-            max_velocity=reference.get("max_velocity"),
-            acceleration=reference.get("acceleration"),
-        )
-        locked = values.pop("locked_joints", None)
-        if locked is not None and not isinstance(locked, Mapping):
-            locked = tuple(str(name) for name in locked)
-        gains = values.pop("gains", {})
-        if not isinstance(gains, Mapping):
-            raise InvalidScenario(f"{origin}: [gains] must be a table")
-        return Scenario(reference=spec, locked_joints=locked, gains=dict(gains), **values)
-    except (TypeError, ValueError) as exc:
-        if isinstance(exc, ScaraPinError):
-            raise InvalidScenario(f"{origin}: {exc}") from None
+        return Scenario(reference=ReferenceSpec(**reference), **values)
+    except InvalidScenario as exc:
         raise InvalidScenario(f"{origin}: {exc}") from None
 
 
@@ -309,8 +360,14 @@ def load_scenario(path: str | Path) -> Scenario:
         raise InvalidScenario(
             f"no scenario file '{path}'; shipped scenarios: {', '.join(shipped_scenarios())}"
         ) from None
+    except IsADirectoryError:
+        raise InvalidScenario(f"scenario '{path}' is a folder, not a TOML file") from None
+    except UnicodeDecodeError as exc:
+        raise InvalidScenario(f"{path}: not UTF-8 text (TOML files are UTF-8): byte {exc.start}") from None
     except tomllib.TOMLDecodeError as exc:
         raise InvalidScenario(f"{path}: not valid TOML: {exc}") from None
+    except OSError as exc:
+        raise InvalidScenario(f"cannot read scenario '{path}': {exc.strerror}") from None
     robot = data.get("robot")
     if isinstance(robot, str) and robot.endswith(".urdf") and not Path(robot).is_absolute():
         data["robot"] = str((path.parent / robot).resolve())

@@ -12,27 +12,20 @@ Build and run are separate: a :class:`Simulation` can be inspected before :meth:
 
 from __future__ import annotations
 
-import enum
 import math
+import os
 import time
 
 import numpy as np
-import pinocchio as pin
 
 from .controllers import Controller
 from .errors import DivergenceError, InvalidArgument
+from .plant import Integrator, RigidBodyPlant
 from .results import SimulationResult
-from .robot import JointKind, Robot
+from .robot import Requirement, Robot, is_real_number
 from .trajectories import Reference, Trajectory
 
-__all__ = ["Integrator", "Simulation", "simulate"]
-
-
-class Integrator(enum.Enum):
-    """Fixed-step plant integrators."""
-
-    RK4 = "rk4"
-    SEMI_IMPLICIT_EULER = "euler"
+__all__ = ["Integrator", "Simulation", "simulate"]  # Integrator re-exported from .plant
 
 
 class Simulation:
@@ -65,7 +58,9 @@ class Simulation:
         initial_velocity=None,
         metadata: dict | None = None,
     ) -> None:
-        plant.check_complete()
+        plant.check_complete((Requirement.DYNAMICS,))
+        if not isinstance(controller, Controller):
+            raise InvalidArgument(f"controller must be a scara_pin Controller, got {type(controller).__name__}")
         if controller.robot.nv != plant.nv or controller.robot.joint_names != plant.joint_names:
             raise InvalidArgument(
                 f"controller model joints {list(controller.robot.joint_names)} differ from the plant's "
@@ -76,25 +71,24 @@ class Simulation:
         if reference.nv != plant.nv:
             raise InvalidArgument(f"reference has {reference.nv} joints, the plant {plant.nv}")
         for name, value in (("duration", duration), ("control_period", control_period)):
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            if not (is_real_number(value) and math.isfinite(value) and value > 0):
                 raise InvalidArgument(f"{name} must be a finite number > 0 [s], got {value!r}")
         if control_period > duration:
             raise InvalidArgument(f"control_period {control_period} s is longer than the duration {duration} s")
-        if not (isinstance(plant_substeps, int) and plant_substeps >= 1):
+        if not (isinstance(plant_substeps, (int, np.integer)) and not isinstance(plant_substeps, bool)):
             raise InvalidArgument(f"plant_substeps must be an integer >= 1, got {plant_substeps!r}")
-        try:
-            self.integrator = Integrator(integrator)
-        except ValueError:
-            raise InvalidArgument(
-                f"unknown integrator {integrator!r}; known: {[i.value for i in Integrator]}"
-            ) from None
+        if plant_substeps < 1:
+            raise InvalidArgument(f"plant_substeps must be an integer >= 1, got {plant_substeps!r}")
+        self.integrator = Integrator.parse(integrator)
+        self.n_ticks = _tick_count(float(duration), float(control_period), plant)
         self.plant = plant
+        self.dynamics = RigidBodyPlant(plant, self.integrator)
         self.controller = controller
         self.reference = reference
         self.duration = float(duration)
         self.control_period = float(control_period)
-        self.plant_substeps = plant_substeps
-        self.plant_step = self.control_period / plant_substeps
+        self.plant_substeps = int(plant_substeps)
+        self.plant_step = self.control_period / self.plant_substeps
         start = reference.start if initial_position is None else initial_position
         velocity = np.zeros(plant.nv) if initial_velocity is None else initial_velocity
         self.initial_q, self.initial_v = plant.check_state(plant.configuration(start), velocity)
@@ -106,15 +100,13 @@ class Simulation:
                 "locked_joints": plant.locked_joints,
             },
         )
-        self.n_ticks = round(self.duration / self.control_period)
         self._divergence_bounds()
 
     def _divergence_bounds(self) -> None:
         """Per bounded joint: a run ends once the joint is a whole joint range past a limit."""
         plant = self.plant
-        bounded = [i for i, k in enumerate(plant.joint_kinds) if k is not JointKind.CONTINUOUS]
-        self._bounded = np.array(bounded, dtype=int)
-        self._bounded_q = plant._idx_q[self._bounded]
+        self._bounded = plant.bounded_joints
+        self._bounded_q = plant.configuration_index[self._bounded]
         span = plant.position_upper[self._bounded] - plant.position_lower[self._bounded]
         self._far_lower = plant.position_lower[self._bounded] - span
         self._far_upper = plant.position_upper[self._bounded] + span
@@ -133,7 +125,6 @@ class Simulation:
                 limit; the message names the time and the joint.
         """
         plant, controller = self.plant, self.controller
-        model, data = plant.model, plant.data
         controller.reset()
         n = self.n_ticks + 1
         times = np.arange(n) * self.control_period
@@ -148,12 +139,9 @@ class Simulation:
         h = self.plant_step
         substeps = self.plant_substeps
         continuous = plant.has_continuous
-        rk4 = self.integrator is Integrator.RK4
-        aba = pin.aba
-        integrate = pin.integrate
+        step = self.dynamics.step
         bounded_q, far_lo, far_hi = self._bounded_q, self._far_lower, self._far_upper
         ref_q, ref_v, ref_a = ref.q, ref.v, ref.a
-        half, sixth = 0.5 * h, h / 6.0
         wall_start = time.perf_counter()
         for k in range(n):
             q_log[k] = q
@@ -165,27 +153,7 @@ class Simulation:
             if k == n - 1:
                 break
             for _ in range(substeps):
-                if rk4:
-                    a1 = aba(model, data, q, v, tau)
-                    v2 = v + half * a1
-                    if continuous:
-                        a2 = aba(model, data, integrate(model, q, v * half), v2, tau)
-                        v3 = v + half * a2
-                        a3 = aba(model, data, integrate(model, q, v2 * half), v3, tau)
-                        v4 = v + h * a3
-                        a4 = aba(model, data, integrate(model, q, v3 * h), v4, tau)
-                        q = integrate(model, q, (v + 2.0 * (v2 + v3) + v4) * sixth)
-                    else:
-                        a2 = aba(model, data, q + half * v, v2, tau)
-                        v3 = v + half * a2
-                        a3 = aba(model, data, q + half * v2, v3, tau)
-                        v4 = v + h * a3
-                        a4 = aba(model, data, q + h * v3, v4, tau)
-                        q = q + (v + 2.0 * (v2 + v3) + v4) * sixth
-                    v = v + (a1 + 2.0 * (a2 + a3) + a4) * sixth
-                else:
-                    v = v + h * aba(model, data, q, v, tau)
-                    q = integrate(model, q, v * h) if continuous else q + h * v
+                q, v = step(q, v, tau, h)
             if not math.isfinite(q.sum() + v.sum()):
                 self._diverged(times[k + 1], q, v, "the state is not finite")
             if bounded_q.size:
@@ -220,7 +188,7 @@ class Simulation:
         """Joint coordinates over time, continuous joints unwrapped and on the reference's turn."""
         plant = self.plant
         position = np.array([plant.coordinates(row) for row in q_log])
-        for j in plant._continuous:
+        for j in plant.continuous_joints:
             angle = np.unwrap(position[:, j])
             turns = np.round((desired_start[j] - angle[0]) / (2 * np.pi))
             position[:, j] = angle + 2 * np.pi * turns
@@ -231,7 +199,7 @@ class Simulation:
         with np.errstate(invalid="ignore"):
             bad = ~np.isfinite(v)
             if plant.has_continuous:
-                bad |= ~np.isfinite(q[plant._idx_q])
+                bad |= ~np.isfinite(q[plant.configuration_index])
             else:
                 bad |= ~np.isfinite(q)
             if self._bounded.size:
@@ -239,6 +207,35 @@ class Simulation:
                 bad[self._bounded] |= (position < self._far_lower) | (position > self._far_upper)
         joints = [plant.joint_names[i] for i in np.flatnonzero(bad)] or list(plant.joint_names)
         raise DivergenceError(f"simulation diverged at t={t:.4f} s on joint(s) {joints}: {why}")
+
+
+def _tick_count(duration: float, control_period: float, plant: Robot) -> int:
+    """Ticks of a run, refused when their logs cannot fit in this machine's memory."""
+    ratio = duration / control_period
+    if not math.isfinite(ratio) or ratio > 1e15:
+        raise InvalidArgument(
+            f"duration {duration} s at a control period of {control_period} s is {ratio:.3g} ticks: too many to run"
+        )
+    ticks = round(ratio)
+    # q, v, tau, sigma, saturated and the sampled reference (q, v, a), float64 each.
+    per_tick = 8 * (plant.nq + 7 * plant.nv)
+    needed = (ticks + 1) * per_tick
+    available = _physical_memory()
+    if needed > 0.5 * available:
+        raise InvalidArgument(
+            f"duration {duration} s at a control period of {control_period} s is {ticks} ticks; their logs need "
+            f"{needed / 2**30:.3g} GiB, more than half of this machine's {available / 2**30:.3g} GiB: "
+            "shorten the run or lengthen the period"
+        )
+    return ticks
+
+
+def _physical_memory() -> float:
+    """Bytes of physical memory (a large default where the system does not say)."""
+    try:
+        return float(os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+    except (ValueError, OSError, AttributeError):
+        return 64.0 * 2**30
 
 
 def simulate(plant: Robot, controller: Controller, reference: Trajectory, **options) -> SimulationResult:

@@ -109,4 +109,4 @@ def test_urdf_without_limits_is_reported_by_the_completeness_check(tmp_path, cap
     )
     assert main(["simulate", "--robot", str(urdf)]) == 2
     err = capsys.readouterr().err
-    assert "cannot simulate: hinge: effort limit missing or not > 0; hinge: velocity limit missing" in err
+    assert "cannot run: hinge: no <limit> element (effort missing); hinge: no <limit> element (velocity missing)" in err

@@ -147,7 +147,7 @@ def test_completeness_reports_massless_links_and_missing_limits(tmp_path):
           <link name="base"/>
           <link name="arm"><inertial><mass value="1"/>
             <inertia ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial></link>
-          <link name="tip"/>
+          <link name="tip"><visual><geometry><box size="0.1 0.1 0.1"/></geometry></visual></link>
           <joint name="shoulder" type="revolute"><parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>
             <limit lower="-1" upper="1" effort="0" velocity="0"/></joint>
           <joint name="tool" type="fixed"><parent link="arm"/><child link="tip"/></joint>
@@ -156,8 +156,9 @@ def test_completeness_reports_massless_links_and_missing_limits(tmp_path):
     robot = scara_pin.load_robot(urdf)
     problems = {(p.item, p.blocking) for p in robot.completeness()}
     assert ("shoulder", True) in problems and ("tip", False) in problems
-    with pytest.raises(scara_pin.IncompleteModel, match="shoulder: effort limit"):
+    with pytest.raises(scara_pin.IncompleteModel, match="shoulder: effort limit is 0; it must be finite and > 0"):
         robot.check_complete()
+    assert robot.warnings() == ["tip: link has geometry but no inertial (carried as massless)"]
 
 
 # ---------------------------------------------------------------------------- bad input

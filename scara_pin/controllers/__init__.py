@@ -1,26 +1,31 @@
 """Controllers behind one interface: ``compute(t, q, v, ref) -> tau`` and ``reset()``."""
 
-from .base import Controller, per_joint_gain
+from .base import Controller, Gain, per_joint_gain
 from .computed_torque import ComputedTorqueController
 from .pd import PDController, PDGravityController
 from .pid import PIDController
 from .sliding_mode import EquivalentControlSlidingMode, SlidingModeController
 
-CONTROLLERS = {
-    "vs": SlidingModeController,
-    "vs-eq": EquivalentControlSlidingMode,
-    "pd": PDController,
-    "pid": PIDController,
-    "pdg": PDGravityController,
-    "ct": ComputedTorqueController,
+CONTROLLERS: dict[str, type[Controller]] = {
+    cls.name: cls
+    for cls in (
+        SlidingModeController,
+        EquivalentControlSlidingMode,
+        PDController,
+        PIDController,
+        PDGravityController,
+        ComputedTorqueController,
+    )
 }
-"""Controller classes by the name the CLI and scenario files use."""
+"""The registry: controller classes by the name the CLI and scenario files use. Each class
+declares its gains (:attr:`Controller.gains`); everything else reads them from here."""
 
 __all__ = [
     "CONTROLLERS",
     "ComputedTorqueController",
     "Controller",
     "EquivalentControlSlidingMode",
+    "Gain",
     "PDController",
     "PDGravityController",
     "PIDController",

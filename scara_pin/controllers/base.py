@@ -1,36 +1,74 @@
-"""The controller interface: one call, ``compute(t, q, v, ref) -> tau``, plus ``reset()``."""
+"""The controller interface: one call, ``compute(t, q, v, ref) -> tau``, plus ``reset()``.
+
+Every controller declares its gains once, as :class:`Gain` entries in its class attribute
+``gains``; the registry (:data:`scara_pin.controllers.CONTROLLERS`), the CLI's options, the
+scenario reader and :meth:`Controller.parameters` all read that declaration.
+
+Embedding (a real 1 kHz loop): :meth:`Controller.compute` returns a fresh array the caller
+owns; gains are read-only after construction (build a new controller to change them);
+:meth:`Controller.reset` forgets everything a run leaves behind. Each controller owns its
+Pinocchio ``Data``, so two controllers on one robot may run in two threads. One controller
+object is not thread-safe: its integrators and last-call state belong to one loop.
+"""
 
 from __future__ import annotations
 
 import abc
 import math
+from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 
-from ..errors import InvalidGain, InvalidState
-from ..robot import Robot
+from ..errors import InvalidGain, InvalidReference, InvalidState
+from ..robot import Requirement, Robot, is_real_number
 from ..trajectories import Reference
 
-__all__ = ["Controller", "per_joint_gain"]
+__all__ = ["Controller", "Gain", "per_joint_gain"]
+
+
+class Gain(NamedTuple):
+    """One parameter of a controller, declared once.
+
+    Attributes:
+        name: keyword of the constructor and key in scenario files and ``parameters()``.
+        option: the CLI option that sets it (without ``--``).
+        help: one line for the CLI, with units.
+        allow_zero: whether 0 is allowed (else > 0).
+        flag: a boolean option instead of per-joint numbers.
+    """
+
+    name: str
+    option: str
+    help: str
+    allow_zero: bool = False
+    flag: bool = False
 
 
 def per_joint_gain(name: str, value, nv: int, *, allow_zero: bool = False) -> np.ndarray:
-    """``value`` (scalar or size nv) as a finite per-joint array, > 0 (or >= 0 if allowed).
+    """``value`` (a real number or nv of them) as a read-only per-joint array, > 0 (or >= 0).
 
     Raises:
-        InvalidGain: wrong length, not finite, or the wrong sign; the message names the gain.
+        InvalidGain: not numbers (strings and booleans included), wrong length, not finite, or
+            the wrong sign; the message names the gain.
     """
-    array = np.asarray(value, dtype=float)
+    if isinstance(value, (str, bytes, bool, np.bool_)) or value is None:
+        raise InvalidGain(f"gain {name} must be a number or one number per joint, got {value!r}")
+    try:
+        array = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidGain(f"gain {name} must be a number or one number per joint, got {value!r}") from None
+    if array.ndim == 1 and not all(is_real_number(x) for x in np.asarray(value, dtype=object).ravel()):
+        raise InvalidGain(f"gain {name} must hold numbers only, got {value!r}")
     if array.ndim == 0:
         array = np.full(nv, float(array))
     if array.shape != (nv,):
-        raise InvalidGain(f"gain {name} must be a scalar or have {nv} entries (one per joint), got {array.shape}")
+        raise InvalidGain(f"gain {name} must be a scalar or have {nv} entries (one per joint), got shape {array.shape}")
     if not np.all(np.isfinite(array)):
-        raise InvalidGain(f"gain {name} must be finite, got {array}")
+        raise InvalidGain(f"gain {name} must be finite, got {array.tolist()}")
     if allow_zero and not np.all(array >= 0):
-        raise InvalidGain(f"gain {name} must be >= 0 for every joint, got {array}")
+        raise InvalidGain(f"gain {name} must be >= 0 for every joint, got {array.tolist()}")
     if not allow_zero and not np.all(array > 0):
-        raise InvalidGain(f"gain {name} must be > 0 for every joint, got {array}")
+        raise InvalidGain(f"gain {name} must be > 0 for every joint, got {array.tolist()}")
     array.flags.writeable = False
     return array
 
@@ -38,25 +76,43 @@ def per_joint_gain(name: str, value, nv: int, *, allow_zero: bool = False) -> np
 class Controller(abc.ABC):
     """A joint-torque controller for one robot.
 
-    Subclasses implement :meth:`_control`; :meth:`compute` limits the result to the URDF
-    effort limits; :attr:`saturated` tells which joints sat at a limit. Everything a controller needs besides
-    the state comes in at construction.
+    Subclasses implement :meth:`_control`; :meth:`compute` checks the inputs and limits the
+    result to the URDF effort limits; :attr:`saturated` tells which joints sat at a limit.
+    Everything a controller needs besides the state comes in at construction.
 
     Args:
-        robot: the model the controller uses (may differ from the simulated plant).
+        robot: the model the controller uses (may differ from the simulated plant). Only its
+            effort limits are required (a torque law clamps to them).
     """
 
-    name = "controller"
+    name: ClassVar[str] = "controller"
+    gains: ClassVar[tuple[Gain, ...]] = ()
 
     def __init__(self, robot: Robot) -> None:
-        robot.check_complete()
+        robot.check_complete((Requirement.EFFORT,))
         self.robot = robot
+        self.data = robot.model.createData()
         self._limit = np.array(robot.effort_limit, dtype=float)
         self._negative_limit = -self._limit
-        self._state_shapes = ((robot.nq,), (robot.nv,))
+        nv = robot.nv
+        self._state_shapes = ((robot.nq,), (nv,))
+        self._reference_shapes = ((nv,), (nv,), (nv,))
         # Without continuous joints the position error is a plain difference (the fast path).
         self._plain_error = not robot.has_continuous
-        self._last_tau = np.zeros(robot.nv)
+        self._last_tau = np.zeros(nv)
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if name in self.__dict__ and any(gain.name == name for gain in type(self).gains):
+            raise AttributeError(
+                f"gain {name} of {type(self).__name__} is read-only after construction; build a new controller"
+            )
+        super().__setattr__(name, value)
+
+    def _gain(self, name: str, value) -> np.ndarray:
+        """Validate the declared gain ``name`` as a per-joint array."""
+        spec = next(gain for gain in type(self).gains if gain.name == name)
+        label = name if spec.option == name else f"{name} ({spec.option})"
+        return per_joint_gain(label, value, self.robot.nv, allow_zero=spec.allow_zero)
 
     def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
         """Joint torques for the current state, limited to the effort limits.
@@ -68,11 +124,13 @@ class Controller(abc.ABC):
             ref: desired motion at ``t`` in joint coordinates (size nv each).
 
         Returns:
-            Torques [N m or N], size nv, with ``|tau| <= effort_limit``.
+            A new array of torques [N m or N], size nv, with ``|tau| <= effort_limit``; the caller
+            owns it (changing it changes nothing in the controller).
 
         Raises:
             InvalidState: the state has the wrong size, or the torque came out non-finite
                 (a NaN or inf in the state or reference).
+            InvalidReference: ``ref`` is not a :class:`Reference` of arrays of size nv.
         """
         if not (isinstance(q, np.ndarray) and isinstance(v, np.ndarray)):
             q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
@@ -81,20 +139,41 @@ class Controller(abc.ABC):
                 f"state must have q of shape {self._state_shapes[0]} and v of shape {self._state_shapes[1]}, "
                 f"got {q.shape} and {v.shape}"
             )
+        try:
+            shapes = (ref.q.shape, ref.v.shape, ref.a.shape)
+        except AttributeError:
+            ref = self._as_reference(ref)
+            shapes = (ref.q.shape, ref.v.shape, ref.a.shape)
+        if shapes != self._reference_shapes:
+            raise InvalidReference(
+                f"reference must have q, v, a of size {self.robot.nv} (one per joint), got shapes "
+                f"{shapes[0]}, {shapes[1]}, {shapes[2]}"
+            )
         tau = self._control(t, q, v, ref)
         if not math.isfinite(tau @ tau):
             raise InvalidState(f"non-finite torque at t={t}: check q, v and the reference for NaN or inf")
         np.maximum(tau, self._negative_limit, out=tau)
         np.minimum(tau, self._limit, out=tau)
-        self._last_tau = tau
+        self._last_tau = tau.copy()
         return tau
+
+    @staticmethod
+    def _as_reference(ref) -> Reference:
+        if ref is None:
+            raise InvalidReference("ref is None; pass the desired motion as Reference(q, v, a) (trajectory.sample(t))")
+        try:
+            q, v, a = ref
+            return Reference(np.asarray(q, dtype=float), np.asarray(v, dtype=float), np.asarray(a, dtype=float))
+        except (TypeError, ValueError):
+            raise InvalidReference(f"ref must be a Reference(q, v, a) of numbers, got {type(ref).__name__}") from None
 
     @abc.abstractmethod
     def _control(self, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
-        """Unlimited torque command; a fresh array the caller may keep."""
+        """Unlimited torque command; a fresh array :meth:`compute` may change in place."""
 
-    def reset(self) -> None:  # noqa: B027 - stateless controllers need no reset
-        """Forget internal state (integrators, previous time); stateless controllers do nothing."""
+    def reset(self) -> None:
+        """Forget what the last run left behind (last torque and saturation; subclasses: more)."""
+        self._last_tau = np.zeros(self.robot.nv)
 
     @property
     def saturated(self) -> np.ndarray:
@@ -106,6 +185,15 @@ class Controller(abc.ABC):
         """The sliding variable of the last call, for sliding-mode controllers; else ``None``."""
         return None
 
-    def parameters(self) -> dict[str, list[float] | bool | str]:
-        """The controller's gains and options, as plain lists (for saving with a result)."""
-        return {"name": self.name}
+    @classmethod
+    def gain_names(cls) -> tuple[str, ...]:
+        """Names of the declared gains, in declaration order."""
+        return tuple(gain.name for gain in cls.gains)
+
+    def parameters(self) -> dict[str, Any]:
+        """The name and every declared gain as the law uses it, as plain lists (for saving)."""
+        out: dict[str, Any] = {"name": self.name}
+        for gain in type(self).gains:
+            value = getattr(self, gain.name)
+            out[gain.name] = bool(value) if gain.flag else np.asarray(value).tolist()
+        return out

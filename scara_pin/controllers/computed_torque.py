@@ -6,7 +6,8 @@ import pinocchio as pin
 
 from ..robot import Robot
 from ..trajectories import Reference
-from .base import Controller, per_joint_gain
+from .base import Controller
+from .pd import _KD, _KP
 
 __all__ = ["ComputedTorqueController"]
 
@@ -23,17 +24,15 @@ class ComputedTorqueController(Controller):
     """
 
     name = "ct"
+    gains = (_KP, _KD)
 
     def __init__(self, robot: Robot, *, kp, kd) -> None:
         super().__init__(robot)
-        self.kp = per_joint_gain("kp", kp, robot.nv)
-        self.kd = per_joint_gain("kd", kd, robot.nv, allow_zero=True)
+        self.kp = self._gain("kp", kp)
+        self.kd = self._gain("kd", kd)
 
     def _control(self, t, q, v, ref: Reference):
         robot = self.robot
-        command = ref.a - self.kd * (v - ref.v) - self.kp * robot.position_error(q, ref.q)
-        return pin.rnea(robot.model, robot.data, q, v, command)
-
-    def parameters(self):
-        """Gains, as plain lists."""
-        return {"name": self.name, "kp": self.kp.tolist(), "kd": self.kd.tolist()}
+        error = q - ref.q if self._plain_error else robot.position_error(q, ref.q)
+        command = ref.a - self.kd * (v - ref.v) - self.kp * error
+        return pin.rnea(robot.model, self.data, q, v, command)

@@ -6,9 +6,12 @@ import pinocchio as pin
 
 from ..robot import Robot
 from ..trajectories import Reference
-from .base import Controller, per_joint_gain
+from .base import Controller, Gain
 
 __all__ = ["PDController", "PDGravityController"]
+
+_KP = Gain("kp", "kp", "proportional gain, > 0 [N m/rad or N/m; 1/s^2 for ct]")
+_KD = Gain("kd", "kd", "derivative gain, >= 0 [N m s/rad or N s/m; 1/s for ct]", allow_zero=True)
 
 
 class PDController(Controller):
@@ -21,18 +24,16 @@ class PDController(Controller):
     """
 
     name = "pd"
+    gains = (_KP, _KD)
 
     def __init__(self, robot: Robot, *, kp, kd) -> None:
         super().__init__(robot)
-        self.kp = per_joint_gain("kp", kp, robot.nv)
-        self.kd = per_joint_gain("kd", kd, robot.nv, allow_zero=True)
+        self.kp = self._gain("kp", kp)
+        self.kd = self._gain("kd", kd)
 
     def _control(self, t, q, v, ref: Reference):
-        return -self.kp * self.robot.position_error(q, ref.q) - self.kd * (v - ref.v)
-
-    def parameters(self):
-        """Gains, as plain lists."""
-        return {"name": self.name, "kp": self.kp.tolist(), "kd": self.kd.tolist()}
+        error = q - ref.q if self._plain_error else self.robot.position_error(q, ref.q)
+        return -self.kp * error - self.kd * (v - ref.v)
 
 
 class PDGravityController(PDController):
@@ -41,5 +42,4 @@ class PDGravityController(PDController):
     name = "pdg"
 
     def _control(self, t, q, v, ref: Reference):
-        robot = self.robot
-        return super()._control(t, q, v, ref) + pin.computeGeneralizedGravity(robot.model, robot.data, q)
+        return super()._control(t, q, v, ref) + pin.computeGeneralizedGravity(self.robot.model, self.data, q)

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..robot import Robot
 from ..trajectories import Reference
-from .base import Controller, per_joint_gain
+from .base import Controller, Gain
+from .pd import _KD, _KP
 
 __all__ = ["PIDController"]
 
@@ -16,7 +19,8 @@ class PIDController(Controller):
 
     Anti-windup: the integral stops growing on a joint whose last command was saturated in
     the direction the error pushes it, and ``|Ki integral(e)|`` never exceeds the effort limit.
-    The integration step is the time since the previous call (none on the first call).
+    The integration step is the time since the previous call (rectangle rule on the current
+    error; none on the first call, nor when time does not advance).
 
     Args:
         robot: the controller's model.
@@ -24,30 +28,39 @@ class PIDController(Controller):
     """
 
     name = "pid"
+    gains = (_KP, Gain("ki", "ki", "integral gain, >= 0 [N m/(rad s) or N/(m s)]", allow_zero=True), _KD)
 
     def __init__(self, robot: Robot, *, kp, ki, kd) -> None:
         super().__init__(robot)
-        nv = robot.nv
-        self.kp = per_joint_gain("kp", kp, nv)
-        self.ki = per_joint_gain("ki", ki, nv, allow_zero=True)
-        self.kd = per_joint_gain("kd", kd, nv, allow_zero=True)
+        self.kp = self._gain("kp", kp)
+        self.ki = self._gain("ki", ki)
+        self.kd = self._gain("kd", kd)
         safe_ki = np.where(self.ki > 0, self.ki, 1.0)
         self._integral_bound = np.where(self.ki > 0, self._limit / safe_ki, 0.0)
         self.reset()
 
     def reset(self) -> None:
-        """Zero the integrator and forget the previous time."""
+        """Zero the integrator, forget the previous time, torque and saturation."""
+        super().reset()
         self._integral = np.zeros(self.robot.nv)
         self._last_t: float | None = None
-        self._last_tau = np.zeros(self.robot.nv)
 
     @property
     def integral(self) -> np.ndarray:
         """The integrated position error [rad s or m s] (a copy)."""
         return self._integral.copy()
 
+    @property
+    def integral_bound(self) -> np.ndarray:
+        """The largest ``|integral|`` per joint: ``effort_limit / ki`` (0 where ``ki = 0``)."""
+        return self._integral_bound.copy()
+
     def _control(self, t, q, v, ref: Reference):
-        error = self.robot.position_error(q, ref.q)
+        if not math.isfinite(t):
+            from ..errors import InvalidState
+
+            raise InvalidState(f"time must be finite, got {t!r}")
+        error = q - ref.q if self._plain_error else self.robot.position_error(q, ref.q)
         if self._last_t is not None and t > self._last_t:
             # Winding further into a saturated side is what windup is: skip those joints.
             pushing = np.sign(-self.ki * error) == np.sign(self._last_tau)
@@ -56,7 +69,3 @@ class PIDController(Controller):
             self._integral = np.clip(self._integral + step, -self._integral_bound, self._integral_bound)
         self._last_t = t
         return -self.kp * error - self.ki * self._integral - self.kd * (v - ref.v)
-
-    def parameters(self):
-        """Gains, as plain lists."""
-        return {"name": self.name, "kp": self.kp.tolist(), "ki": self.ki.tolist(), "kd": self.kd.tolist()}

@@ -7,9 +7,16 @@ import pinocchio as pin
 
 from ..robot import Robot
 from ..trajectories import Reference
-from .base import Controller, per_joint_gain
+from .base import Controller, Gain
 
 __all__ = ["EquivalentControlSlidingMode", "SlidingModeController"]
+
+_SURFACE_GAINS = (
+    Gain("k1", "k1", "position weight of sigma, > 0 (on the surface e decays at k1/k2 [1/s])"),
+    Gain("k2", "k2", "velocity weight of sigma, > 0"),
+    Gain("switching_gain", "u0", "switched torque amplitude u0, > 0 [N m or N]"),
+    Gain("boundary_layer", "eps", "boundary layer eps in units of sigma, >= 0 (0 = ideal relay)", allow_zero=True),
+)
 
 
 class SlidingModeController(Controller):
@@ -22,14 +29,15 @@ class SlidingModeController(Controller):
 
     Args:
         robot: the controller's model.
-        k1: position weight of the surface, scalar or per joint, > 0 [1/s when k2 = 1].
-        k2: velocity weight of the surface, scalar or per joint, > 0.
+        k1: position weight of the surface, scalar or per joint, > 0.
+        k2: velocity weight of the surface, scalar or per joint, > 0 [s when k1 is 1].
         switching_gain: ``u0``, the switched torque amplitude, per joint, > 0 [N m or N].
         boundary_layer: ``eps``, the boundary-layer width in units of sigma, >= 0.
         gravity_compensation: add ``G(q)``.
     """
 
     name = "vs"
+    gains = (*_SURFACE_GAINS, Gain("gravity_compensation", "gravity-compensation", "add G(q) by RNEA", flag=True))
 
     def __init__(
         self,
@@ -43,10 +51,14 @@ class SlidingModeController(Controller):
     ) -> None:
         super().__init__(robot)
         nv = robot.nv
-        self.k1 = per_joint_gain("k1", k1, nv)
-        self.k2 = per_joint_gain("k2", k2, nv)
-        self.switching_gain = per_joint_gain("switching_gain (u0)", switching_gain, nv)
-        self.boundary_layer = per_joint_gain("boundary_layer (eps)", boundary_layer, nv, allow_zero=True)
+        self.k1 = self._gain("k1", k1)
+        self.k2 = self._gain("k2", k2)
+        self.switching_gain = self._gain("switching_gain", switching_gain)
+        self.boundary_layer = self._gain("boundary_layer", boundary_layer)
+        if not isinstance(gravity_compensation, (bool, np.bool_)):
+            from ..errors import InvalidGain
+
+            raise InvalidGain(f"gravity_compensation must be true or false, got {gravity_compensation!r}")
         self.gravity_compensation = bool(gravity_compensation)
         ideal = self.boundary_layer == 0
         # sat(sigma / eps) = clip(k1/eps e + k2/eps e', -1, 1): the gains are pre-divided by eps.
@@ -59,47 +71,47 @@ class SlidingModeController(Controller):
         self._sigma_scale = np.where(ideal, 1e-12, self.boundary_layer)
         self._scaled_sigma = np.zeros(nv)
 
-    def _control(self, t, q, v, ref: Reference):
-        robot = self.robot
-        error = q - ref.q if self._plain_error else robot.position_error(q, ref.q)
+    def reset(self) -> None:
+        """Forget the last sigma, torque and saturation."""
+        super().reset()
+        self._scaled_sigma = np.zeros(self.robot.nv)
+
+    def _switched(self, q, v, ref: Reference) -> np.ndarray:
+        """``-u0 sat(sigma / eps)``; records sigma."""
+        error = q - ref.q if self._plain_error else self.robot.position_error(q, ref.q)
         scaled_sigma = self._scaled_k1 * error
         scaled_sigma += self._scaled_k2 * (v - ref.v)
         self._scaled_sigma = scaled_sigma
         switch = np.maximum(scaled_sigma, -1.0)
         np.minimum(switch, 1.0, out=switch)
         switch *= self._negative_u0
+        return switch
+
+    def _control(self, t, q, v, ref: Reference):
+        switch = self._switched(q, v, ref)
         if self.gravity_compensation:
-            switch += pin.computeGeneralizedGravity(robot.model, robot.data, q)
+            switch += pin.computeGeneralizedGravity(self.robot.model, self.data, q)
         return switch
 
     @property
     def sigma(self) -> np.ndarray:
-        """``sigma = k1 e + k2 e'`` at the last call, eq. (14)."""
+        """``sigma = k1 e + k2 e'`` at the last call, eq. (14) (a copy)."""
         return self._scaled_sigma * self._sigma_scale
-
-    def parameters(self):
-        """Gains (23) and options, as plain lists."""
-        return {
-            "name": self.name,
-            "k1": self.k1.tolist(),
-            "k2": self.k2.tolist(),
-            "switching_gain": self.switching_gain.tolist(),
-            "boundary_layer": self.boundary_layer.tolist(),
-            "gravity_compensation": self.gravity_compensation,
-        }
 
 
 class EquivalentControlSlidingMode(SlidingModeController):
     """Sliding mode with a model-based equivalent control (beyond the paper).
 
     ``u = H(q) (a_d - (k1/k2) e') + C(q, v) v + G(q) - u0 sat(sigma / eps)``, computed as one
-    RNEA call plus the switched term. The model term keeps the state on the surface when the
-    model is right; the switched term only has to reject the model error, so a smaller ``u0``
-    and a thinner boundary layer give less chattering than the paper's purely switched law.
+    RNEA call plus the switched term. With an exact model the state then obeys
+    ``sigma' = k2 H(q)^-1 (-u0 sat(sigma / eps))``: the model term keeps the state on the
+    surface, the switched term only has to reject the model error, so a smaller ``u0`` and a
+    thinner boundary layer give less chattering than the paper's purely switched law.
     Same arguments as :class:`SlidingModeController` (gravity is always in the model term).
     """
 
     name = "vs-eq"
+    gains = _SURFACE_GAINS
 
     def __init__(self, robot: Robot, *, k1, k2, switching_gain, boundary_layer) -> None:
         super().__init__(
@@ -113,14 +125,7 @@ class EquivalentControlSlidingMode(SlidingModeController):
         self._lambda = self.k1 / self.k2
 
     def _control(self, t, q, v, ref: Reference):
-        switched = super()._control(t, q, v, ref)
-        robot = self.robot
+        switched = self._switched(q, v, ref)
         velocity_error = v - ref.v
-        tau = pin.rnea(robot.model, robot.data, q, v, ref.a - self._lambda * velocity_error)
+        tau = pin.rnea(self.robot.model, self.data, q, v, ref.a - self._lambda * velocity_error)
         return tau + switched
-
-    def parameters(self):
-        """Gains and options, as plain lists."""
-        out = super().parameters()
-        out["gravity_compensation"] = True
-        return out

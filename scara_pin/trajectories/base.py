@@ -43,10 +43,36 @@ def _per_joint(name: str, value, size: int, *, positive: bool) -> np.ndarray:
     return array
 
 
-class Trajectory(abc.ABC):
-    """A point-to-point joint trajectory from ``start`` to ``goal`` over ``duration`` [s].
+def _time(t) -> float:
+    """``t`` as a finite float, or InvalidReference."""
+    try:
+        value = float(t)
+    except (TypeError, ValueError):
+        raise InvalidReference(f"time must be a number [s], got {t!r}") from None
+    if not math.isfinite(value) or isinstance(t, (bool, np.bool_)):
+        raise InvalidReference(f"time must be a finite number [s], got {t!r}")
+    return value
 
-    Before ``t = 0`` it holds the start; after ``duration`` it holds the goal.
+
+def _times(times) -> np.ndarray:
+    """``times`` as a finite 1-D float array, or InvalidReference."""
+    try:
+        array = np.asarray(times, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidReference("times must be numbers [s]") from None
+    if array.ndim != 1:
+        raise InvalidReference(f"times must be a 1-D sequence, got shape {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise InvalidReference("times must be finite (a NaN or inf was given)")
+    return array
+
+
+class Trajectory(abc.ABC):
+    """A joint trajectory from ``start`` to ``goal`` over ``duration`` [s].
+
+    The motion is right-continuous: at ``t = 0`` the move is starting (the first blend's
+    acceleration), at ``t >= duration`` it is at rest on the goal; before ``t = 0`` it holds the
+    start. :meth:`sample` and :meth:`sample_many` agree at every instant.
 
     Args:
         start: start joint coordinates, size n.
@@ -100,8 +126,12 @@ class Trajectory(abc.ABC):
         """Time from start to goal [s]."""
 
     def sample(self, t: float) -> Reference:
-        """The reference at time ``t`` [s]."""
-        ref = self.sample_many(np.array([t], dtype=float))
+        """The reference at time ``t`` [s].
+
+        Raises:
+            InvalidReference: ``t`` is not a finite number.
+        """
+        ref = self.sample_many(np.array([_time(t)], dtype=float))
         return Reference(ref.q[0], ref.v[0], ref.a[0])
 
     def __call__(self, t: float) -> Reference:
@@ -169,21 +199,24 @@ class PointToPoint(Trajectory):
         return s[0].tolist(), ds[0].tolist(), dds[0].tolist()
 
     def sample(self, t: float) -> Reference:
-        """The reference at time ``t`` [s] (fast path for a control loop)."""
-        if t <= 0.0 or t >= self.duration:
-            return Reference(
-                self._start.copy() if t <= 0.0 else self._goal.copy(), np.zeros(self.nv), np.zeros(self.nv)
-            )
-        s, ds, dds = self._path_at(float(t))
+        """The reference at time ``t`` [s] (fast path for a control loop).
+
+        Raises:
+            InvalidReference: ``t`` is not a finite number.
+        """
+        t = _time(t)
+        if t < 0.0 or t >= self.duration:
+            return Reference(self._start.copy() if t < 0.0 else self._goal.copy(), np.zeros(self.nv), np.zeros(self.nv))
+        s, ds, dds = self._path_at(t)
         delta = self._delta
         return Reference(self._start + np.array(s) * delta, np.array(ds) * delta, np.array(dds) * delta)
 
     def sample_many(self, times) -> Reference:
         """The reference at each of ``times`` [s], as arrays of shape (len(times), n)."""
-        times = np.asarray(times, dtype=float)
+        times = _times(times)
         tau = np.clip(times, 0.0, self.duration)
         s, ds, dds = self._path(tau)
-        moving = ((times >= 0.0) & (times <= self.duration))[:, None]
+        moving = ((times >= 0.0) & (times < self.duration))[:, None]
         delta = self._goal - self._start
         return Reference(
             q=self._start + s * delta,

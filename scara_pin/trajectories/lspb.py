@@ -47,14 +47,17 @@ class LSPB(PointToPoint):
         s, ds, dds = [], [], []
         for a, vc, tb, d in zip(self._a, self._vc, self._tb, self._d, strict=True):
             if d == 0.0:
-                s.append(0.0), ds.append(0.0), dds.append(0.0)
+                values = (0.0, 0.0, 0.0)
             elif t < tb:
-                s.append(0.5 * a * t * t / d), ds.append(a * t / d), dds.append(a / d)
+                values = (0.5 * a * t * t / d, a * t / d, a / d)
             elif t > T - tb:
                 r = T - t
-                s.append(1.0 - 0.5 * a * r * r / d), ds.append(a * r / d), dds.append(-a / d)
+                values = (1.0 - 0.5 * a * r * r / d, a * r / d, -a / d)
             else:
-                s.append((0.5 * a * tb * tb + vc * (t - tb)) / d), ds.append(vc / d), dds.append(0.0)
+                values = ((0.5 * a * tb * tb + vc * (t - tb)) / d, vc / d, 0.0)
+            s.append(values[0])
+            ds.append(values[1])
+            dds.append(values[2])
         return s, ds, dds
 
     def _path(self, tau):

@@ -8,7 +8,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..errors import InvalidReference
-from .base import Reference, Trajectory
+from .base import Reference, Trajectory, _time, _times
 
 __all__ = ["Piecewise"]
 
@@ -37,13 +37,14 @@ class Piecewise(Trajectory):
         return float(self._offsets[-1])
 
     def sample(self, t: float) -> Reference:
-        """The reference at time ``t`` [s], from the segment that holds it."""
+        """The reference at time ``t`` [s], from the segment that holds it (the next one at a joint)."""
+        t = _time(t)
         index = min(max(int(np.searchsorted(self._offsets, t, side="right")) - 1, 0), len(self.segments) - 1)
         return self.segments[index].sample(t - self._offsets[index])
 
     def sample_many(self, times) -> Reference:
         """The reference at each of ``times`` [s]."""
-        times = np.asarray(times, dtype=float)
+        times = _times(times)
         which = np.clip(np.searchsorted(self._offsets, times, side="right") - 1, 0, len(self.segments) - 1)
         q, v, a = (np.empty((times.size, self.nv)) for _ in range(3))
         for index, segment in enumerate(self.segments):
