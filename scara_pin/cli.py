@@ -6,13 +6,45 @@ Library errors become one line on stderr and exit code 2; no traceback for bad i
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
+import signal
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 
 from .errors import ScaraPinError
 
 __all__ = ["main"]
+
+
+class Stopped(BaseException):
+    """SIGTERM or SIGHUP arrived: unwinds like Ctrl-C, so temporary files and servers are cleaned up."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
+
+
+@contextlib.contextmanager
+def _stop_on_signals() -> Iterator[None]:
+    """Turn SIGTERM and SIGHUP into :class:`Stopped` in the main thread (Ctrl-C already unwinds)."""
+
+    def stop(signum, frame):
+        raise Stopped(signum)
+
+    previous = {}
+    for name in ("SIGTERM", "SIGHUP"):
+        number = getattr(signal, name, None)
+        if number is not None:
+            try:
+                previous[number] = signal.signal(number, stop)
+            except ValueError:  # not the main thread: leave signals alone
+                pass
+    try:
+        yield
+    finally:
+        for number, handler in previous.items():
+            signal.signal(number, handler)
 
 
 def _cmd_robots(args: argparse.Namespace) -> int:
@@ -29,15 +61,16 @@ def _cmd_robots(args: argparse.Namespace) -> int:
     return 0
 
 
-_GAIN_OPTIONS = {
-    "k1": "k1",
-    "k2": "k2",
-    "u0": "switching_gain",
-    "eps": "boundary_layer",
-    "kp": "kp",
-    "ki": "ki",
-    "kd": "kd",
-}
+def _gain_options() -> dict[str, tuple[str, str, bool, list[str]]]:
+    """CLI option -> (gain name, help, flag, controllers), from the controller registry."""
+    from .controllers import CONTROLLERS
+
+    options: dict[str, tuple[str, str, bool, list[str]]] = {}
+    for name, cls in CONTROLLERS.items():
+        for gain in cls.gains:
+            entry = options.setdefault(gain.option, (gain.name, gain.help, gain.flag, []))
+            entry[3].append(name)
+    return options
 
 
 def _numbers(text: str) -> float | list[float]:
@@ -79,12 +112,10 @@ def _scenario_from_args(args: argparse.Namespace):
                 raise argparse.ArgumentTypeError(f"--lock takes NAME or NAME=VALUE, got '{item}'") from None
         changes["locked_joints"] = locked
     gains = {} if "controller" in changes and changes["controller"] != scenario.controller else dict(scenario.gains)
-    for option, name in _GAIN_OPTIONS.items():
-        value = getattr(args, option)
+    for option, (name, *_) in _gain_options().items():
+        value = getattr(args, "gain_" + option.replace("-", "_"))
         if value is not None:
             gains[name] = value
-    if args.no_gravity_compensation:
-        gains["gravity_compensation"] = False
     changes["gains"] = gains
     return dataclasses.replace(scenario, **changes)
 
@@ -130,48 +161,52 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     import json
 
     from .metrics import tracking_metrics
-    from .results import save_csv, save_npz
 
     scenario = _scenario_from_args(args)
     _check_outputs(args)
     simulation = scenario.build()
+    for warning in simulation.controller.robot.warnings():
+        print(f"scara-pin: warning: {warning}", file=sys.stderr)
     result = simulation.run()
     metrics = tracking_metrics(result)
-    if args.out:
-        save_npz(result, args.out)
-    if args.csv:
-        save_csv(result, args.csv)
-    _visual_outputs(args, result, simulation.controller.robot)
+    _write_outputs(args, result, simulation.controller.robot)
     if args.json:
         print(json.dumps(summary_json(result, metrics)))
     else:
         print(_format_summary(result, metrics))
+    _live_view(args, result, simulation.controller.robot)
     return 0
 
 
+_OUTPUTS = (
+    ("out", (".npz",)),
+    ("csv", (".csv",)),
+    ("plot", (".png", ".svg", ".pdf")),
+    ("html", (".html",)),
+)
+
+
 def _check_outputs(args: argparse.Namespace) -> None:
-    """Reject output paths before the run, so a long run never ends in a write error."""
+    """Reject outputs that cannot be written before the run, so a long run never ends in a write error."""
     from pathlib import Path
 
-    from .errors import InvalidArgument
+    from .errors import InvalidArgument, MissingDependency
+    from .files import check_writable
 
-    for option, suffixes in (
-        ("out", (".npz",)),
-        ("csv", (".csv",)),
-        ("plot", (".png", ".svg", ".pdf")),
-        ("html", (".html",)),
-    ):
+    seen: dict[Path, str] = {}
+    for option, suffixes in _OUTPUTS:
         value = getattr(args, option, None)
         if value is None:
             continue
         path = Path(value)
         if path.suffix.lower() not in suffixes:
             raise InvalidArgument(f"--{option} must end in {' or '.join(suffixes)}, got '{value}'")
-        if not path.parent.is_dir() and str(path.parent) != "":
-            raise InvalidArgument(f"--{option}: folder '{path.parent}' does not exist")
+        check_writable(path, f"--{option}")
+        resolved = path.resolve()
+        if resolved in seen:
+            raise InvalidArgument(f"--{option} and --{seen[resolved]} name the same file '{value}'")
+        seen[resolved] = option
     # Optional dependencies are checked before a long run, not after it.
-    from .errors import MissingDependency
-
     for needed, module, extra in (
         (getattr(args, "plot", None), "matplotlib", "plot"),
         (getattr(args, "html", None) or getattr(args, "view", False), "meshcat", "viz"),
@@ -183,43 +218,63 @@ def _check_outputs(args: argparse.Namespace) -> None:
                 raise MissingDependency(f"{module} is not installed; pip install 'scara_pin[{extra}]'") from None
 
 
-def _visual_outputs(args: argparse.Namespace, result, robot=None) -> None:
-    """Figure, playback page and live view, as the options ask (see :mod:`scara_pin.viz`)."""
-    if getattr(args, "plot", None):
-        from .viz import plot_result
+def _write_outputs(args: argparse.Namespace, result, robot=None) -> None:
+    """Every file output the options ask for, all or none (see :class:`scara_pin.files.StagedOutputs`)."""
+    from .files import StagedOutputs
+    from .results import save_csv, save_npz
 
-        plot_result(result, args.plot)
-    wants_html, wants_view = getattr(args, "html", None), getattr(args, "view", False)
-    if not (wants_html or wants_view):
+    wanted = [(option, getattr(args, option, None)) for option, _ in _OUTPUTS]
+    if not any(path for _, path in wanted):
         return
-    from .viz import TrackingScene, export_html, robot_for_result
+    with StagedOutputs() as outputs:
+        for option, path in wanted:
+            if not path:
+                continue
+            if option == "out":
+                outputs.stage(path, lambda tmp: save_npz(result, tmp))
+            elif option == "csv":
+                outputs.stage(path, lambda tmp: save_csv(result, tmp))
+            elif option == "plot":
+                from .viz import plot_result
 
-    robot = robot if robot is not None else robot_for_result(result)
-    if wants_html:
-        export_html(result, robot, args.html)
-    if wants_view:
-        import time
+                outputs.stage(path, lambda tmp: plot_result(result, tmp))
+            else:
+                from .viz import export_html, robot_for_result
 
-        scene = TrackingScene(robot)
-        try:
-            scene.show_result(result)
-            print(f"meshcat: {scene.url} (localhost only; Ctrl-C to stop)", file=sys.stderr, flush=True)
-            deadline = None if args.view_seconds is None else time.monotonic() + args.view_seconds
-            while deadline is None or time.monotonic() < deadline:
-                time.sleep(0.2)
-        except KeyboardInterrupt:
-            pass
-        finally:
-            scene.close()
+                drawn = robot if robot is not None else robot_for_result(result)
+                outputs.stage(path, lambda tmp, drawn=drawn: export_html(result, drawn, tmp))
+
+
+def _live_view(args: argparse.Namespace, result, robot=None) -> None:
+    """Serve the run in a live meshcat viewer until Ctrl-C, SIGTERM, SIGHUP or --view-seconds."""
+    if not getattr(args, "view", False):
+        return
+    import time
+
+    from .viz import TrackingScene, robot_for_result
+
+    scene = TrackingScene(robot if robot is not None else robot_for_result(result))
+    try:
+        scene.show_result(result)
+        print(f"meshcat: {scene.url} (localhost only; Ctrl-C to stop)", file=sys.stderr, flush=True)
+        deadline = None if args.view_seconds is None else time.monotonic() + args.view_seconds
+        while deadline is None or time.monotonic() < deadline:
+            time.sleep(0.1)
+    except (KeyboardInterrupt, Stopped):  # the way a live viewer is meant to end
+        print("meshcat: viewer stopped", file=sys.stderr)
+    finally:
+        scene.close()
 
 
 def _cmd_view(args: argparse.Namespace) -> int:
     from .results import load_result
 
+    args.out = args.csv = args.plot = None
     _check_outputs(args)
     result = load_result(args.result)
     args.view = not args.html or args.view
-    _visual_outputs(args, result)
+    _write_outputs(args, result)
+    _live_view(args, result)
     return 0
 
 
@@ -247,14 +302,13 @@ def _add_simulate_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--plant-substeps", type=int, metavar="N", help="plant steps per control period [default: 1]")
     parser.add_argument("--integrator", choices=["rk4", "euler"], help="plant integrator [default: rk4]")
     gains = parser.add_argument_group("gains (a number, or one per joint comma-separated)")
-    gains.add_argument("--k1", type=_numbers, help="vs: position weight of sigma")
-    gains.add_argument("--k2", type=_numbers, help="vs: velocity weight of sigma")
-    gains.add_argument("--u0", type=_numbers, help="vs: switching torque amplitude [N m]")
-    gains.add_argument("--eps", type=_numbers, help="vs: boundary layer (0 = ideal relay)")
-    gains.add_argument("--kp", type=_numbers, help="pd/pdg/pid/ct: proportional gain")
-    gains.add_argument("--ki", type=_numbers, help="pid: integral gain")
-    gains.add_argument("--kd", type=_numbers, help="pd/pdg/pid/ct: derivative gain")
-    gains.add_argument("--no-gravity-compensation", action="store_true", help="vs: do not add G(q)")
+    for option, (_, text, flag, owners) in _gain_options().items():
+        dest = "gain_" + option.replace("-", "_")
+        label = f"{'/'.join(owners)}: {text}"
+        if flag:
+            gains.add_argument(f"--{option}", dest=dest, action=argparse.BooleanOptionalAction, help=label)
+        else:
+            gains.add_argument(f"--{option}", dest=dest, type=_numbers, help=label)
     out = parser.add_argument_group("outputs")
     out.add_argument("--out", metavar="FILE.npz", help="save the full result with its metadata")
     out.add_argument("--csv", metavar="FILE.csv", help="save the time series as CSV")
@@ -297,13 +351,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:  # --help, or a usage error already printed on one line
         return int(exc.code or 0)
     try:
-        return int(args.func(args))
+        with _stop_on_signals():
+            return int(args.func(args))
     except (ScaraPinError, argparse.ArgumentTypeError) as exc:
-        print(f"scara-pin: error: {exc}", file=sys.stderr)
+        print(f"scara-pin: error: {_one_line(exc)}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("scara-pin: interrupted; nothing was written", file=sys.stderr)
+        return 130
+    except Stopped as stop:
+        print(f"scara-pin: stopped by {signal.Signals(stop.signum).name}; nothing was written", file=sys.stderr)
+        return 128 + stop.signum
     except BrokenPipeError:  # `scara-pin ... | head`: the reader left; not an error of ours
         sys.stdout = open(os.devnull, "w")
         return 0
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split())
 
 
 if __name__ == "__main__":

@@ -5,14 +5,15 @@ from __future__ import annotations
 import csv
 import dataclasses
 import json
-import os
-import tempfile
+import math
+import zipfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .errors import InvalidArgument
+from .files import atomic_write
 from .robot import wrap_angle
 from .trajectories import Reference
 
@@ -83,25 +84,6 @@ class SimulationResult:
         return float(self.t[-1] - self.t[0])
 
 
-def _atomic_write(path: Path, write) -> Path:
-    """Write through a temporary file in the same folder, then rename: complete or absent."""
-    path = Path(path)
-    if not path.parent.is_dir():
-        raise InvalidArgument(f"cannot write '{path}': folder '{path.parent}' does not exist")
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    umask = os.umask(0)
-    os.umask(umask)
-    try:
-        os.chmod(tmp, 0o666 & ~umask)
-        write(tmp)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-    return path
-
-
 def save_npz(result: SimulationResult, path: str | Path) -> Path:
     """Save every array of ``result`` and its metadata (as JSON) to a ``.npz`` file."""
     path = Path(path)
@@ -140,26 +122,101 @@ def save_npz(result: SimulationResult, path: str | Path) -> Path:
         with open(tmp, "wb") as handle:
             np.savez_compressed(handle, **arrays)  # type: ignore[arg-type]
 
-    return _atomic_write(path, write)
+    return atomic_write(path, write)
+
+
+_HEADER_KEYS = {
+    "format_version": int,
+    "robot": str,
+    "controller": str,
+    "joint_names": list,
+    "joint_kinds": list,
+    "control_period": float,
+    "plant_step": float,
+    "integrator": str,
+    "wall_time_s": float,
+    "parameters": dict,
+    "metadata": dict,
+}
+_ARRAYS = ("t", "q", "position", "v", "reference_q", "reference_v", "reference_a", "tau", "saturated", "effort_limit")
+
+
+def _bad(path: Path, why: str) -> InvalidArgument:
+    return InvalidArgument(f"'{path}' is not a scara_pin result file: {why}")
+
+
+def _member_headers(path: Path) -> dict[str, tuple[tuple[int, ...], np.dtype]]:
+    """Each array's declared shape and dtype, read from the archive without reading the data."""
+    out = {}
+    try:
+        with zipfile.ZipFile(path) as archive:
+            for info in archive.infolist():
+                if not info.filename.endswith(".npy"):
+                    raise _bad(path, f"unexpected member '{info.filename}'")
+                with archive.open(info) as member:
+                    version = np.lib.format.read_magic(member)
+                    if version == (1, 0):
+                        shape, _, dtype = np.lib.format.read_array_header_1_0(member)
+                    elif version == (2, 0):
+                        shape, _, dtype = np.lib.format.read_array_header_2_0(member)
+                    else:
+                        raise _bad(path, f"member '{info.filename}' has .npy format {version}")
+                if dtype.hasobject:
+                    raise _bad(path, f"member '{info.filename}' holds Python objects")
+                declared = math.prod(shape) * dtype.itemsize
+                if declared > info.file_size:
+                    raise _bad(path, f"member '{info.filename}' declares {shape}, more data than it holds")
+                out[info.filename[: -len(".npy")]] = (tuple(shape), dtype)
+    except (zipfile.BadZipFile, EOFError) as exc:
+        raise _bad(path, f"not a complete .npz archive ({exc})") from None
+    except ValueError as exc:  # a member whose .npy header is broken
+        raise _bad(path, f"broken array header ({exc})") from None
+    return out
 
 
 def load_result(path: str | Path) -> SimulationResult:
-    """Read a result written by :func:`save_npz`.
+    """Read a result written by :func:`save_npz`, checking it before reading its arrays.
 
     Raises:
-        InvalidArgument: the file is missing or is not a scara_pin result.
+        InvalidArgument: the file is missing, is not a complete .npz of a scara_pin result, or
+            its header or arrays are not what a result holds (one line naming what is wrong).
     """
     path = Path(path)
+    if not path.exists():
+        raise InvalidArgument(f"no result file '{path}'")
+    if path.is_dir():
+        raise InvalidArgument(f"'{path}' is a folder, not a result file")
+    try:
+        members = _member_headers(path)
+    except OSError as exc:
+        raise InvalidArgument(f"cannot read '{path}': {exc.strerror}") from None
+    if "header" not in members:
+        raise _bad(path, "no header")
+    missing = [name for name in _ARRAYS if name not in members]
+    if missing:
+        raise _bad(path, f"missing arrays {missing}")
+    shape, dtype = members["header"]
+    if shape != () or dtype.kind != "U":
+        raise _bad(path, "the header is not a JSON text")
     try:
         with np.load(path, allow_pickle=False) as archive:
             header = json.loads(str(archive["header"]))
+            if not isinstance(header, dict):
+                raise _bad(path, "the header is not a JSON object")
+            if header.get("format_version") != FORMAT_VERSION:
+                raise InvalidArgument(
+                    f"'{path}' has result format {header.get('format_version')!r}, expected {FORMAT_VERSION}"
+                )
+            for key, kind in _HEADER_KEYS.items():
+                value = header.get(key)
+                if not isinstance(value, kind) and not (kind is float and isinstance(value, int)):
+                    raise _bad(path, f"header key '{key}' missing or not a {kind.__name__}")
+            _check_shapes(path, header, members)
             arrays = {key: archive[key] for key in archive.files if key != "header"}
-    except FileNotFoundError:
-        raise InvalidArgument(f"no result file '{path}'") from None
-    except (OSError, ValueError, KeyError) as exc:
-        raise InvalidArgument(f"'{path}' is not a scara_pin result file: {exc}") from None
-    if header.get("format_version") != FORMAT_VERSION:
-        raise InvalidArgument(f"'{path}' has result format {header.get('format_version')}, expected {FORMAT_VERSION}")
+    except (OSError, ValueError, KeyError, zipfile.BadZipFile, EOFError) as exc:
+        if isinstance(exc, InvalidArgument):
+            raise
+        raise _bad(path, str(exc)) from None
     return SimulationResult(
         robot=header["robot"],
         controller=header["controller"],
@@ -174,13 +231,36 @@ def load_result(path: str | Path) -> SimulationResult:
         saturated=arrays["saturated"],
         sigma=arrays.get("sigma"),
         effort_limit=arrays["effort_limit"],
-        control_period=header["control_period"],
-        plant_step=header["plant_step"],
+        control_period=float(header["control_period"]),
+        plant_step=float(header["plant_step"]),
         integrator=header["integrator"],
-        wall_time_s=header["wall_time_s"],
+        wall_time_s=float(header["wall_time_s"]),
         parameters=header["parameters"],
         metadata=header["metadata"],
     )
+
+
+def _check_shapes(path: Path, header: dict, members: dict) -> None:
+    nv = len(header["joint_names"])
+    if nv == 0 or len(header["joint_kinds"]) != nv:
+        raise _bad(path, "joint_names and joint_kinds must be equally long and not empty")
+    t_shape = members["t"][0]
+    if len(t_shape) != 1 or t_shape[0] < 1:
+        raise _bad(path, f"t has shape {t_shape}, expected (N,)")
+    n = t_shape[0]
+    expected = {name: (n, nv) for name in _ARRAYS if name not in ("t", "q", "effort_limit")}
+    expected["effort_limit"] = (nv,)
+    if "sigma" in members:
+        expected["sigma"] = (n, nv)
+    for name, shape in expected.items():
+        if members[name][0] != shape:
+            raise _bad(path, f"{name} has shape {members[name][0]}, expected {shape}")
+    q_shape = members["q"][0]
+    if len(q_shape) != 2 or q_shape[0] != n or q_shape[1] < nv:
+        raise _bad(path, f"q has shape {q_shape}, expected ({n}, nq >= {nv})")
+    for name, (_, dtype) in members.items():
+        if name != "header" and dtype.kind not in "fb":
+            raise _bad(path, f"{name} has dtype {dtype}, expected numbers")
 
 
 def save_csv(result: SimulationResult, path: str | Path) -> Path:
@@ -216,4 +296,4 @@ def save_csv(result: SimulationResult, path: str | Path) -> Path:
             writer.writerow(columns)
             writer.writerows(table.tolist())
 
-    return _atomic_write(path, write)
+    return atomic_write(path, write)

@@ -45,7 +45,7 @@ def test_failed_save_leaves_nothing(run, tmp_path, monkeypatch):
         raise OSError("disk full")
 
     monkeypatch.setattr(np, "savez_compressed", broken)
-    with pytest.raises(OSError, match="disk full"):
+    with pytest.raises(InvalidArgument, match=r"cannot write '.*run.npz': disk full"):
         save_npz(run, tmp_path / "run.npz")
     assert list(tmp_path.iterdir()) == []
 

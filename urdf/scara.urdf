@@ -154,7 +154,7 @@
     <joint name="joint1">
       <hardwareInterface>hardware_interface/EffortJointInterface</hardwareInterface>
     </joint>
-    <actuator name="bls72">
+    <actuator name="joint1_bls72">
       <mechanicalReduction>1.0</mechanicalReduction>
     </actuator>
   </transmission>
@@ -163,7 +163,7 @@
     <joint name="joint2">
       <hardwareInterface>hardware_interface/EffortJointInterface</hardwareInterface>
     </joint>
-    <actuator name="bls55">
+    <actuator name="joint2_bls55">
       <mechanicalReduction>1.0</mechanicalReduction>
     </actuator>
   </transmission>
@@ -172,7 +172,7 @@
     <joint name="joint3">
       <hardwareInterface>hardware_interface/EffortJointInterface</hardwareInterface>
     </joint>
-    <actuator name="bls55">
+    <actuator name="joint3_bls55">
       <mechanicalReduction>314.1592653589793</mechanicalReduction>
     </actuator>
   </transmission>
@@ -181,7 +181,7 @@
     <joint name="joint4">
       <hardwareInterface>hardware_interface/EffortJointInterface</hardwareInterface>
     </joint>
-    <actuator name="bls55">
+    <actuator name="joint4_bls55">
       <mechanicalReduction>1.0</mechanicalReduction>
     </actuator>
   </transmission>

@@ -17,7 +17,8 @@ Modelling choices the tables leave open (also in the README):
   limit is ``2 pi * 6.975 / 0.02 = 2191 N``; the URDF records that reduction (2 pi / lead
   rad/m) in joint 3's transmission.
 * Table A3's motor time constants have no URDF tag: each joint's motor is named in a
-  ``<transmission>`` element (actuator ``bls72`` or ``bls55``) and the constants live in
+  ``<transmission>`` element (actuator ``joint1_bls72``, ``joint2_bls55`` ...: unique names, the
+  motor model after the joint's) and the constants live in
   :data:`MOTORS`, keyed by that name; :func:`scara_pin.load_robot` attaches them to the
   robot as ``Robot.motors``.
 * The column height :data:`BASE_HEIGHT` and all visual shapes are for display only; they do
@@ -48,6 +49,7 @@ __all__ = [
     "build_urdf",
     "repository_urdf_path",
     "urdf_string",
+    "actuator_name",
     "write_urdf",
 ]
 
@@ -218,11 +220,19 @@ def _joints() -> list[yourdfpy.Joint]:
     return joints
 
 
+def actuator_name(joint: str) -> str:
+    """The URDF actuator of ``joint``: ``<joint>_<motor model>``, unique per joint."""
+    return f"{joint}_{JOINT_MOTORS[joint]}"
+
+
 def _add_transmissions(robot_element) -> None:
     """Append one ROS ``<transmission>`` per joint naming its motor (Table A3).
 
-    yourdfpy 0.0.60 neither parses nor writes robot-level transmissions (and its actuator
-    writer drops ``mechanicalReduction``), so these elements are added to its XML tree here.
+    Actuator names must be unique in a URDF (Drake refuses duplicates), and three joints share
+    the bls55 model, so each actuator is named ``<joint>_<motor model>`` (``joint2_bls55``): the
+    motor model is the part after the joint's name. yourdfpy 0.0.60 neither parses nor writes
+    robot-level transmissions (and its actuator writer drops ``mechanicalReduction``), so these
+    elements are added to its XML tree here.
     """
     import lxml.etree as etree
 
@@ -231,7 +241,7 @@ def _add_transmissions(robot_element) -> None:
         etree.SubElement(transmission, "type").text = "transmission_interface/SimpleTransmission"
         joint = etree.SubElement(transmission, "joint", name=name)
         etree.SubElement(joint, "hardwareInterface").text = "hardware_interface/EffortJointInterface"
-        actuator = etree.SubElement(transmission, "actuator", name=JOINT_MOTORS[name])
+        actuator = etree.SubElement(transmission, "actuator", name=actuator_name(name))
         reduction = QUILL_REDUCTION if name == "joint3" else 1.0
         etree.SubElement(actuator, "mechanicalReduction").text = repr(reduction)
 

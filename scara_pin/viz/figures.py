@@ -7,7 +7,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InvalidArgument, MissingDependency
-from ..results import SimulationResult, _atomic_write
+from ..files import atomic_write
+from ..results import SimulationResult
 
 __all__ = ["FIGURE_FORMATS", "plot_result", "result_figure"]
 
@@ -30,7 +31,7 @@ def plot_result(result: SimulationResult, path: str | Path, *, switching_gain=No
         figure.savefig(tmp, format=path.suffix.lower()[1:], dpi=110)
 
     try:
-        return _atomic_write(path, write)
+        return atomic_write(path, write)
     finally:
         plt.close(figure)
 

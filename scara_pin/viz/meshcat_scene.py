@@ -17,7 +17,8 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import InvalidArgument, MissingDependency
-from ..results import SimulationResult, _atomic_write
+from ..files import atomic_write
+from ..results import SimulationResult
 from ..robot import Robot
 from .server import LocalServer
 
@@ -233,4 +234,4 @@ def export_html(result: SimulationResult, robot: Robot, path: str | Path) -> Pat
     def write(tmp: str) -> None:
         Path(tmp).write_text(html, encoding="utf-8")
 
-    return _atomic_write(path, write)
+    return atomic_write(path, write)
