@@ -46,6 +46,7 @@ from .trajectories import Trajectory
 
 __all__ = [
     "DEFAULT_BANDWIDTH",
+    "DYNAMICS_SAMPLES",
     "DynamicsEnvelope",
     "boundary_layer_contraction",
     "default_gains",
@@ -58,7 +59,9 @@ __all__ = [
 DEFAULT_BANDWIDTH = 20.0
 """Closed-loop bandwidth of the classical controllers' default gains [rad/s]."""
 
-_SAMPLES = 41
+DYNAMICS_SAMPLES = 41
+"""Instants of the reference, evenly spaced from start to end, at which the rules sample the dynamics."""
+
 _LOOP_GAIN = 1.0
 _SURFACE_RATE_PER_SAMPLE = 0.05
 _MODEL_ERROR = 0.3
@@ -84,7 +87,7 @@ class DynamicsEnvelope(NamedTuple):
 
 def dynamics_envelope(robot: Robot, reference: Trajectory) -> DynamicsEnvelope:
     """Sample the robot's dynamics at evenly spaced instants of ``reference``."""
-    samples = reference.sample_many(np.linspace(0.0, reference.duration, _SAMPLES))
+    samples = reference.sample_many(np.linspace(0.0, reference.duration, DYNAMICS_SAMPLES))
     inertia_diagonal = np.zeros(robot.nv)
     inverses = []
     feedforward = np.zeros(robot.nv)

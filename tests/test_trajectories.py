@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from scara_pin import InvalidReference
-from scara_pin.trajectories import LSPB, Piecewise, Quintic
+from scara_pin.trajectories import LSPB, Piecewise, Quintic, Reference
 
 
 def finite_difference(values, dt):
@@ -118,3 +118,85 @@ def test_piecewise_online_sample_matches_batch():
     for k, t in enumerate(times):
         for a, b in zip(path.sample(t), batch, strict=True):
             np.testing.assert_allclose(a, b[k], atol=1e-12)
+
+
+# ------------------------------------------------------------ closed forms written out by hand
+ROOT2 = np.sqrt(2.0)
+
+
+def paper_reference_by_hand(t):
+    """Reference (24) in closed form: T = sqrt(2) s; joint 1 a triangle, joint 2 cruises at sqrt(2)."""
+    T = ROOT2
+    if t < T / 2:
+        j1 = (2 * t**2, 4 * t, 4.0)
+    else:
+        j1 = (2 - 2 * (T - t) ** 2, 4 * (T - t), -4.0)
+    tb = ROOT2 / 4  # joint 2's blend: v_c / a
+    if t < tb:
+        j2 = (2 * t**2, 4 * t, 4.0)
+    elif t <= T - tb:
+        j2 = (2 * tb**2 + ROOT2 * (t - tb), ROOT2, 0.0)
+    else:
+        j2 = (1.5 - 2 * (T - t) ** 2, 4 * (T - t), -4.0)
+    return np.array([j1, j2]).T  # rows q, v, a
+
+
+@pytest.mark.parametrize("t", [1e-3, 0.1, 0.3, 0.5, 0.6, 0.75, 0.9, 1.2, 1.4])
+def test_paper_reference_matches_its_closed_form(t):
+    lspb = LSPB([0, 0], [2.0, 1.5], 3.0, 4.0)
+    expected = paper_reference_by_hand(t)
+    for sampled in (lspb.sample(t), Reference(*(x[0] for x in lspb.sample_many([t])))):
+        np.testing.assert_allclose(np.array(sampled), expected, rtol=0, atol=1e-12)
+
+
+def test_quintic_matches_its_polynomial():
+    quintic = Quintic([0.0, 1.0], [2.0, 0.0], 10.0, 10.0, duration=2.0)
+    quarter = quintic.sample(0.5)  # u = 1/4: s = 10/64 - 15/256 + 6/1024
+    s = 10 / 64 - 15 / 256 + 6 / 1024
+    np.testing.assert_allclose(quarter.q, [2.0 * s, 1.0 - s], atol=1e-14)
+    middle = quintic.sample(1.0)  # u = 1/2: s = 1/2, ds/dt = 1.875 / T, d2s/dt2 = 0
+    np.testing.assert_allclose(middle.q, [1.0, 0.5], atol=1e-14)
+    np.testing.assert_allclose(middle.v, [2.0 * 1.875 / 2.0, -1.875 / 2.0], atol=1e-14)
+    np.testing.assert_allclose(middle.a, 0.0, atol=1e-13)
+
+
+@pytest.mark.parametrize("profile", [LSPB, Quintic])
+def test_sample_and_sample_many_agree_exactly_at_the_ends(profile):
+    trajectory = profile([0.0, 1.0], [2.0, -1.0], [3.0, 2.0], [4.0, 6.0])
+    T = trajectory.duration
+    for t in (0.0, T, np.nextafter(T, 0.0), -1e-12, T + 1e-12):
+        one, many = trajectory.sample(t), trajectory.sample_many([t])
+        for a, b in zip(one, many, strict=True):
+            np.testing.assert_array_equal(a, b[0])
+    start, end = trajectory.sample(0.0), trajectory.sample(T)
+    np.testing.assert_array_equal(start.v, 0.0)
+    np.testing.assert_array_equal(end.q, [2.0, -1.0])
+    np.testing.assert_array_equal(end.v, 0.0)
+    np.testing.assert_array_equal(end.a, 0.0)
+    if profile is LSPB:  # at t = 0 the move is starting: the first blend's acceleration
+        np.testing.assert_allclose(start.a, [4.0, -6.0], rtol=1e-12)
+
+
+def test_piecewise_joins_sample_the_next_segment():
+    a = LSPB([0.0], [1.0], 1.0, 2.0)
+    b = LSPB([1.0], [0.0], 1.0, 3.0)
+    path = Piecewise([a, b])
+    join = path.sample(a.duration)
+    np.testing.assert_allclose(join.q, [1.0])
+    np.testing.assert_allclose(join.a, [-3.0])  # b's first blend, right-continuous like a segment alone
+    for x, y in zip(join, path.sample_many([a.duration]), strict=True):
+        np.testing.assert_array_equal(x, y[0])
+
+
+@pytest.mark.parametrize("t", [np.nan, np.inf, "0.1", None])
+def test_time_must_be_a_finite_number(t):
+    lspb = LSPB([0.0], [1.0], 1.0, 1.0)
+    with pytest.raises(InvalidReference, match="time must be"):
+        lspb.sample(t)
+    with pytest.raises(InvalidReference, match="times must be"):
+        lspb.sample_many([0.0, np.nan] if t is not None else [[0.0]])
+
+
+def test_numpy_time_types_are_accepted():
+    lspb = LSPB([0.0], [1.0], 1.0, 1.0)
+    np.testing.assert_array_equal(lspb.sample(np.float32(0.5)).q, lspb.sample(0.5).q)

@@ -8,7 +8,10 @@ import pytest
 from scara_pin import IncompleteModel, paper
 from scara_pin.metrics import tracking_metrics
 from scara_pin.scenario import Scenario
+from scara_pin.trajectories import LSPB
 from scara_pin.tuning import (
+    DEFAULT_BANDWIDTH,
+    DYNAMICS_SAMPLES,
     boundary_layer_contraction,
     default_gains,
     dynamics_envelope,
@@ -80,3 +83,86 @@ def test_classical_defaults_respect_the_sampled_bound_on_a_coupled_arm(load, con
     assert loop <= 1.0 + 1e-9
     result = Scenario(robot="xarm7", controller=controller, hold=0.2).build().run()
     assert tracking_metrics(result).torque_total_variation.max() < 1000.0
+
+
+# ---------------------------------------------------------- the rules, recomputed independently
+def envelope_by_hand(robot, reference):
+    """m_i, h_i, tau_ff_i, max |G_i| and H^-1 at the rule's sample instants, by the Robot API only."""
+    times = np.linspace(0.0, reference.duration, DYNAMICS_SAMPLES)
+    inverses, feedforward, gravity, diagonal = [], [], [], []
+    for t in times:
+        desired = reference.sample(t)
+        q = robot.configuration(desired.q)
+        inertia = robot.mass_matrix(q)
+        inverses.append(np.linalg.inv(inertia))
+        diagonal.append(np.diag(inertia))
+        g = robot.gravity(q)
+        feedforward.append(np.abs(robot.inverse_dynamics(q, desired.v, desired.a) - g))
+        gravity.append(np.abs(g))
+    inverses = np.array(inverses)
+    return {
+        "m": np.max(diagonal, axis=0),
+        "h": np.max([np.diag(x) for x in inverses], axis=0),
+        "tau_ff": np.max(feedforward, axis=0),
+        "g": np.max(gravity, axis=0),
+        "inverses": inverses,
+    }
+
+
+def worst_radius(inverses, gain, period):
+    return max(np.abs(np.linalg.eigvals(period * inverse * gain[None, :])).max() for inverse in inverses)
+
+
+@pytest.mark.parametrize("name, period", [("ur5", 1e-3), ("panda", 2e-3), ("scara-4dof", 5e-4)])
+@pytest.mark.parametrize("controller", ["vs", "vs-eq"])
+def test_sliding_mode_rule_by_hand(load, name, period, controller):
+    robot = load(name)
+    reference = Scenario(robot=name).trajectory(robot)
+    gains = {k: np.array(v) for k, v in rule_gains(controller, robot, reference, period).items()}
+    env = envelope_by_hand(robot, reference)
+    effort = robot.effort_limit
+    np.testing.assert_allclose(gains["k1"], 0.05 / period, rtol=1e-12)
+    np.testing.assert_allclose(gains["k2"], 1.0)
+    room = 0.9 * effort - env["g"]
+    if controller == "vs":
+        u0 = np.minimum(2.0 * env["tau_ff"] + 0.05 * effort, room)
+    else:
+        u0 = np.minimum(0.3 * (env["tau_ff"] + env["g"]) + 0.05 * effort, room)
+    np.testing.assert_allclose(gains["switching_gain"], u0, rtol=1e-9)
+    velocity_gain = gains["switching_gain"] * gains["k2"] / gains["boundary_layer"]
+    # K_i proportional to 1 / h_i, scaled so that the worst T H^-1 K has spectral radius 1.
+    np.testing.assert_allclose(velocity_gain * env["h"], (velocity_gain * env["h"])[0], rtol=1e-9)
+    assert worst_radius(env["inverses"], velocity_gain, period) == pytest.approx(1.0, rel=1e-9)
+
+
+def test_switching_gain_cap_binds_on_a_move_that_needs_more_than_the_room(scara):
+    fast = LSPB([0.0, 0.0], [2.0, 1.5], 3.0, 40.0)
+    gains = rule_gains("vs", scara, fast, 1e-3)
+    env = envelope_by_hand(scara, fast)
+    wanted = 2.0 * env["tau_ff"] + 0.05 * scara.effort_limit
+    room = 0.9 * scara.effort_limit - env["g"]
+    assert np.all(wanted > room)  # this move asks for more than the effort leaves
+    np.testing.assert_allclose(gains["switching_gain"], room, rtol=1e-12)
+
+
+@pytest.mark.parametrize("controller", ["pd", "pdg", "pid"])
+@pytest.mark.parametrize("name", ["scara", "xarm7"])
+def test_classical_rule_by_hand(load, name, controller):
+    robot = load(name)
+    reference = Scenario(robot=name).trajectory(robot)
+    gains = {k: np.array(v) for k, v in rule_gains(controller, robot, reference, 1e-3).items()}
+    env = envelope_by_hand(robot, reference)
+    omega = DEFAULT_BANDWIDTH
+    kp, kd = env["m"] * omega**2, 2 * env["m"] * omega
+    scale = min(1.0, 1.0 / worst_radius(env["inverses"], kd, 1e-3))
+    np.testing.assert_allclose(gains["kp"], scale * kp, rtol=1e-9)
+    np.testing.assert_allclose(gains["kd"], scale * kd, rtol=1e-9)
+    if controller == "pid":
+        np.testing.assert_allclose(gains["ki"], 0.1 * scale * kp * omega, rtol=1e-9)
+    if name == "xarm7":
+        assert scale < 1.0  # the sampled-data bound binds on this coupled arm
+
+
+def test_computed_torque_rule(scara):
+    gains = rule_gains("ct", scara, Scenario().trajectory(scara), 1e-3)
+    assert gains == {"kp": [DEFAULT_BANDWIDTH**2] * 2, "kd": [2 * DEFAULT_BANDWIDTH] * 2}

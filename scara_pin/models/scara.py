@@ -46,10 +46,10 @@ __all__ = [
     "JointLimits",
     "LinkData",
     "MotorTimeConstants",
+    "actuator_name",
     "build_urdf",
     "repository_urdf_path",
     "urdf_string",
-    "actuator_name",
     "write_urdf",
 ]
 

@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 
 from ..errors import InvalidReference
+from ..robot import is_real_number
 
 if TYPE_CHECKING:
     from ..robot import Robot
@@ -45,17 +46,15 @@ def _per_joint(name: str, value, size: int, *, positive: bool) -> np.ndarray:
 
 def _time(t) -> float:
     """``t`` as a finite float, or InvalidReference."""
-    try:
-        value = float(t)
-    except (TypeError, ValueError):
-        raise InvalidReference(f"time must be a number [s], got {t!r}") from None
-    if not math.isfinite(value) or isinstance(t, (bool, np.bool_)):
+    if not is_real_number(t) or not math.isfinite(t):
         raise InvalidReference(f"time must be a finite number [s], got {t!r}")
-    return value
+    return float(t)
 
 
 def _times(times) -> np.ndarray:
     """``times`` as a finite 1-D float array, or InvalidReference."""
+    if isinstance(times, (str, bytes)):
+        raise InvalidReference(f"times must be numbers [s], got {times!r}")
     try:
         array = np.asarray(times, dtype=float)
     except (TypeError, ValueError):
