@@ -19,7 +19,7 @@ from .errors import (
     ScaraPinError,
     UnknownJoint,
 )
-from .robot import JointKind, ModelProblem, Robot, load_robot
+from .robot import JointKind, ModelProblem, Requirement, Robot, load_robot
 
 __version__ = "0.1.0"
 
@@ -36,6 +36,7 @@ __all__ = [
     "JointKind",
     "MissingDependency",
     "ModelProblem",
+    "Requirement",
     "Robot",
     "RobotNotFound",
     "ScaraPinError",

@@ -242,7 +242,11 @@ def _write_outputs(args: argparse.Namespace, result, robot=None) -> None:
                 from .viz import export_html, robot_for_result
 
                 drawn = robot if robot is not None else robot_for_result(result)
-                outputs.stage(path, lambda tmp, drawn=drawn: export_html(result, drawn, tmp))
+
+                def page(tmp: str, drawn=drawn) -> None:
+                    export_html(result, drawn, tmp)
+
+                outputs.stage(path, page)
 
 
 def _live_view(args: argparse.Namespace, result, robot=None) -> None:

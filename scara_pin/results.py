@@ -248,7 +248,7 @@ def _check_shapes(path: Path, header: dict, members: dict) -> None:
     if len(t_shape) != 1 or t_shape[0] < 1:
         raise _bad(path, f"t has shape {t_shape}, expected (N,)")
     n = t_shape[0]
-    expected = {name: (n, nv) for name in _ARRAYS if name not in ("t", "q", "effort_limit")}
+    expected: dict[str, tuple[int, ...]] = {name: (n, nv) for name in _ARRAYS if name not in ("t", "q", "effort_limit")}
     expected["effort_limit"] = (nv,)
     if "sigma" in members:
         expected["sigma"] = (n, nv)

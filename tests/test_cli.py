@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import json
+import signal
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -110,3 +112,136 @@ def test_urdf_without_limits_is_reported_by_the_completeness_check(tmp_path, cap
     assert main(["simulate", "--robot", str(urdf)]) == 2
     err = capsys.readouterr().err
     assert "cannot run: hinge: no <limit> element (effort missing); hinge: no <limit> element (velocity missing)" in err
+
+
+# ------------------------------------------------------------- outputs: complete or absent
+def files_in(folder):
+    return sorted(p.name for p in folder.iterdir())
+
+
+def one_error_line(capsys, match):
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("scara-pin: error:"), err
+    assert match in err, err
+
+
+def test_a_folder_in_the_files_place_is_refused_before_the_run(tmp_path, capsys):
+    (tmp_path / "run.npz").mkdir()
+    assert main(["simulate", "--duration", "0.05", "--out", str(tmp_path / "run.npz")]) == 2
+    one_error_line(capsys, "is a folder; give a file name")
+
+
+def test_a_folder_that_takes_no_files_is_refused_before_the_run(tmp_path, capsys):
+    assert main(["simulate", "--duration", "0.05", "--csv", "/proc/run.csv"]) == 2
+    one_error_line(capsys, "--csv: cannot write in '/proc'")
+    assert main(["simulate", "--duration", "0.05", "--plot", str(tmp_path / "missing" / "fig.png")]) == 2
+    one_error_line(capsys, "does not exist")
+
+
+def test_a_second_output_failing_leaves_no_file_at_all(tmp_path, capsys, monkeypatch):
+    import scara_pin.results as results
+
+    def broken(*args, **kwargs):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(results, "save_csv", broken)
+    argv = ["simulate", "--duration", "0.05", "--out", str(tmp_path / "run.npz"), "--csv", str(tmp_path / "run.csv")]
+    assert main(argv) == 2
+    one_error_line(capsys, "No space left on device")
+    assert files_in(tmp_path) == []
+
+
+def test_an_interrupt_while_writing_leaves_no_file(tmp_path, capsys, monkeypatch):
+    import scara_pin.results as results
+
+    original = results.save_csv
+
+    def interrupted(result, path):
+        original(result, path)  # the temporary file exists: then Ctrl-C arrives
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(results, "save_csv", interrupted)
+    argv = ["simulate", "--duration", "0.05", "--out", str(tmp_path / "run.npz"), "--csv", str(tmp_path / "run.csv")]
+    assert main(argv) == 130
+    assert capsys.readouterr().err == "scara-pin: interrupted; nothing was written\n"
+    assert files_in(tmp_path) == []
+
+
+@pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_signal_during_a_run_is_one_line_and_writes_nothing(tmp_path, signum, code):
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "scara_pin.cli",
+            "simulate",
+            "--robot",
+            "panda",
+            "--duration",
+            "120",
+            "--out",
+            str(tmp_path / "run.npz"),
+        ],
+        stderr=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    time.sleep(4.0)  # imports, model loading, default gains: the run is under way by now
+    proc.send_signal(signum)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == code, err
+    assert "Traceback" not in err and err.count("\n") == 1 and "nothing was written" in err
+    assert files_in(tmp_path) == []
+
+
+@pytest.mark.parametrize(
+    "argv, match",
+    [
+        (["--duration", "1e9", "--control-period", "1e-6"], "their logs need"),
+        (["--duration", "1e300", "--control-period", "1e-300"], "too many to run"),
+    ],
+)
+def test_sizes_that_cannot_run_say_so(argv, match, capsys):
+    assert main(["simulate", *argv]) == 2
+    one_error_line(capsys, match)
+
+
+def test_non_blocking_findings_are_printed_as_warnings(capsys):
+    assert main(["simulate", "--robot", "ur5", "--duration", "0.01", "--json"]) == 0
+    err = capsys.readouterr().err
+    assert "scara-pin: warning: ee_link: link has geometry but zero mass" in err
+
+
+# ---------------------------------------------------------------- the live viewer's lifetime
+@pytest.fixture(scope="module")
+def saved_run(tmp_path_factory):
+    path = tmp_path_factory.mktemp("view") / "run.npz"
+    assert main(["simulate", "--duration", "0.2", "--out", str(path)]) == 0
+    return path
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP])
+def test_live_viewer_stops_cleanly_on_signals_and_frees_its_ports(saved_run, signum):
+    psutil = pytest.importorskip("psutil")
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "scara_pin.cli", "view", str(saved_run)],
+        stderr=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    line = ""
+    deadline = time.monotonic() + 60
+    while "meshcat: http" not in line and time.monotonic() < deadline:
+        line = proc.stderr.readline()
+    assert "meshcat: http://127.0.0.1:" in line, line
+    port = int(line.split("127.0.0.1:")[1].split("/")[0])
+    children = psutil.Process(proc.pid).children(recursive=True)
+    assert children, "the meshcat server runs as a child process"
+    proc.send_signal(signum)
+    _, rest = proc.communicate(timeout=30)
+    assert proc.returncode == 0 and "Traceback" not in rest, rest
+    assert "viewer stopped" in rest
+    psutil.wait_procs(children, timeout=10)
+    assert not any(child.is_running() and child.status() != psutil.STATUS_ZOMBIE for child in children)
+    listening = [c for c in psutil.net_connections(kind="inet") if c.status == psutil.CONN_LISTEN]
+    assert port not in {c.laddr.port for c in listening}

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 
 import numpy as np
 import pytest
@@ -74,3 +75,70 @@ def test_metrics_follow_their_definitions(run):
     tv = sum(np.abs(run.tau[k + 1] - run.tau[k]) for k in range(run.t.size - 1))
     np.testing.assert_allclose(metrics.torque_total_variation, tv)
     np.testing.assert_allclose(metrics.final_position_error, error[-1])
+
+
+# ------------------------------------------------------------------- files that are not results
+def saved_arrays(path):
+    with np.load(path) as archive:
+        return {key: archive[key] for key in archive.files}
+
+
+def rewrite(path, **changes):
+    arrays = saved_arrays(path)
+    arrays.update(changes)
+    for key in [k for k, v in changes.items() if v is None]:
+        del arrays[key]
+    np.savez(path, **{k: v for k, v in arrays.items() if v is not None})
+    return path
+
+
+def huge_member(path):
+    """An archive whose 'tau' member declares a terabyte-sized shape in a few bytes."""
+    import io
+    import zipfile
+
+    arrays = saved_arrays(path)
+    header = io.BytesIO()
+    np.lib.format.write_array_header_1_0(header, {"descr": "<f8", "fortran_order": False, "shape": (10**7, 10**5)})
+    with zipfile.ZipFile(path, "w") as archive:
+        for key, value in arrays.items():
+            if key == "tau":
+                archive.writestr("tau.npy", b"\x93NUMPY\x01\x00" + header.getvalue()[8:] + b"\x00" * 64)
+            else:
+                buffer = io.BytesIO()
+                np.save(buffer, value)
+                archive.writestr(f"{key}.npy", buffer.getvalue())
+    return path
+
+
+@pytest.mark.parametrize(
+    "damage, match",
+    [
+        (lambda p: p.write_bytes(p.read_bytes()[: len(p.read_bytes()) // 2]) and p, "not a complete .npz archive"),
+        (lambda p: np.save(p.with_suffix(".npy"), np.zeros(3)) or p.with_suffix(".npy"), "not a complete .npz"),
+        (lambda p: rewrite(p, header=np.array(json.dumps([1, 2]))), "the header is not a JSON object"),
+        (lambda p: rewrite(p, header=np.zeros(3)), "the header is not a JSON text"),
+        (lambda p: rewrite(p, header=np.array("{not json")), "not a scara_pin result file"),
+        (lambda p: rewrite(p, v=None), r"missing arrays \['v'\]"),
+        (lambda p: rewrite(p, tau=np.zeros((3, 2))), r"tau has shape \(3, 2\), expected \(\d+, 2\)"),
+        (lambda p: rewrite(p, t=np.zeros((2, 2))), r"t has shape \(2, 2\), expected \(N,\)"),
+        (lambda p: rewrite(p, tau=np.full(saved_arrays(p)["tau"].shape, "a")), "tau has dtype <U1, expected numbers"),
+        (huge_member, "member 'tau.npy' declares \\(10000000, 100000\\), more data than it holds"),
+        (lambda p: p.parent, "is a folder, not a result file"),
+    ],
+)
+def test_view_input_that_is_not_a_result_is_one_line(run, tmp_path, damage, match):
+    path = save_npz(run, tmp_path / "run.npz")
+    target = damage(path)
+    with pytest.raises(InvalidArgument, match=match) as info:
+        load_result(target)
+    assert "\n" not in str(info.value)
+
+
+def test_header_with_a_missing_key_is_named(run, tmp_path):
+    path = save_npz(run, tmp_path / "run.npz")
+    header = json.loads(str(saved_arrays(path)["header"]))
+    del header["joint_names"]
+    rewrite(path, header=np.array(json.dumps(header)))
+    with pytest.raises(InvalidArgument, match="header key 'joint_names' missing"):
+        load_result(path)

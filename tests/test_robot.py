@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
 import scara_pin
 from scara_pin import catalog
-from scara_pin.models import scara as tables
 
 from .conftest import random_state
 
@@ -16,9 +17,9 @@ ARMS = ["scara", "scara-4dof", "ur5", "panda", "kinova", "z1", "xarm7"]
 
 def planar_two_link(q, v):
     """H(q) and C(q, v) v of links 1-2 with links 3+4 as a point load with inertia at the tip."""
-    (l1, r1, m1, i1), (l2, r2, m2, i2) = tables.LINKS[0], tables.LINKS[1]
-    load_mass = tables.LINKS[2].mass + tables.LINKS[3].mass
-    load_inertia = tables.LINKS[2].inertia_zz + tables.LINKS[3].inertia_zz
+    # Table A1, written out (not read from the code that generated the URDF).
+    (l1, r1, m1, i1), (l2, r2, m2, i2) = (0.25, 0.118, 11.4, 0.23), (0.25, 0.116, 19.5, 0.16)
+    load_mass, load_inertia = 2.0 + 1.5, 0.10 + 0.10
     c2, s2 = np.cos(q[1]), np.sin(q[1])
     h22 = i2 + m2 * r2**2 + load_inertia + load_mass * l2**2
     h12 = h22 + (m2 * r2 + load_mass * l2) * l1 * c2
@@ -49,7 +50,7 @@ def test_two_dof_scara_locks_joints_3_and_4_at_documented_values(scara):
 
 
 def test_four_dof_gravity_on_quill_is_carried_weight(scara4):
-    carried = tables.LINKS[2].mass + tables.LINKS[3].mass
+    carried = 2.0 + 1.5  # Table A1: links 3 and 4
     gravity = scara4.gravity([0.4, -0.7, 0.2, 1.0])
     # The quill's axis points down (-z): holding it up takes a negative force.
     np.testing.assert_allclose(gravity, [0.0, 0.0, -carried * 9.81, 0.0], atol=1e-9)
@@ -229,3 +230,163 @@ def test_external_entities_are_never_expanded(tmp_path):
 def test_dynamics_reject_bad_shapes_and_values(scara, call, match):
     with pytest.raises(scara_pin.InvalidArgument, match=match):
         call(scara)
+
+
+# -------------------------------------------------------------- URDF problems, one line each
+def urdf_text(
+    joint="",
+    links="",
+    extra_joint="",
+    inertial=None,
+    limit='<limit lower="-1" upper="1" effort="5" velocity="2"/>',
+    kind="revolute",
+    child="arm",
+):
+    inertial = inertial or (
+        '<inertial><origin xyz="0.3 0 0"/><mass value="2"/>'
+        '<inertia ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial>'
+    )
+    return (
+        f'<robot name="r"><link name="base"/><link name="arm">{inertial}</link>{links}'
+        f'<joint name="shoulder" type="{kind}"><parent link="base"/><child link="{child}"/><axis xyz="0 0 1"/>'
+        f"{limit}</joint>{joint}{extra_joint}</robot>"
+    )
+
+
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ("<robot name='x'><link name='a'>", "malformed XML"),
+        ("<notarobot/>", "expected <robot>"),
+        ("<robot name='x'/>", "no <link> element"),
+        ("<robot name='x'><link name='a'/></robot>", "no movable joint"),
+        (urdf_text(child="nope"), "joint 'shoulder' names child link 'nope', which does not exist"),
+        (urdf_text(links='<link name="arm"/>'), "two links are named 'arm'; link names must be unique"),
+        (
+            urdf_text(joint='<joint name="shoulder" type="fixed"><parent link="arm"/><child link="base"/></joint>'),
+            "two joints are named 'shoulder'",
+        ),
+        (
+            urdf_text(inertial='<inertial><mass value="nan"/><inertia ixx="1" iyy="1" izz="1"/></inertial>'),
+            r"link 'arm': <inertial/mass value=\"nan\"> must be a finite number",
+        ),
+        (
+            urdf_text(inertial='<inertial><mass value="1e999"/><inertia ixx="1" iyy="1" izz="1"/></inertial>'),
+            r"link 'arm': <inertial/mass value=\"1e999\"> must be a finite number",
+        ),
+        (urdf_text(limit='<limit lower="-1" upper="x" effort="5" velocity="2"/>'), r"joint 'shoulder': <limit upper"),
+        (
+            urdf_text().replace('<axis xyz="0 0 1"/>', '<axis xyz="0 1"/>'),
+            r"joint 'shoulder': <axis xyz=\"0 1\"> must be 3 finite numbers",
+        ),
+        (urdf_text(kind="hinge"), "joint 'shoulder' has type 'hinge'"),
+        (
+            urdf_text(links='<xi:include xmlns:xi="http://www.w3.org/2001/XInclude" href="/etc/passwd"/>'),
+            "XInclude is not supported",
+        ),
+    ],
+)
+def test_broken_urdfs_are_one_line_naming_the_item(tmp_path, text, match):
+    path = tmp_path / "bad.urdf"
+    path.write_text(text)
+    with pytest.raises(scara_pin.InvalidURDF, match=match) as info:
+        scara_pin.load_robot(path)
+    assert "\n" not in str(info.value) and str(path) in str(info.value)
+
+
+@pytest.mark.parametrize(
+    "limit, findings",
+    [
+        (
+            "",
+            [
+                "no <limit> element (effort missing)",
+                "no <limit> element (velocity missing)",
+                "no <limit> element (position missing)",
+            ],
+        ),
+        ('<limit lower="-1" upper="1" velocity="2"/>', ["<limit> has no effort attribute"]),
+        ('<limit lower="-1" upper="1" effort="5"/>', ["<limit> has no velocity attribute"]),
+        ('<limit lower="-1" upper="1" effort="0" velocity="2"/>', ["effort limit is 0; it must be finite and > 0"]),
+        ('<limit effort="5" velocity="2"/>', ["position limits [0, 0]: lower must be < upper"]),
+    ],
+)
+def test_missing_limits_are_named_by_the_completeness_check(tmp_path, limit, findings):
+    path = tmp_path / "arm.urdf"
+    path.write_text(urdf_text(limit=limit))
+    robot = scara_pin.load_robot(path)  # loads: the parser never sees what is missing
+    assert [p.message for p in robot.completeness() if p.item == "shoulder"] == findings
+    with pytest.raises(scara_pin.IncompleteModel, match=re.escape("shoulder: " + findings[0])):
+        robot.check_complete()
+
+
+def test_only_a_massless_moving_subtree_blocks_the_dynamics(tmp_path):
+    massless_middle = urdf_text(
+        inertial=" ",
+        links='<link name="hand"><inertial><origin xyz="0.5 0 0"/><mass value="1"/>'
+        '<inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>',
+        joint='<joint name="wrist" type="fixed"><parent link="arm"/><child link="hand"/></joint>',
+    )
+    path = tmp_path / "middle.urdf"
+    path.write_text(massless_middle)
+    robot = scara_pin.load_robot(path)  # arm has no mass, but the hand it carries has
+    assert [p for p in robot.completeness() if p.requirement is scara_pin.Requirement.DYNAMICS] == []
+    path.write_text(urdf_text(inertial=" "))
+    robot = scara_pin.load_robot(path)
+    dynamics = [p for p in robot.completeness() if p.requirement is scara_pin.Requirement.DYNAMICS]
+    assert [(p.item, "link 'arm' and below" in p.message) for p in dynamics] == [("shoulder", True)]
+    with pytest.raises(scara_pin.IncompleteModel, match="singular"):
+        robot.check_complete([scara_pin.Requirement.DYNAMICS])
+
+
+@pytest.mark.parametrize(
+    "inertia, mass, finding",
+    [
+        ('ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"', "-2", "negative mass -2 kg"),
+        ('ixx="-0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"', "2", "not positive definite"),
+        ('ixx="0.01" iyy="0.01" izz="0.1" ixy="0" ixz="0" iyz="0"', "2", "break the triangle inequality"),
+    ],
+)
+def test_unphysical_inertials_are_warnings(tmp_path, inertia, mass, finding):
+    path = tmp_path / "odd.urdf"
+    path.write_text(
+        urdf_text(inertial=f'<inertial><origin xyz="0.3 0 0"/><mass value="{mass}"/><inertia {inertia}/></inertial>')
+    )
+    robot = scara_pin.load_robot(path)
+    assert any(finding in w and w.startswith("arm: ") for w in robot.warnings()), robot.warnings()
+
+
+@pytest.mark.parametrize("encoding", ["utf-16", "iso-8859-1"])
+def test_other_declared_encodings_load(tmp_path, encoding):
+    text = urdf_text(
+        links='<link name="pièce"/>',
+        joint='<joint name="fixe" type="fixed"><parent link="arm"/><child link="pièce"/></joint>',
+    )
+    path = tmp_path / "encoded.urdf"
+    path.write_bytes(f'<?xml version="1.0" encoding="{encoding}"?>\n{text}'.encode(encoding))
+    robot = scara_pin.load_robot(path)
+    assert robot.joint_names == ("shoulder",) and robot.nv == 1
+
+
+def test_a_folder_is_not_a_urdf(tmp_path):
+    folder = tmp_path / "arm.urdf"
+    folder.mkdir()
+    with pytest.raises(scara_pin.RobotNotFound, match="not a URDF file"):
+        scara_pin.load_robot(folder)
+
+
+@pytest.mark.parametrize("scale", [True, "1.2", np.nan, -1.0, None])
+def test_mass_scale_must_be_a_positive_number(scara, scale):
+    with pytest.raises(scara_pin.InvalidArgument, match="mass scale must be a finite number > 0"):
+        scara.with_mass_scale(scale)
+
+
+def test_numpy_mass_scale_is_a_number(scara):
+    np.testing.assert_allclose(
+        scara.with_mass_scale(np.float32(1.5)).mass_matrix([0, 0]), 1.5 * scara.mass_matrix([0, 0]), rtol=1e-7
+    )
+
+
+def test_lock_values_must_be_numbers():
+    with pytest.raises(scara_pin.InvalidArgument, match="lock values must be numbers"):
+        scara_pin.load_robot("scara-4dof", locked_joints={"joint3": "high"})

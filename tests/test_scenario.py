@@ -63,11 +63,48 @@ def test_relative_urdf_path_is_taken_from_the_file(tmp_path):
         ("robot = 5\n", InvalidScenario, "robot must be a non-empty string, got 5"),
         ("hold = -1\n", InvalidScenario, "hold must be a finite number >= 0"),
         ("robot = 'scara'\n[reference\n", InvalidScenario, "not valid TOML"),
+        ("control_period = '1 ms'\n", InvalidScenario, r"control_period must be a finite number > 0 \[s\], got '1 ms'"),
+        ("control_period = { value = 1 }\n", InvalidScenario, "control_period must be a finite number > 0"),
+        ("mass_scale = true\n", InvalidScenario, "mass_scale must be a finite number > 0, got True"),
+        ("duration = nan\n", InvalidScenario, "duration must be a finite number > 0"),
+        ("plant_substeps = 2.5\n", InvalidScenario, "plant_substeps must be an integer >= 1, got 2.5"),
+        ("plant_substeps = true\n", InvalidScenario, "plant_substeps must be an integer >= 1"),
+        ("integrator = 4\n", InvalidScenario, "unknown integrator 4"),
+        ("[gains]\ngravity_compensation = 1\n", InvalidScenario, "gains.gravity_compensation must be true or false"),
+        ("[gains]\nk1 = '10'\n", InvalidScenario, "gains.k1 must be a number or a list of numbers"),
+        ("[gains]\nk1 = [10, 'x']\n", InvalidScenario, "gains.k1 must hold numbers only"),
+        ("[gains]\nk1 = true\n", InvalidScenario, "gains.k1 must be a number or a list of numbers, got True"),
+        ("locked_joints = 'joint3'\n", InvalidScenario, "locked_joints must be a table"),
+        ("locked_joints = { joint3 = 'up' }\n", InvalidScenario, "locked_joints.joint3 must be a finite number"),
+        ("[reference]\nstart = 0.0\n", InvalidScenario, "reference.start must be a list of numbers, got 0.0"),
+        ("[reference]\ngoal = [1.0, '2']\n", InvalidScenario, "reference.goal must hold numbers only"),
+        ("[reference]\nmax_velocity = { a = 1 }\n", InvalidScenario, "reference.max_velocity must be a number"),
+        ("[reference]\nwaypoints = [[1.0, 1.0], 2.0]\n", InvalidScenario, r"reference.waypoints\[1\] must be a list"),
+        ("[reference]\nkind = 3\n", InvalidScenario, "unknown reference.kind 3"),
+        ("reference = 3\n", InvalidScenario, r"\[reference\] must be a table"),
+        ("gains = [1]\n", InvalidScenario, "gains must be a table"),
     ],
 )
 def test_bad_files_fail_at_load(tmp_path, text, error, match):
-    with pytest.raises(error, match=match):
-        load_scenario(write(tmp_path, text))
+    path = write(tmp_path, text)
+    with pytest.raises(error, match=match) as info:
+        load_scenario(path)
+    message = str(info.value)
+    assert message.count(str(path)) == 1 and "\n" not in message
+
+
+def test_a_folder_or_non_utf8_file_is_not_a_scenario(tmp_path):
+    with pytest.raises(InvalidScenario, match="is a folder, not a TOML file"):
+        load_scenario(tmp_path)
+    path = tmp_path / "latin.toml"
+    path.write_bytes("robot = 'bras'\n# é\n".encode("latin-1"))
+    with pytest.raises(InvalidScenario, match="not UTF-8 text"):
+        load_scenario(path)
+
+
+def test_numpy_numbers_are_numbers():
+    scenario = Scenario(control_period=np.float32(0.002), mass_scale=np.int64(2), hold=np.float64(0.1))
+    assert scenario.control_period == pytest.approx(0.002)
 
 
 @pytest.mark.parametrize(

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import os
 import shutil
-import subprocess
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -66,10 +64,21 @@ def test_figure_rejects_unknown_format(paper, tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_server_binds_localhost_only():
+def test_server_listens_on_loopback_only_and_frees_its_ports():
+    psutil = pytest.importorskip("psutil")
     with LocalServer() as server:
         assert server.zmq_url.startswith("tcp://127.0.0.1:")
         assert server.web_url.startswith("http://127.0.0.1:")
+        listening = [
+            c for c in psutil.Process(server.pid).net_connections(kind="inet") if c.status == psutil.CONN_LISTEN
+        ]
+        ports = {int(server.zmq_url.rsplit(":", 1)[1]), int(server.web_url.split(":")[2].split("/")[0])}
+        assert ports <= {c.laddr.port for c in listening}, listening
+        for connection in listening:  # every listening socket, not only the two in the URLs
+            assert connection.laddr.ip in ("127.0.0.1", "::1"), connection
+    assert not server.running
+    still = [c for c in psutil.net_connections(kind="inet") if c.status == psutil.CONN_LISTEN and c.laddr.port in ports]
+    assert still == []
 
 
 @pytest.fixture(scope="module")
@@ -96,43 +105,64 @@ def test_page_is_self_contained(pages):
     assert pages[0].stat().st_size > pages[1].stat().st_size
 
 
-def screenshot(page: Path, out: Path) -> np.ndarray:
-    profile = tempfile.mkdtemp()
-    subprocess.run(
-        [
-            CHROMIUM,
-            "--headless",
-            "--no-sandbox",
-            "--disable-gpu",
-            "--use-gl=swiftshader",
-            "--enable-unsafe-swiftshader",
-            "--disable-quic",
-            "--no-first-run",
-            "--disable-background-networking",
-            "--disable-component-update",
-            "--disable-sync",
-            f"--user-data-dir={profile}",
-            "--window-size=800,600",
-            "--virtual-time-budget=5000",
-            f"--screenshot={out}",
-            page.as_uri(),
-        ],
-        capture_output=True,
-        timeout=120,
-        check=False,
-    )
-    shutil.rmtree(profile, ignore_errors=True)
-    assert out.exists(), "chromium wrote no screenshot"
-    return matplotlib.image.imread(out)[:, :, :3]
+READY = """() => typeof viewer !== 'undefined' && document.readyState === 'complete'
+    && (%s).every(name => name in viewer.scene_tree.children.meshcat.children)"""
+RENDERED = "() => new Promise(done => requestAnimationFrame(() => requestAnimationFrame(() => done(true))))"
 
 
-def test_browser_draws_the_arm(pages, tmp_path):
+@pytest.fixture(scope="module")
+def browser():
     if CHROMIUM is None:
         if os.environ.get("CI"):
             pytest.fail("CI must have Debian's chromium (.ci/run installs it)")
         pytest.skip("needs Debian's chromium: apt-get install chromium")
-    drawn = screenshot(pages[0], tmp_path / "drawn.png")
-    empty = screenshot(pages[1], tmp_path / "empty.png")
+    playwright = pytest.importorskip("playwright.sync_api")
+    with playwright.sync_playwright() as driver:
+        launched = driver.chromium.launch(
+            executable_path=CHROMIUM,
+            args=[
+                "--no-sandbox",
+                "--use-gl=swiftshader",
+                "--enable-unsafe-swiftshader",
+                "--disable-quic",
+                "--no-first-run",
+                "--disable-background-networking",
+                "--disable-component-update",
+                "--disable-sync",
+            ],
+            timeout=60_000,
+        )
+        yield launched
+        launched.close()
+
+
+def screenshot(browser, page_file: Path, out: Path, nodes: list[str]) -> np.ndarray:
+    """The page rendered at 800 x 600, once the scene holds ``nodes`` and two frames were drawn.
+
+    Each wait is bounded (30 s); a page that does not get ready is tried once more before failing.
+    """
+    from matplotlib import image
+    from playwright.sync_api import Error as PlaywrightError
+
+    failures = []
+    for _ in range(2):
+        page = browser.new_page(viewport={"width": 800, "height": 600})
+        try:
+            page.goto(page_file.as_uri(), timeout=30_000)
+            page.wait_for_function(READY % nodes, timeout=30_000)
+            page.evaluate(RENDERED)
+            page.screenshot(path=str(out), timeout=30_000)
+            return image.imread(out)[:, :, :3]
+        except PlaywrightError as exc:
+            failures.append(str(exc).splitlines()[0])
+        finally:
+            page.close()
+    pytest.fail(f"the page did not render twice in a row: {failures}")
+
+
+def test_browser_draws_the_arm(browser, pages, tmp_path):
+    drawn = screenshot(browser, pages[0], tmp_path / "drawn.png", ["actual", "reference", "tool_path"])
+    empty = screenshot(browser, pages[1], tmp_path / "empty.png", [])
     changed = np.abs(drawn - empty).max(axis=2) > 0.1
     assert changed.mean() > 0.02, f"only {changed.mean():.2%} of the pixels differ from an empty scene"
     # Link 1 is orange (0.95, 0.55, 0.10) in the URDF: shaded, it is still red > green > blue.

@@ -87,6 +87,7 @@ class Controller(abc.ABC):
 
     name: ClassVar[str] = "controller"
     gains: ClassVar[tuple[Gain, ...]] = ()
+    """The controller's parameters, declared once (see :class:`Gain`)."""
 
     def __init__(self, robot: Robot) -> None:
         robot.check_complete((Requirement.EFFORT,))

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import numpy as np
 import pinocchio as pin
 
@@ -37,7 +39,10 @@ class SlidingModeController(Controller):
     """
 
     name = "vs"
-    gains = (*_SURFACE_GAINS, Gain("gravity_compensation", "gravity-compensation", "add G(q) by RNEA", flag=True))
+    gains: ClassVar[tuple[Gain, ...]] = (
+        *_SURFACE_GAINS,
+        Gain("gravity_compensation", "gravity-compensation", "add G(q) by RNEA", flag=True),
+    )
 
     def __init__(
         self,

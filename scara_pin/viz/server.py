@@ -67,6 +67,16 @@ class LocalServer:
         self.zmq_url = lines[0].split("=", 1)[1]
         self.web_url = lines[1].split("=", 1)[1]
 
+    @property
+    def pid(self) -> int:
+        """Process id of the server subprocess (to inspect its sockets)."""
+        return self._process.pid
+
+    @property
+    def running(self) -> bool:
+        """Whether the server process is alive."""
+        return self._process.poll() is None
+
     def close(self) -> None:
         """Stop the server (idempotent)."""
         if self._process.poll() is None:
