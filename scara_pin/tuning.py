@@ -178,7 +178,9 @@ def rule_gains(controller: str, robot: Robot, reference: Trajectory, control_per
         velocity_gain *= _LOOP_GAIN / sampled_loop_gain(envelope, velocity_gain, control_period)
         eps = u0 * k2 / velocity_gain
         return {"k1": k1.tolist(), "k2": k2.tolist(), "switching_gain": u0.tolist(), "boundary_layer": eps.tolist()}
-    raise InvalidArgument(f"unknown controller '{controller}'; known: vs, vs-eq, pd, pid, pdg, ct")
+    from .controllers import CONTROLLERS
+
+    raise InvalidArgument(f"no gain rule for controller '{controller}'; known: {', '.join(CONTROLLERS)}")
 
 
 def boundary_layer_contraction(robot: Robot, q, velocity_gain, control_period: float) -> float:

@@ -5,8 +5,10 @@ These machines are shared and noisy: compare ratios, not absolute times.
 * Controller tick: ``compute(t, q, v, ref)`` per controller on the 2-DOF SCARA and on Panda,
   beside one bare ``pinocchio.rnea`` call on the same arm.
 * Real-time factor of the paper's case (1.914 s simulated, 1 ms hold, RK4 at 1 ms), beside a
-  plain Python RK4 loop over ``pinocchio.aba`` at 0.1 ms with the same controller.
-* Accuracy: the paper's case against a 10x finer plant step (max state difference).
+  plain Python RK4 loop over ``pinocchio.aba`` at the same 1 ms step with the same controller:
+  what the code costs, step for step.
+* What the 1 ms step buys, separately: the same plain loop at 0.1 ms (ten times the work), and
+  the paper's case at 1 ms against a 10x finer plant step (max state difference).
 
     python scripts/benchmark.py [--repeat N] [--json]
 """
@@ -95,17 +97,20 @@ def real_time_factor(repeat: int) -> dict:
     for _ in range(repeat):
         result = scenario.build().run()
         ours.append(result.sim_time_s / result.wall_time_s)
-    baseline = []
+    same_step, fine_step = [], []
     for _ in range(max(1, repeat // 2)):
+        wall, sim = plain_rk4_loop(scenario, 1e-3)
+        same_step.append(sim / wall)
         wall, sim = plain_rk4_loop(scenario, 1e-4)
-        baseline.append(sim / wall)
+        fine_step.append(sim / wall)
     coarse = scenario.build().run()
     import dataclasses
 
     fine = dataclasses.replace(scenario, plant_substeps=10).build().run()
     return {
         "scara_pin_rtf": max(ours),
-        "plain_rk4_0p1ms_rtf": max(baseline),
+        "plain_rk4_1ms_rtf": max(same_step),
+        "plain_rk4_0p1ms_rtf": max(fine_step),
         "max_q_difference_vs_10x_finer_rad": float(np.abs(coarse.q - fine.q).max()),
         "max_v_difference_vs_10x_finer_rad_s": float(np.abs(coarse.v - fine.v).max()),
     }
@@ -128,12 +133,14 @@ def main() -> None:
         print(f"  {robot:<6} rnea {base:.2f} | {cells}")
     sim = report["simulation"]
     print(
-        f"Paper case real-time factor: scara_pin {sim['scara_pin_rtf']:.1f}x, plain Python RK4 at 0.1 ms "
-        f"{sim['plain_rk4_0p1ms_rtf']:.1f}x (ratio {sim['scara_pin_rtf'] / sim['plain_rk4_0p1ms_rtf']:.1f})"
+        f"Paper case real-time factor, RK4 at 1 ms both: scara_pin {sim['scara_pin_rtf']:.1f}x, plain Python loop "
+        f"{sim['plain_rk4_1ms_rtf']:.1f}x (scara_pin takes {sim['plain_rk4_1ms_rtf'] / sim['scara_pin_rtf']:.2f}x "
+        "the plain loop's time)"
     )
     print(
-        f"Plant accuracy vs a 10x finer step: max |dq| {sim['max_q_difference_vs_10x_finer_rad']:.1e} rad, "
-        f"max |dv| {sim['max_v_difference_vs_10x_finer_rad_s']:.1e} rad/s"
+        f"What the 1 ms step buys: the plain loop at 0.1 ms runs {sim['plain_rk4_0p1ms_rtf']:.1f}x real time; "
+        f"at 1 ms the plant stays within max |dq| {sim['max_q_difference_vs_10x_finer_rad']:.1e} rad, "
+        f"max |dv| {sim['max_v_difference_vs_10x_finer_rad_s']:.1e} rad/s of a 10x finer step"
     )
 
 

@@ -24,7 +24,8 @@ def test_reproduce_paper_quick():
 def test_benchmark_reports_ratios_and_accuracy():
     report = json.loads(run(SCRIPTS / "benchmark.py", "--repeat", "1", "--json"))
     assert set(report["scara"]) >= {"rnea_us", "vs_us", "ct_us"}
-    assert report["simulation"]["max_q_difference_vs_10x_finer_rad"] < 1e-6
+    assert report["simulation"]["max_q_difference_vs_10x_finer_rad"] < 5e-10
+    assert {"plain_rk4_1ms_rtf", "plain_rk4_0p1ms_rtf", "scara_pin_rtf"} <= set(report["simulation"])
 
 
 def test_control_loop_keeps_its_rate_and_counts_overruns():

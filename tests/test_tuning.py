@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from scara_pin import IncompleteModel, paper
+from scara_pin import IncompleteModel, InvalidArgument, paper
+from scara_pin.controllers import CONTROLLERS
 from scara_pin.metrics import tracking_metrics
 from scara_pin.scenario import Scenario
 from scara_pin.trajectories import LSPB
@@ -166,3 +167,15 @@ def test_classical_rule_by_hand(load, name, controller):
 def test_computed_torque_rule(scara):
     gains = rule_gains("ct", scara, Scenario().trajectory(scara), 1e-3)
     assert gains == {"kp": [DEFAULT_BANDWIDTH**2] * 2, "kd": [2 * DEFAULT_BANDWIDTH] * 2}
+
+
+@pytest.mark.parametrize("name", list(CONTROLLERS))
+def test_every_registered_controller_has_a_rule_giving_its_declared_gains(scara, name):
+    gains = rule_gains(name, scara, Scenario().trajectory(scara), 1e-3)
+    assert set(gains) <= set(CONTROLLERS[name].gain_names())
+    CONTROLLERS[name](scara, **gains)  # and the controller accepts them
+
+
+def test_unknown_controller_lists_the_registry(scara):
+    with pytest.raises(InvalidArgument, match="no gain rule for controller 'smc'; known: vs, vs-eq, pd"):
+        rule_gains("smc", scara, Scenario().trajectory(scara), 1e-3)
