@@ -102,6 +102,8 @@ def _scenario_from_args(args: argparse.Namespace):
         value = getattr(args, option)
         if value is not None:
             changes[field] = value
+    if args.unlock:
+        changes["unlocked_joints"] = tuple(args.unlock)
     if args.lock is not None:
         locked = {}
         for item in args.lock:
@@ -165,7 +167,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     scenario = _scenario_from_args(args)
     _check_outputs(args)
     simulation = scenario.build()
-    for warning in simulation.controller.robot.warnings():
+    for warning in simulation.warnings:
         print(f"scara-pin: warning: {warning}", file=sys.stderr)
     result = simulation.run()
     metrics = tracking_metrics(result)
@@ -295,7 +297,12 @@ def _add_simulate_options(parser: argparse.ArgumentParser) -> None:
 
     parser.add_argument("--config", metavar="SCENARIO.toml", help="a TOML scenario; options given here override it")
     parser.add_argument("--robot", help="catalog name (see `scara-pin robots`) or URDF path [default: scara]")
-    parser.add_argument("--lock", action="append", metavar="JOINT[=VALUE]", help="lock a joint (repeatable)")
+    parser.add_argument(
+        "--lock", action="append", metavar="JOINT[=VALUE]", help="lock a joint (repeatable; replaces the default lock)"
+    )
+    parser.add_argument(
+        "--unlock", action="append", metavar="JOINT", help="free a joint the default locks (a gripper; repeatable)"
+    )
     parser.add_argument("--controller", choices=list(CONTROLLERS), help="controller [default: vs]")
     parser.add_argument("--control-period", type=float, metavar="S", help="controller period [s] [default: 0.001]")
     parser.add_argument("--duration", type=float, metavar="S", help="simulated time [s] [default: reference + hold]")

@@ -41,6 +41,7 @@ __all__ = [
     "ModelProblem",
     "Requirement",
     "Robot",
+    "gripper_joints",
     "load_robot",
     "wrap_angle",
 ]
@@ -616,6 +617,75 @@ def _link_inertials(urdf_xml: str) -> dict[str, LinkInertial]:
     return out
 
 
+_GRIPPER_WORDS = ("finger", "gripper", "jaw")
+
+
+def gripper_joints(urdf_xml: str) -> dict[str, float]:
+    """The joints of a gripper, and the value each is locked at, by this rule.
+
+    1. ``<mimic>`` joints and the joints they mimic (their drivers). The driver is held at 0
+       moved into its limits, each mimic joint at ``multiplier * driver + offset``: consistent
+       with the coupling, which the plant does not model (Pinocchio's own mimic joints would add
+       no coordinate; locking keeps every coordinate a real, independent joint).
+    2. Movable joints with no movable joint below them (leaves) where two or more such leaves hang
+       below the same movable joint: the fingers of a parallel gripper beyond the last wrist joint.
+    3. Movable leaves whose name contains "finger", "gripper" or "jaw" (single-finger grippers).
+
+    Joints of rules 2 and 3 are held at 0 moved into their limits.
+    """
+    import lxml.etree as etree
+
+    root = etree.fromstring(urdf_xml.encode("utf-8"))
+    joints = {j.get("name"): j for j in root.findall("joint")}
+    movable = {name for name, j in joints.items() if j.get("type") in ("revolute", "prismatic", "continuous")}
+    parent_joint = {}  # child link -> joint
+    for name, joint in joints.items():
+        parent_joint[joint.find("child").get("link")] = name
+
+    def limits(name: str) -> tuple[float, float]:
+        limit = joints[name].find("limit")
+        if joints[name].get("type") == "continuous" or limit is None:
+            return -math.inf, math.inf
+        lower, upper = float(limit.get("lower", 0.0)), float(limit.get("upper", 0.0))
+        return (lower, upper) if lower < upper else (-math.inf, math.inf)
+
+    def held(name: str, value: float) -> float:
+        lower, upper = limits(name)
+        return float(min(max(value, lower), upper))
+
+    def movable_ancestor(name: str) -> str | None:
+        link = joints[name].find("parent").get("link")
+        while link in parent_joint:
+            above = parent_joint[link]
+            if above in movable:
+                return above
+            link = joints[above].find("parent").get("link")
+        return None
+
+    locked: dict[str, float] = {}
+    for name in sorted(movable):
+        mimic = joints[name].find("mimic")
+        if mimic is None or mimic.get("joint") not in movable:
+            continue
+        driver = mimic.get("joint")
+        locked.setdefault(driver, held(driver, 0.0))
+        multiplier, offset = float(mimic.get("multiplier", 1.0)), float(mimic.get("offset", 0.0))
+        locked[name] = held(name, multiplier * locked[driver] + offset)
+    has_movable_child = {movable_ancestor(name) for name in movable}
+    leaves = [name for name in movable if name not in has_movable_child]
+    below: dict[str | None, list[str]] = {}
+    for name in leaves:
+        below.setdefault(movable_ancestor(name), []).append(name)
+    for wrist, fingers in below.items():
+        if len(fingers) >= 2 and wrist is not None:
+            for name in fingers:
+                locked.setdefault(name, held(name, 0.0))
+    for name in leaves:
+        if any(word in name.lower() for word in _GRIPPER_WORDS):
+            locked.setdefault(name, held(name, 0.0))
+    return locked
+
+
 def _build(
     name: str, source: str, document: UrdfDocument, locked: Mapping[str, float | None], package_dirs: Sequence[str]
 ) -> Robot:
@@ -658,6 +728,7 @@ def load_robot(
     *,
     locked_joints: Mapping[str, float] | Sequence[str] | None = None,
     package_dirs: Sequence[str | Path] = (),
+    unlocked_joints: Sequence[str] = (),
 ) -> Robot:
     """Load a robot by catalog name or URDF path.
 
@@ -666,10 +737,12 @@ def load_robot(
             :data:`scara_pin.catalog.SCARA_2DOF_LOCK`), ``"scara-4dof"``, another name from
             :data:`scara_pin.catalog.CATALOG` (``ur5``, ``panda`` ...), or a path to a URDF.
         locked_joints: joints to lock, as ``{name: value}`` or a list of names (held at zero,
-            moved inside the joint's limits). ``None`` keeps the catalog's default (Panda's
-            fingers, the SCARA's joints 3-4); ``{}`` locks nothing.
+            moved inside the joint's limits). ``None`` keeps the default: the catalog's (Panda's
+            fingers, the SCARA's joints 3-4), or for a URDF path its gripper joints found by
+            :func:`gripper_joints`; ``{}`` locks nothing.
         package_dirs: extra folders for resolving ``package://`` mesh paths; the
             example-robot-data root and the URDF's folder's ancestors are always searched.
+        unlocked_joints: joints to take out of the default lock (with ``locked_joints=None``).
 
     Raises:
         RobotNotFound: unknown name and no such file (the message lists the known names).
@@ -703,10 +776,16 @@ def load_robot(
             dirs.append(str(catalog.example_robot_data_root()))
         except MissingDependency:  # meshes of example-robot-data simply stay unresolved
             pass
-        default_lock = {}
+        default_lock = gripper_joints(xml.xml)
     locked: dict[str, float | None]
     if locked_joints is None:
         locked = dict(default_lock)
+        for joint in unlocked_joints:
+            if joint not in locked:
+                raise UnknownJoint(
+                    f"cannot unlock '{joint}': it is not locked by default; locked by default: {sorted(default_lock)}"
+                )
+            del locked[joint]
     elif isinstance(locked_joints, Mapping):
         bad = {k: v for k, v in locked_joints.items() if not is_real_number(v)}
         if bad:

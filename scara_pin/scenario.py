@@ -15,20 +15,22 @@ import itertools
 import math
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from . import paper
 from .controllers import CONTROLLERS, Controller
 from .errors import InvalidScenario
+from .feasibility import EFFORT_SHARE, effort_demand, time_scale_to_fit
 from .plant import Integrator
 from .robot import JointKind, Requirement, Robot, is_real_number, load_robot
 from .simulation import Simulation
 from .trajectories import LSPB, Piecewise, Quintic, Trajectory
-from .tuning import default_gains, is_paper_scara
+from .tuning import MODEL_ERROR, default_gains, is_paper_scara, switching_coverage
 
 __all__ = [
+    "ReferencePlan",
     "ReferenceSpec",
     "Scenario",
     "default_reference",
@@ -73,6 +75,20 @@ class ReferenceSpec:
     acceleration: Any = None
 
 
+class ReferencePlan(NamedTuple):
+    """The reference of a scenario and what checking it against the effort limits found.
+
+    Attributes:
+        trajectory: the reference to follow.
+        time_scale: how much a default move was slowed (1: not at all).
+        findings: what to tell the user before the run.
+    """
+
+    trajectory: Trajectory
+    time_scale: float
+    findings: tuple[str, ...]
+
+
 @dataclasses.dataclass(frozen=True)
 class Scenario:
     """Everything that defines one closed-loop run.
@@ -90,6 +106,8 @@ class Scenario:
         plant_substeps: plant integration steps per control period.
         integrator: ``"rk4"`` or ``"euler"``.
         mass_scale: plant masses and inertias times this; the controller keeps the nominal model.
+        model_error: relative error of masses and inertias the sliding-mode gains cover (0.3).
+        unlocked_joints: joints taken out of the default lock (a gripper to be moved).
     """
 
     robot: str = "scara"
@@ -103,6 +121,8 @@ class Scenario:
     plant_substeps: int = 1
     integrator: str = "rk4"
     mass_scale: float = 1.0
+    model_error: float = MODEL_ERROR
+    unlocked_joints: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         """Check every value's type and range, in one place; normalise sequences to tuples."""
@@ -114,6 +134,10 @@ class Scenario:
         _check_number("hold", self.hold, minimum=0.0, inclusive=True, unit="s")
         _check_number("control_period", self.control_period, minimum=0.0, unit="s")
         _check_number("mass_scale", self.mass_scale, minimum=0.0)
+        _check_number("model_error", self.model_error, minimum=0.0, inclusive=True)
+        if isinstance(self.unlocked_joints, str) or not all(isinstance(n, str) for n in self.unlocked_joints):
+            raise InvalidScenario(f"unlocked_joints must be a list of joint names, got {self.unlocked_joints!r}")
+        object.__setattr__(self, "unlocked_joints", tuple(self.unlocked_joints))
         if self.duration is not None:
             _check_number("duration", self.duration, minimum=0.0, unit="s")
         if isinstance(self.plant_substeps, bool) or not isinstance(self.plant_substeps, int) or self.plant_substeps < 1:
@@ -136,10 +160,45 @@ class Scenario:
 
     def load_robot(self) -> Robot:
         """The controller's (nominal) robot model."""
-        return load_robot(self.robot, locked_joints=self.locked_joints)
+        return load_robot(self.robot, locked_joints=self.locked_joints, unlocked_joints=self.unlocked_joints)
 
     def trajectory(self, robot: Robot) -> Trajectory:
-        """The reference trajectory, with defaults filled in for ``robot``."""
+        """The reference trajectory, with defaults filled in for ``robot`` (see :meth:`plan_reference`)."""
+        return self.plan_reference(robot).trajectory
+
+    def plan_reference(self, robot: Robot) -> ReferencePlan:
+        """The reference, checked against the effort limits by inverse dynamics along it.
+
+        A move whose speed comes from the defaults (no ``max_velocity`` or ``acceleration`` given)
+        is slowed until no joint needs more than :data:`scara_pin.feasibility.EFFORT_SHARE` of its
+        effort; a move given in full is kept and each joint above that share is reported.
+        """
+        trajectory = self._trajectory(robot, 1.0)
+        spec = self.reference
+        defaulted_speed = spec.max_velocity is None or spec.acceleration is None
+        if defaulted_speed and not is_paper_scara(robot):
+            scale = time_scale_to_fit(robot, trajectory)
+            if not math.isfinite(scale):
+                demand = effort_demand(robot, trajectory)
+                weak = [robot.joint_names[i] for i in np.flatnonzero(demand.gravity >= EFFORT_SHARE * demand.limit)]
+                return ReferencePlan(
+                    trajectory,
+                    1.0,
+                    (f"gravity alone needs more than {EFFORT_SHARE:.0%} of the effort of {weak}: move not slowed",),
+                )
+            if scale > 1.0:
+                trajectory = self._trajectory(robot, scale)
+                return ReferencePlan(
+                    trajectory,
+                    scale,
+                    (f"default move slowed x{scale:.2f} to need at most {EFFORT_SHARE:.0%} of each joint's effort",),
+                )
+            return ReferencePlan(trajectory, 1.0, ())
+        findings = effort_demand(robot, trajectory).findings(robot.joint_names)
+        return ReferencePlan(trajectory, 1.0, tuple(f"the reference: {line}" for line in findings))
+
+    def _trajectory(self, robot: Robot, time_scale: float) -> Trajectory:
+        """The reference with defaulted velocity and acceleration slowed by ``time_scale``."""
         spec = self.reference
         if is_paper_scara(robot) and spec.start is None and spec.goal is None and spec.waypoints is None:
             defaults = paper.PAPER_REFERENCE
@@ -154,6 +213,9 @@ class Scenario:
             points = [start, spec.goal if spec.goal is not None else defaults["goal"]]
         max_velocity = spec.max_velocity if spec.max_velocity is not None else defaults["max_velocity"]
         acceleration = spec.acceleration if spec.acceleration is not None else defaults["acceleration"]
+        if time_scale != 1.0:
+            max_velocity = np.asarray(max_velocity, dtype=float) / time_scale
+            acceleration = np.asarray(acceleration, dtype=float) / time_scale**2
         kind = TRAJECTORY_KINDS[spec.kind]
         segments = [kind(a, b, max_velocity, acceleration, robot=robot) for a, b in itertools.pairwise(points)]
         if len(segments) == 1:
@@ -162,16 +224,30 @@ class Scenario:
 
     def build_controller(self, robot: Robot, reference: Trajectory) -> Controller:
         """The controller with default gains, overridden by :attr:`gains`."""
-        gains = default_gains(self.controller, robot, reference, self.control_period)
+        gains = default_gains(self.controller, robot, reference, self.control_period, self.model_error)
         gains.update(self.gains)
         return CONTROLLERS[self.controller](robot, **gains)
+
+    def coverage_findings(self, controller: Controller, reference: Trajectory) -> list[str]:
+        """Joints whose switching gain cannot cover what the law cannot predict (sliding mode only)."""
+        if self.controller not in ("vs", "vs-eq"):
+            return []
+        u0 = controller.parameters()["switching_gain"]
+        coverage = switching_coverage(self.controller, controller.robot, reference, u0, self.model_error)
+        return [
+            f"joint {controller.robot.joint_names[i]}: switching gain {coverage.switching_gain[i]:.4g} is below the "
+            f"{coverage.unpredicted[i]:.4g} the law cannot predict under a {self.model_error:.0%} model error"
+            for i in np.flatnonzero(~coverage.covered)
+        ]
 
     def build(self) -> Simulation:
         """The configured simulation (nothing has run yet)."""
         robot = self.load_robot()
         robot.check_complete(self.requirements())  # reported before any default is derived
-        reference = self.trajectory(robot)
+        plan = self.plan_reference(robot)
+        reference = plan.trajectory
         controller = self.build_controller(robot, reference)
+        warnings = [*robot.warnings(), *plan.findings, *self.coverage_findings(controller, reference)]
         plant = robot if self.mass_scale == 1.0 else robot.with_mass_scale(self.mass_scale)
         return Simulation(
             plant,
@@ -181,7 +257,8 @@ class Scenario:
             control_period=self.control_period,
             plant_substeps=self.plant_substeps,
             integrator=self.integrator,
-            metadata={"scenario": self.as_dict()},
+            metadata={"scenario": self.as_dict(), "reference_time_scale": plan.time_scale},
+            warnings=warnings,
         )
 
     def as_dict(self) -> dict[str, Any]:
@@ -189,6 +266,7 @@ class Scenario:
         out = dataclasses.asdict(self)
         locked = self.locked_joints
         out["locked_joints"] = None if locked is None else dict(locked) if isinstance(locked, Mapping) else list(locked)
+        out["unlocked_joints"] = list(self.unlocked_joints)
         out["gains"] = {k: (np.asarray(v).tolist() if not isinstance(v, bool) else v) for k, v in self.gains.items()}
         out["reference"] = {k: (np.asarray(v).tolist() if v is not None else None) for k, v in out["reference"].items()}
         out["reference"]["kind"] = self.reference.kind

@@ -42,6 +42,7 @@ class Simulation:
         initial_position: start joint coordinates; default ``reference.start``.
         initial_velocity: start joint velocity; default zero.
         metadata: extra facts saved with the result (scenario, command line ...).
+        warnings: findings to show before the run (a scenario's: URDF, effort, gain coverage).
     """
 
     def __init__(
@@ -57,6 +58,7 @@ class Simulation:
         initial_position=None,
         initial_velocity=None,
         metadata: dict | None = None,
+        warnings: list[str] | None = None,
     ) -> None:
         plant.check_complete((Requirement.DYNAMICS,))
         if not isinstance(controller, Controller):
@@ -93,6 +95,7 @@ class Simulation:
         velocity = np.zeros(plant.nv) if initial_velocity is None else initial_velocity
         self.initial_q, self.initial_v = plant.check_state(plant.configuration(start), velocity)
         self.metadata = dict(metadata or {})
+        self.warnings = list(warnings or [])
         self.metadata.setdefault(
             "robot",
             {

@@ -23,13 +23,23 @@ the torque then chatters between ``+-u0`` (the paper's (23) reach 2.6 near ``q2 
 * ``K_i`` proportional to ``1 / h_i`` (each joint's worst mobility), scaled so that the largest
   eigenvalue of ``T H(q)^-1 K`` over the sampled configurations is 1: the stiffest layer with
   no sign flip, a factor 2 from chattering.
-* ``u0 = min(2 tau_ff + 0.05 effort, 0.9 effort - max|G|)``: twice the torque the motion needs,
+* ``u0 = min(2 tau_ff + d max|G| + 0.05 effort, 0.9 effort - max|G|)``: twice the torque the
+  motion needs plus the gravity the model mispredicts under a model error ``d``
+  (:data:`MODEL_ERROR`, masses and inertias within +-30 %, or the scenario's ``model_error``),
   inside the effort limit with the gravity compensation on top.
 * ``eps = u0 k2 / K``.
 
 ``vs-eq`` (model-based equivalent control) needs only to reject model error: its
-``u0 = min(0.3 (tau_ff + max|G|) + 0.05 effort, 0.9 effort - max|G|)`` covers a 30 % error in
+``u0 = min(d (tau_ff + max|G|) + 0.05 effort, 0.9 effort - max|G|)`` covers the error ``d`` in
 the model's torques, with the same ``K`` (so a thinner layer where ``u0`` is smaller).
+
+What the switching gain must cover (:func:`unpredicted_torque`): for ``vs``, whose model holds
+only ``G``, the whole motion torque of a plant up to ``1 + d`` times heavier and the gravity
+error, ``(1 + d) tau_ff + d max|G|``; for ``vs-eq``, ``d (tau_ff + max|G|)``. Where the effort
+room is smaller, :func:`switching_coverage` says so before a run. With ``u0`` covering it, sigma
+stays in its layer, and the position error stays within ``eps / k1`` (``|sigma| <= eps`` and
+``sigma = k1 e + k2 e'`` give ``|e| <= eps / k1`` for a run that starts on the reference): the
+error bound the tests hold the catalog arms to at plant masses x1.2 and x1.3.
 """
 
 from __future__ import annotations
@@ -47,6 +57,8 @@ from .trajectories import Trajectory
 __all__ = [
     "DEFAULT_BANDWIDTH",
     "DYNAMICS_SAMPLES",
+    "MODEL_ERROR",
+    "Coverage",
     "DynamicsEnvelope",
     "boundary_layer_contraction",
     "default_gains",
@@ -54,6 +66,8 @@ __all__ = [
     "is_paper_scara",
     "rule_gains",
     "sampled_loop_gain",
+    "switching_coverage",
+    "unpredicted_torque",
 ]
 
 DEFAULT_BANDWIDTH = 20.0
@@ -64,7 +78,8 @@ DYNAMICS_SAMPLES = 41
 
 _LOOP_GAIN = 1.0
 _SURFACE_RATE_PER_SAMPLE = 0.05
-_MODEL_ERROR = 0.3
+MODEL_ERROR = 0.3
+"""Default model error the sliding-mode gains cover: masses and inertias within +-30 %."""
 
 
 class DynamicsEnvelope(NamedTuple):
@@ -123,7 +138,9 @@ def is_paper_scara(robot: Robot) -> bool:
     return robot.name == "scara" and robot.joint_names == ("joint1", "joint2") and robot.source == "generated"
 
 
-def default_gains(controller: str, robot: Robot, reference: Trajectory, control_period: float) -> dict:
+def default_gains(
+    controller: str, robot: Robot, reference: Trajectory, control_period: float, model_error: float = MODEL_ERROR
+) -> dict:
     """Gains for ``controller`` by the rules of this module.
 
     Args:
@@ -131,6 +148,7 @@ def default_gains(controller: str, robot: Robot, reference: Trajectory, control_
         robot: the controller's model.
         reference: the motion to follow (the rules sample it).
         control_period: the controller's sampling period [s].
+        model_error: relative error of the model's masses and inertias the switching gain covers.
 
     Raises:
         IncompleteModel: the arm cannot hold itself against gravity within 90 % of its limits.
@@ -138,10 +156,12 @@ def default_gains(controller: str, robot: Robot, reference: Trajectory, control_
     """
     if controller == "vs" and is_paper_scara(robot):
         return {key: list(value) for key, value in PAPER_GAINS.items()}
-    return rule_gains(controller, robot, reference, control_period)
+    return rule_gains(controller, robot, reference, control_period, model_error)
 
 
-def rule_gains(controller: str, robot: Robot, reference: Trajectory, control_period: float) -> dict:
+def rule_gains(
+    controller: str, robot: Robot, reference: Trajectory, control_period: float, model_error: float = MODEL_ERROR
+) -> dict:
     """Gains for ``controller`` by this module's rules, for any arm (the paper's SCARA too).
 
     Arguments and errors as for :func:`default_gains`.
@@ -170,10 +190,10 @@ def rule_gains(controller: str, robot: Robot, reference: Trajectory, control_per
                 f"{robot.name}: joints {weak} cannot hold the arm against gravity within 90% of their effort limit"
             )
         if controller == "vs":
-            u0 = np.minimum(2.0 * envelope.feedforward_torque + 0.05 * effort, room)
+            wanted = 2.0 * envelope.feedforward_torque + model_error * envelope.max_gravity
         else:
-            needed = envelope.feedforward_torque + envelope.max_gravity
-            u0 = np.minimum(_MODEL_ERROR * needed + 0.05 * effort, room)
+            wanted = model_error * (envelope.feedforward_torque + envelope.max_gravity)
+        u0 = np.minimum(wanted + 0.05 * effort, room)
         velocity_gain = 1.0 / envelope.mobility
         velocity_gain *= _LOOP_GAIN / sampled_loop_gain(envelope, velocity_gain, control_period)
         eps = u0 * k2 / velocity_gain
@@ -181,6 +201,37 @@ def rule_gains(controller: str, robot: Robot, reference: Trajectory, control_per
     from .controllers import CONTROLLERS
 
     raise InvalidArgument(f"no gain rule for controller '{controller}'; known: {', '.join(CONTROLLERS)}")
+
+
+class Coverage(NamedTuple):
+    """What a switching gain covers, per joint (see :func:`switching_coverage`).
+
+    Attributes:
+        unpredicted: torque the law cannot predict under the model error [N m or N].
+        switching_gain: ``u0`` [N m or N].
+        covered: ``u0 >= unpredicted``.
+    """
+
+    unpredicted: np.ndarray
+    switching_gain: np.ndarray
+    covered: np.ndarray
+
+
+def unpredicted_torque(controller: str, envelope: DynamicsEnvelope, model_error: float) -> np.ndarray:
+    """The torque a sliding-mode law's switched term must supply under ``model_error`` (module doc)."""
+    if controller == "vs":
+        return (1.0 + model_error) * envelope.feedforward_torque + model_error * envelope.max_gravity
+    return model_error * (envelope.feedforward_torque + envelope.max_gravity)
+
+
+def switching_coverage(
+    controller: str, robot: Robot, reference: Trajectory, switching_gain, model_error: float = MODEL_ERROR
+) -> Coverage:
+    """Whether ``switching_gain`` covers what ``controller`` cannot predict along ``reference``."""
+    envelope = dynamics_envelope(robot, reference)
+    unpredicted = unpredicted_torque(controller, envelope, model_error)
+    u0 = np.asarray(switching_gain, dtype=float) * np.ones(robot.nv)
+    return Coverage(unpredicted, u0, u0 >= unpredicted)
 
 
 def boundary_layer_contraction(robot: Robot, q, velocity_gain, control_period: float) -> float:

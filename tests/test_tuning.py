@@ -126,7 +126,7 @@ def test_sliding_mode_rule_by_hand(load, name, period, controller):
     np.testing.assert_allclose(gains["k2"], 1.0)
     room = 0.9 * effort - env["g"]
     if controller == "vs":
-        u0 = np.minimum(2.0 * env["tau_ff"] + 0.05 * effort, room)
+        u0 = np.minimum(2.0 * env["tau_ff"] + 0.3 * env["g"] + 0.05 * effort, room)
     else:
         u0 = np.minimum(0.3 * (env["tau_ff"] + env["g"]) + 0.05 * effort, room)
     np.testing.assert_allclose(gains["switching_gain"], u0, rtol=1e-9)
@@ -140,7 +140,7 @@ def test_switching_gain_cap_binds_on_a_move_that_needs_more_than_the_room(scara)
     fast = LSPB([0.0, 0.0], [2.0, 1.5], 3.0, 40.0)
     gains = rule_gains("vs", scara, fast, 1e-3)
     env = envelope_by_hand(scara, fast)
-    wanted = 2.0 * env["tau_ff"] + 0.05 * scara.effort_limit
+    wanted = 2.0 * env["tau_ff"] + 0.3 * env["g"] + 0.05 * scara.effort_limit
     room = 0.9 * scara.effort_limit - env["g"]
     assert np.all(wanted > room)  # this move asks for more than the effort leaves
     np.testing.assert_allclose(gains["switching_gain"], room, rtol=1e-12)
