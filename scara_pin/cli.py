@@ -138,7 +138,22 @@ def _format_summary(result, metrics) -> str:
             f"{metrics.torque_total_variation[i]:>12.1f}{metrics.saturated_fraction[i]:>6.0%}"
         )
     lines.append("units: rad, rad/s, N m (m, m/s, N for prismatic joints); TV(u) = sum |u[k+1] - u[k]|")
+    locked = result.metadata.get("robot", {}).get("locked_joints") or {}
+    if locked:
+        lines.insert(1, "locked joints: " + ", ".join(f"{name}={value:g}" for name, value in locked.items()))
+    scale = result.metadata.get("reference_time_scale", 1.0)
+    if scale != 1.0:
+        lines.insert(1, f"default move slowed x{scale:.2f} to fit the effort limits")
+    for violation in result.joint_limit_violations:
+        lines.append(_violation_line(violation))
     return "\n".join(lines)
+
+
+def _violation_line(violation) -> str:
+    return (
+        f"joint {violation.joint} left its position limits at t = {violation.first_time:.3f} s, "
+        f"at most {violation.largest_excursion:.3g} past the limit"
+    )
 
 
 def summary_json(result, metrics) -> dict:
@@ -154,6 +169,9 @@ def summary_json(result, metrics) -> dict:
         "parameters": result.parameters,
         "sim_time_s": result.sim_time_s,
         "wall_time_s": result.wall_time_s,
+        "locked_joints": result.metadata.get("robot", {}).get("locked_joints") or {},
+        "reference_time_scale": result.metadata.get("reference_time_scale", 1.0),
+        "joint_limit_violations": [v._asdict() for v in result.joint_limit_violations],
     }
     out.update(metrics.as_dict())
     return out
@@ -170,6 +188,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     for warning in simulation.warnings:
         print(f"scara-pin: warning: {warning}", file=sys.stderr)
     result = simulation.run()
+    for violation in result.joint_limit_violations:
+        print(f"scara-pin: warning: {_violation_line(violation)}", file=sys.stderr)
     metrics = tracking_metrics(result)
     _write_outputs(args, result, simulation.controller.robot)
     if args.json:

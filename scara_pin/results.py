@@ -8,7 +8,7 @@ import json
 import math
 import zipfile
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -17,9 +17,35 @@ from .files import atomic_write
 from .robot import wrap_angle
 from .trajectories import Reference
 
-__all__ = ["SimulationResult", "load_result", "save_csv", "save_npz"]
+__all__ = ["LimitViolation", "SimulationResult", "limit_violations", "load_result", "save_csv", "save_npz"]
 
 FORMAT_VERSION = 1
+
+
+class LimitViolation(NamedTuple):
+    """A joint that left its URDF position limits during a run.
+
+    Attributes:
+        joint: the joint's name.
+        first_time: the first tick outside the limits [s].
+        largest_excursion: how far past the nearer limit it went at most [rad or m] (> 0).
+    """
+
+    joint: str
+    first_time: float
+    largest_excursion: float
+
+
+def limit_violations(joint_names, position: np.ndarray, t: np.ndarray, lower, upper) -> tuple[LimitViolation, ...]:
+    """Every joint whose coordinate in ``position`` (ticks x joints) left ``[lower, upper]``."""
+    lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
+    with np.errstate(invalid="ignore"):  # continuous joints have infinite limits
+        excursion = np.maximum(position - upper, lower - position)
+    out = []
+    for j in np.flatnonzero((excursion > 0).any(axis=0)):
+        outside = np.flatnonzero(excursion[:, j] > 0)
+        out.append(LimitViolation(joint_names[j], float(t[outside[0]]), float(excursion[:, j].max())))
+    return tuple(out)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -42,6 +68,7 @@ class SimulationResult:
         control_period, plant_step: [s]. integrator: its name.
         wall_time_s: wall time of the simulation loop itself [s].
         parameters: the controller's gains. metadata: whatever reproduces the run.
+        joint_limit_violations: joints that left their URDF position limits (none: empty).
     """
 
     robot: str
@@ -63,6 +90,7 @@ class SimulationResult:
     wall_time_s: float
     parameters: dict[str, Any]
     metadata: dict[str, Any]
+    joint_limit_violations: tuple[LimitViolation, ...] = ()
 
     @property
     def position_error(self) -> np.ndarray:
@@ -101,6 +129,7 @@ def save_npz(result: SimulationResult, path: str | Path) -> Path:
         "wall_time_s": result.wall_time_s,
         "parameters": result.parameters,
         "metadata": result.metadata,
+        "joint_limit_violations": [v._asdict() for v in result.joint_limit_violations],
     }
     arrays = {
         "t": result.t,
@@ -237,7 +266,17 @@ def load_result(path: str | Path) -> SimulationResult:
         wall_time_s=float(header["wall_time_s"]),
         parameters=header["parameters"],
         metadata=header["metadata"],
+        joint_limit_violations=_violations(path, header.get("joint_limit_violations", [])),
     )
+
+
+def _violations(path: Path, rows) -> tuple[LimitViolation, ...]:
+    try:
+        return tuple(
+            LimitViolation(str(r["joint"]), float(r["first_time"]), float(r["largest_excursion"])) for r in rows
+        )
+    except (TypeError, KeyError, ValueError):
+        raise _bad(path, "joint_limit_violations is not a list of {joint, first_time, largest_excursion}") from None
 
 
 def _check_shapes(path: Path, header: dict, members: dict) -> None:

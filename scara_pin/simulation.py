@@ -21,7 +21,7 @@ import numpy as np
 from .controllers import Controller
 from .errors import DivergenceError, InvalidArgument
 from .plant import Integrator, RigidBodyPlant
-from .results import SimulationResult
+from .results import SimulationResult, limit_violations
 from .robot import Requirement, Robot, is_real_number
 from .trajectories import Reference, Trajectory
 
@@ -185,6 +185,9 @@ class Simulation:
             wall_time_s=wall_time,
             parameters=controller.parameters(),
             metadata=self.metadata,
+            joint_limit_violations=limit_violations(
+                plant.joint_names, position, times, plant.position_lower, plant.position_upper
+            ),
         )
 
     def _unwrapped_coordinates(self, q_log: np.ndarray, desired_start: np.ndarray) -> np.ndarray:

@@ -7,6 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+import scara_pin
 from scara_pin.metrics import tracking_metrics
 from scara_pin.scenario import ReferenceSpec, Scenario, default_reference
 
@@ -74,3 +75,17 @@ def test_prismatic_quill_carries_its_weight(default_runs):
     assert result.joint_kinds[2] == "prismatic"
     # Holding the quill still takes about its weight, -(m3 + m4) g, through the gravity term.
     assert result.tau[-1, 2] == pytest.approx(-3.5 * 9.81, rel=1e-3)
+
+
+@pytest.mark.parametrize("mass_scale", [1.2, 1.3])
+@pytest.mark.parametrize("controller", ["vs", "vs-eq"])
+@pytest.mark.parametrize("name", scara_pin.known_robot_names())
+def test_sliding_mode_covers_a_heavier_plant_within_the_layer_bound(name, controller, mass_scale):
+    """u0 covers a 30 % model error on gravity and motion, so |e| <= eps / k1 (tuning's docstring)."""
+    simulation = Scenario(robot=name, controller=controller, mass_scale=mass_scale).build()
+    result = simulation.run()
+    parameters = simulation.controller.parameters()
+    bound = np.array(parameters["boundary_layer"]) / np.array(parameters["k1"])
+    ratio = tracking_metrics(result).max_abs_position_error / bound
+    assert ratio.max() < 1.0, dict(zip(result.joint_names, ratio.round(2), strict=True))
+    assert result.joint_limit_violations == ()

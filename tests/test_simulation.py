@@ -122,3 +122,55 @@ def test_model_and_plant_must_have_the_same_joints(scara, scara4):
     hold = LSPB([0.0, 0.0], [0.0, 0.0], 1.0, 1.0)
     with pytest.raises(InvalidArgument, match="differ from the plant"):
         Simulation(scara, ComputedTorqueController(scara4, kp=1.0, kd=1.0), hold, duration=1.0)
+
+
+class PushJointOne(Controller):
+    """Drives joint 1 with a constant torque, holds joint 2: it leaves its limit, then comes back."""
+
+    name = "push"
+
+    def _control(self, t, q, v, ref):
+        return np.array([40.0 if t < 0.6 else -300.0 * v[0] - 400.0 * (q[0] - 2.0), -50.0 * v[1] - 200.0 * q[1]])
+
+
+def test_joint_limit_violations_are_reported_with_first_time_and_excursion(scara, tmp_path):
+    from scara_pin.results import load_result, save_npz
+
+    hold = LSPB([1.5, 0.0], [1.5, 0.0], 1.0, 1.0)
+    result = Simulation(scara, PushJointOne(scara), hold, duration=1.5).run()
+    position = result.position[:, 0]
+    outside = np.flatnonzero(position > 2.25)
+    assert outside.size > 0
+    (violation,) = result.joint_limit_violations
+    assert violation.joint == "joint1"
+    assert violation.first_time == pytest.approx(result.t[outside[0]])
+    assert violation.largest_excursion == pytest.approx(position.max() - 2.25)
+    again = load_result(save_npz(result, tmp_path / "run.npz"))
+    assert again.joint_limit_violations == result.joint_limit_violations
+
+
+def test_no_violation_is_an_empty_list_in_json(capsys):
+    import json
+
+    from scara_pin.cli import main
+
+    assert main(["simulate", "--json", "--duration", "0.1"]) == 0
+    assert json.loads(capsys.readouterr().out)["joint_limit_violations"] == []
+
+
+def test_a_violation_is_a_warning_and_a_json_entry(tmp_path, capsys):
+    import json
+
+    from scara_pin.cli import main
+
+    scenario = tmp_path / "far.toml"
+    scenario.write_text(
+        # An underdamped computed-torque loop (zeta = 0.05) overshoots a goal set on the limit.
+        "controller = 'ct'\nhold = 0.0\n[gains]\nkp = [400.0, 400.0]\nkd = [2.0, 2.0]\n"
+        "[reference]\nstart = [1.5, 0.0]\ngoal = [2.25, 0.0]\nmax_velocity = 3.0\nacceleration = 40.0\n"
+    )
+    assert main(["simulate", "--config", str(scenario), "--json", "--duration", "0.6"]) == 0
+    captured = capsys.readouterr()
+    rows = json.loads(captured.out)["joint_limit_violations"]
+    assert [row["joint"] for row in rows] == ["joint1"] and rows[0]["largest_excursion"] > 0
+    assert "scara-pin: warning: joint joint1 left its position limits at t = " in captured.err
