@@ -31,3 +31,9 @@ def test_benchmark_reports_ratios_and_accuracy():
 def test_control_loop_keeps_its_rate_and_counts_overruns():
     out = run(SCRIPTS / "control_loop.py", "--duration", "0.2", "--rate", "500")
     assert "100 ticks of vs on scara at 500 Hz" in out and "overruns:" in out
+
+
+def test_arm_table_rows():
+    out = run(SCRIPTS / "arm_table.py", "--arms", "ur5,xarm6_gripper")
+    rows = [line for line in out.splitlines() if line.startswith("| ur5") or line.startswith("| xarm6_gripper")]
+    assert len(rows) == 2 and "drive_joint" in rows[1]

@@ -1,0 +1,65 @@
+"""The README's arm table: every catalog arm and the external URDFs of tests/urdf, by default scenario.
+
+For each arm: DOF, joints locked by default (grippers), how much the default move was slowed to
+fit half the effort, the move's duration, and the maximum position error of ``vs`` and ``vs-eq``
+at nominal and 1.2x plant mass (with ``vs``'s peak torque over its limit).
+
+    python scripts/arm_table.py [--arms ur5,panda,...]
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from scara_pin import known_robot_names
+from scara_pin.metrics import tracking_metrics
+from scara_pin.scenario import Scenario
+
+EXTERNAL = Path(__file__).resolve().parents[1] / "tests" / "urdf"
+
+
+def row(spec: str, label: str) -> str:
+    cells = {}
+    first = None
+    for controller in ("vs", "vs-eq"):
+        for mass in (1.0, 1.2):
+            simulation = Scenario(robot=spec, controller=controller, mass_scale=mass).build()
+            result = simulation.run()
+            metrics = tracking_metrics(result)
+            cells[controller, mass] = metrics.max_abs_position_error.max()
+            if first is None:
+                first = simulation, result, float(np.max(metrics.max_abs_torque / result.effort_limit))
+    simulation, result, effort = first
+    locked = ", ".join(simulation.plant.locked_joints) or "-"
+    scale = simulation.metadata["reference_time_scale"]
+    slowed = f"x{scale:.2f}" if scale != 1.0 else "-"
+    return (
+        f"| {label} | {simulation.plant.nv} | {locked} | {slowed} | "
+        f"{simulation.reference.duration:.2f} | {cells['vs', 1.0]:.1e} | {effort:.2f} | {cells['vs', 1.2]:.1e} | "
+        f"{cells['vs-eq', 1.0]:.1e} | {cells['vs-eq', 1.2]:.1e} |"
+    )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--arms", help="comma-separated catalog names or tests/urdf file stems (default: all)")
+    args = parser.parse_args()
+    arms = [(name, name) for name in known_robot_names() if name != "scara"]
+    arms += [(str(path), f"{path.stem} (tests/urdf)") for path in sorted(EXTERNAL.glob("*.urdf"))]
+    if args.arms:
+        wanted = set(args.arms.split(","))
+        arms = [(spec, label) for spec, label in arms if spec in wanted or Path(spec).stem in wanted]
+    print(
+        "| arm | DOF | locked by default | move slowed | move [s] | vs: max abs e [rad] | vs: max abs u / limit "
+        "| vs, plant mass x1.2 | vs-eq | vs-eq, plant mass x1.2 |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for spec, label in arms:
+        print(row(spec, label), flush=True)
+
+
+if __name__ == "__main__":
+    main()
