@@ -390,3 +390,8 @@ def test_numpy_mass_scale_is_a_number(scara):
 def test_lock_values_must_be_numbers():
     with pytest.raises(scara_pin.InvalidArgument, match="lock values must be numbers"):
         scara_pin.load_robot("scara-4dof", locked_joints={"joint3": "high"})
+
+
+def test_a_lock_by_name_holds_zero_moved_into_the_limits():
+    robot = scara_pin.load_robot("scara-4dof", locked_joints=["joint3", "joint4"])
+    assert robot.locked_joints == {"joint3": 0.14, "joint4": 0.0}  # the quill's stroke starts at 0.14 m

@@ -179,3 +179,21 @@ def test_every_registered_controller_has_a_rule_giving_its_declared_gains(scara,
 def test_unknown_controller_lists_the_registry(scara):
     with pytest.raises(InvalidArgument, match="no gain rule for controller 'smc'; known: vs, vs-eq, pd"):
         rule_gains("smc", scara, Scenario().trajectory(scara), 1e-3)
+
+
+def test_a_switching_gain_that_cannot_cover_the_model_error_is_said_before_the_run(tmp_path):
+    urdf = tmp_path / "tight.urdf"
+    urdf.write_text(
+        """<robot name="tight"><link name="base"/>
+        <link name="arm"><inertial><origin xyz="0.5 0 0"/><mass value="1"/>
+        <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+        <joint name="shoulder" type="revolute"><parent link="base"/><child link="arm"/><axis xyz="0 1 0"/>
+        <limit lower="-1" upper="1" effort="7" velocity="1"/></joint></robot>"""
+    )
+    # Gravity takes 4.9 of the 0.9 * 7 = 6.3 N m of room; a 30 % error on it alone needs 1.47.
+    simulation = Scenario(robot=str(urdf), controller="vs").build()
+    (line,) = [w for w in simulation.warnings if "switching gain" in w]
+    assert line.startswith("joint shoulder: switching gain 1.395 is below the 1.6") and "30% model error" in line
+    assert not [
+        w for w in Scenario(robot=str(urdf), controller="vs", model_error=0.1).build().warnings if "switching" in w
+    ]
