@@ -416,17 +416,109 @@ class Robot:
         full = self._full_model.copy()
         for i, inertia in enumerate(full.inertias):
             full.inertias[i] = pin.Inertia(inertia.mass * scale, inertia.lever, inertia.inertia * scale)
+        return self._rebuilt(full)
+
+    def with_link_scales(self, mass_scales, inertia_scales=None) -> Robot:
+        """A copy whose bodies' masses and rotational inertias are scaled one by one.
+
+        Args:
+            mass_scales: per moving body of the URDF model (``full_model.njoints - 1`` of them, in
+                Pinocchio's joint order), > 0; scales mass and, unless ``inertia_scales`` is given,
+                rotational inertia alike. Centres of mass stay where they are.
+            inertia_scales: separate factors for the rotational inertias, > 0.
+        """
+        full = self._full_model.copy()
+        count = full.njoints - 1
+        masses = np.asarray(mass_scales, dtype=float)
+        inertias = masses if inertia_scales is None else np.asarray(inertia_scales, dtype=float)
+        for label, values in (("mass_scales", masses), ("inertia_scales", inertias)):
+            if values.shape != (count,) or not np.all(np.isfinite(values)) or np.any(values <= 0):
+                raise InvalidArgument(
+                    f"{label} must be {count} finite numbers > 0 (one per body), got {values.tolist()}"
+                )
+        for i in range(1, full.njoints):
+            inertia = full.inertias[i]
+            full.inertias[i] = pin.Inertia(
+                inertia.mass * masses[i - 1], inertia.lever, inertia.inertia * inertias[i - 1]
+            )
+        return self._rebuilt(full)
+
+    def _rebuilt(self, full_model: pin.Model) -> Robot:
         return Robot(
             name=self.name,
             source=self.source,
             urdf_xml=self._urdf_xml,
-            full_model=full,
+            full_model=full_model,
             locked_joints=self.locked_joints,
             package_dirs=self._package_dirs,
             motors=self.motors,
             link_inertials=self._link_inertials,
             missing_limits=self._missing_limits,
         )
+
+    def _reduced_copy(self) -> Robot:
+        """A copy whose reduced model keeps this one's changes (payload, armature) to change further."""
+        copy = self._rebuilt(self._full_model.copy())
+        for i in range(1, self.model.njoints):
+            copy.model.inertias[i] = self.model.inertias[i]
+        copy.model.armature[:] = self.model.armature
+        copy.data = copy.model.createData()
+        return copy
+
+    def with_payload(self, mass: float, center=(0.0, 0.0, 0.0), inertia=(0.0, 0.0, 0.0)) -> Robot:
+        """A copy carrying a load at the tool frame (:meth:`tool_frame`).
+
+        Args:
+            mass: [kg], >= 0.
+            center: its centre of mass in the tool frame [m].
+            inertia: principal moments about its centre, along the tool frame's axes [kg m^2], >= 0.
+        """
+        center, moments = np.asarray(center, dtype=float), np.asarray(inertia, dtype=float)
+        if not (is_real_number(mass) and math.isfinite(mass) and mass >= 0):
+            raise InvalidArgument(f"payload mass must be a finite number >= 0 [kg], got {mass!r}")
+        if center.shape != (3,) or moments.shape != (3,) or not np.all(np.isfinite(np.r_[center, moments])):
+            raise InvalidArgument("payload center and inertia must be 3 finite numbers each")
+        if np.any(moments < 0):
+            raise InvalidArgument(f"payload inertia must be >= 0, got {moments.tolist()}")
+        copy = self._reduced_copy()
+        frame = copy.model.frames[self.tool_frame()]
+        load = frame.placement.act(pin.Inertia(float(mass), center, np.diag(moments)))
+        copy.model.inertias[frame.parentJoint] = copy.model.inertias[frame.parentJoint] + load
+        copy.data = copy.model.createData()
+        return copy
+
+    def with_armature(self, armature) -> Robot:
+        """A copy with rotor inertia reflected at each joint (added to ``H``'s diagonal) [kg m^2 or kg]."""
+        values = np.asarray(armature, dtype=float) * np.ones(self.nv)
+        if values.shape != (self.nv,) or not np.all(np.isfinite(values)) or np.any(values < 0):
+            raise InvalidArgument(
+                f"armature must be {self.nv} finite numbers >= 0, got {np.asarray(armature).tolist()}"
+            )
+        copy = self._reduced_copy()
+        copy.model.armature[:] = values
+        copy.data = copy.model.createData()
+        return copy
+
+    def tool_frame(self) -> int:
+        """The frame taken as the tool: the last frame attached to the last joint."""
+        model = self.model
+        last_joint = model.njoints - 1
+        return [i for i, frame in enumerate(model.frames) if frame.parentJoint == last_joint][-1]
+
+    @property
+    def joint_damping(self) -> np.ndarray:
+        """Viscous friction per joint from the URDF's ``<dynamics damping>`` [N m s/rad or N s/m]."""
+        return np.array(self.model.damping, dtype=float)
+
+    @property
+    def joint_friction(self) -> np.ndarray:
+        """Coulomb friction per joint from the URDF's ``<dynamics friction>`` [N m or N]."""
+        return np.array(self.model.friction, dtype=float)
+
+    @property
+    def armature(self) -> np.ndarray:
+        """Rotor inertia per joint added to ``H``'s diagonal [kg m^2 or kg]."""
+        return np.array(self.model.armature, dtype=float)
 
     # ----------------------------------------------------------------------- completeness
     def completeness(self) -> list[ModelProblem]:

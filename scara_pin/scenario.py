@@ -21,9 +21,9 @@ import numpy as np
 
 from . import paper
 from .controllers import CONTROLLERS, Controller
-from .errors import InvalidScenario
+from .errors import InvalidArgument, InvalidScenario
 from .feasibility import EFFORT_SHARE, effort_demand, time_scale_to_fit
-from .plant import Integrator
+from .plant import PLANT_PRESETS, Integrator, PlantSpec, plant_preset
 from .robot import JointKind, Requirement, Robot, is_real_number, load_robot
 from .simulation import Simulation
 from .trajectories import LSPB, Piecewise, Quintic, Trajectory
@@ -108,6 +108,9 @@ class Scenario:
         mass_scale: plant masses and inertias times this; the controller keeps the nominal model.
         model_error: relative error of masses and inertias the sliding-mode gains cover (0.3).
         unlocked_joints: joints taken out of the default lock (a gripper to be moved).
+        plant: the ``[plant]`` table: ``preset`` (``ideal`` or ``realistic``) and any field of
+            :class:`~scara_pin.plant.PlantSpec` to change in it; ``mass_scale`` above multiplies
+            the plant's.
     """
 
     robot: str = "scara"
@@ -123,6 +126,7 @@ class Scenario:
     mass_scale: float = 1.0
     model_error: float = MODEL_ERROR
     unlocked_joints: tuple[str, ...] = ()
+    plant: Mapping[str, Any] = dataclasses.field(default_factory=dict)
 
     def __post_init__(self) -> None:
         """Check every value's type and range, in one place; normalise sequences to tuples."""
@@ -147,6 +151,19 @@ class Scenario:
             raise InvalidScenario(f"reference must be a ReferenceSpec, got {type(self.reference).__name__}")
         object.__setattr__(self, "reference", _check_reference(self.reference))
         object.__setattr__(self, "gains", _check_gains(self.controller, self.gains))
+        if not isinstance(self.plant, Mapping):
+            raise InvalidScenario(f"plant must be a table, got {self.plant!r}")
+        fields = {f.name for f in dataclasses.fields(PlantSpec)} | {"preset"}
+        unknown = sorted(set(self.plant) - fields)
+        if unknown:
+            raise InvalidScenario(f"unknown keys {unknown} in [plant]; allowed: {sorted(fields)}")
+        preset = self.plant.get("preset", "ideal")
+        if preset not in PLANT_PRESETS:
+            raise InvalidScenario(f"unknown plant preset {preset!r}; known: {', '.join(PLANT_PRESETS)}")
+        try:  # the types of every plant value, checked now rather than at build
+            PlantSpec(**{k: _plain(v) for k, v in self.plant.items() if k != "preset"})
+        except (InvalidArgument, TypeError) as exc:
+            raise InvalidScenario(f"[plant]: {exc}") from None
 
     def requirements(self) -> tuple[Requirement, ...]:
         """What this scenario needs of the URDF: defaults derived from limits need them all."""
@@ -157,6 +174,18 @@ class Scenario:
         if spec.start is None or (spec.goal is None and spec.waypoints is None):
             needs.append(Requirement.POSITION)
         return tuple(needs)
+
+    def plant_spec(self, robot: Robot) -> PlantSpec:
+        """The plant for ``robot``: the preset, changed by the ``[plant]`` table and ``mass_scale``."""
+        changes = {k: _plain(v) for k, v in self.plant.items() if k != "preset"}
+        spec = plant_preset(self.plant.get("preset", "ideal"), robot)
+        try:
+            spec = spec.with_changes(**changes)
+            if self.mass_scale != 1.0:
+                spec = spec.with_changes(mass_scale=spec.mass_scale * self.mass_scale)
+        except InvalidArgument as exc:
+            raise InvalidScenario(f"[plant]: {exc}") from None
+        return spec
 
     def load_robot(self) -> Robot:
         """The controller's (nominal) robot model."""
@@ -248,7 +277,8 @@ class Scenario:
         reference = plan.trajectory
         controller = self.build_controller(robot, reference)
         warnings = [*robot.warnings(), *plan.findings, *self.coverage_findings(controller, reference)]
-        plant = robot if self.mass_scale == 1.0 else robot.with_mass_scale(self.mass_scale)
+        spec = self.plant_spec(robot)
+        plant = spec.build(robot, integrator=self.integrator)
         return Simulation(
             plant,
             controller,
@@ -257,7 +287,7 @@ class Scenario:
             control_period=self.control_period,
             plant_substeps=self.plant_substeps,
             integrator=self.integrator,
-            metadata={"scenario": self.as_dict(), "reference_time_scale": plan.time_scale},
+            metadata={"scenario": self.as_dict(), "reference_time_scale": plan.time_scale, "plant": spec.as_dict()},
             warnings=warnings,
         )
 
@@ -267,10 +297,29 @@ class Scenario:
         locked = self.locked_joints
         out["locked_joints"] = None if locked is None else dict(locked) if isinstance(locked, Mapping) else list(locked)
         out["unlocked_joints"] = list(self.unlocked_joints)
+        out["plant"] = _listed(dict(self.plant))
         out["gains"] = {k: (np.asarray(v).tolist() if not isinstance(v, bool) else v) for k, v in self.gains.items()}
         out["reference"] = {k: (np.asarray(v).tolist() if v is not None else None) for k, v in out["reference"].items()}
         out["reference"]["kind"] = self.reference.kind
         return out
+
+
+def _listed(value):
+    """Tuples back to lists, for plain data."""
+    if isinstance(value, tuple):
+        return [_listed(v) for v in value]
+    if isinstance(value, Mapping):
+        return {k: _listed(v) for k, v in value.items()}
+    return value
+
+
+def _plain(value):
+    """TOML lists as tuples (PlantSpec's fields are compared and hashed)."""
+    if isinstance(value, list):
+        return tuple(_plain(v) for v in value)
+    if isinstance(value, Mapping):
+        return {k: _plain(v) for k, v in value.items()}
+    return value
 
 
 def _check_string(key: str, value) -> None:

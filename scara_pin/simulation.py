@@ -20,7 +20,7 @@ import numpy as np
 
 from .controllers import Controller
 from .errors import DivergenceError, InvalidArgument
-from .plant import Integrator, RigidBodyPlant
+from .plant import Integrator, Plant
 from .results import SimulationResult, limit_violations
 from .robot import Requirement, Robot, is_real_number
 from .trajectories import Reference, Trajectory
@@ -32,7 +32,8 @@ class Simulation:
     """A configured closed-loop run; call :meth:`run` to execute it.
 
     Args:
-        plant: the simulated robot (may differ from ``controller.robot``).
+        plant: the simulated robot (may differ from ``controller.robot``), or a
+            :class:`~scara_pin.plant.Plant` with effects (its own integrator is then used).
         controller: the controller, called once per control period.
         reference: the desired trajectory (joint coordinates of the plant).
         duration: simulated time [s], > 0.
@@ -47,7 +48,7 @@ class Simulation:
 
     def __init__(
         self,
-        plant: Robot,
+        plant: Robot | Plant,
         controller: Controller,
         reference: Trajectory,
         *,
@@ -60,6 +61,11 @@ class Simulation:
         metadata: dict | None = None,
         warnings: list[str] | None = None,
     ) -> None:
+        if isinstance(plant, Plant):
+            effects: Plant | None = plant
+            plant = plant.robot
+        else:
+            effects = None
         plant.check_complete((Requirement.DYNAMICS,))
         if not isinstance(controller, Controller):
             raise InvalidArgument(f"controller must be a scara_pin Controller, got {type(controller).__name__}")
@@ -84,7 +90,10 @@ class Simulation:
         self.integrator = Integrator.parse(integrator)
         self.n_ticks = _tick_count(float(duration), float(control_period), plant)
         self.plant = plant
-        self.dynamics = RigidBodyPlant(plant, self.integrator)
+        self.effects = effects if effects is not None else Plant(plant, integrator=self.integrator)
+        if effects is not None:
+            self.integrator = effects.rigid_body.integrator
+        self.dynamics = self.effects.rigid_body
         self.controller = controller
         self.reference = reference
         self.duration = float(duration)
@@ -145,18 +154,29 @@ class Simulation:
         step = self.dynamics.step
         bounded_q, far_lo, far_hi = self._bounded_q, self._far_lower, self._far_upper
         ref_q, ref_v, ref_a = ref.q, ref.v, ref.a
+        effects = self.effects
+        effects.reset(q)
+        ideal = effects.ideal
+        period = self.control_period
         wall_start = time.perf_counter()
         for k in range(n):
             q_log[k] = q
             v_log[k] = v
-            tau = controller.compute(times[k], q, v, Reference(ref_q[k], ref_v[k], ref_a[k]))
+            if ideal:
+                tau = controller.compute(times[k], q, v, Reference(ref_q[k], ref_v[k], ref_a[k]))
+            else:
+                measured_q, measured_v = effects.measure(q, v, period)
+                tau = controller.compute(times[k], measured_q, measured_v, Reference(ref_q[k], ref_v[k], ref_a[k]))
             tau_log[k] = tau
             if has_sigma:
                 sigma_log[k] = controller.sigma
             if k == n - 1:
                 break
-            for _ in range(substeps):
-                q, v = step(q, v, tau, h)
+            if ideal:
+                for _ in range(substeps):
+                    q, v = step(q, v, tau, h)
+            else:
+                q, v = effects.advance(q, v, effects.delay(tau), period, substeps)
             if not math.isfinite(q.sum() + v.sum()):
                 self._diverged(times[k + 1], q, v, "the state is not finite")
             if bounded_q.size:

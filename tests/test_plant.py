@@ -91,3 +91,203 @@ def test_unknown_integrator_is_named(scara):
     with pytest.raises(InvalidArgument, match=r"unknown integrator 'rk45'; known: \['rk4', 'euler'\]"):
         RigidBodyPlant(scara, "rk45")
     assert Integrator.parse("euler") is Integrator.SEMI_IMPLICIT_EULER
+
+
+# ------------------------------------------------------------------------- plant effects
+from scara_pin import load_robot  # noqa: E402
+from scara_pin.plant import ActuatorLag, ComputationDelay, Encoder, JointFriction, Plant, PlantSpec  # noqa: E402
+from scara_pin.plant.effects import project_box_velocity  # noqa: E402
+
+WHEEL_INERTIA = 0.5  # a disc about a vertical axis: gravity does no work, H = 0.5 kg m^2
+
+
+@pytest.fixture(scope="module")
+def wheel(tmp_path_factory):
+    path = tmp_path_factory.mktemp("wheel") / "wheel.urdf"
+    path.write_text(
+        f"""<robot name="wheel"><link name="base"/><link name="disc"><inertial><mass value="2"/>
+        <inertia ixx="0.3" iyy="0.3" izz="{WHEEL_INERTIA}" ixy="0" ixz="0" iyz="0"/></inertial></link>
+        <joint name="spin" type="revolute"><parent link="base"/><child link="disc"/><axis xyz="0 0 1"/>
+        <limit lower="-100" upper="100" effort="50" velocity="50"/><dynamics damping="0.4" friction="1.5"/>
+        </joint></robot>"""
+    )
+    return load_robot(path)
+
+
+def run_plant(plant, torque, duration, h, q0=0.0, v0=0.0):
+    q, v = np.array([q0]), np.array([v0])
+    for _ in range(round(duration / h)):
+        q, v = plant.advance(q, v, np.array([torque]), h, 1)
+    return q[0], v[0]
+
+
+@pytest.mark.parametrize("h", [1e-4, 1e-3, 1e-2])
+@pytest.mark.parametrize("torque", [0.9, -1.4, 1.99])
+def test_friction_sticks_exactly_below_breakaway_at_any_step(wheel, h, torque):
+    friction = JointFriction(wheel, coulomb=1.5, static=2.0, stribeck_velocity=0.05)
+    q, v = run_plant(Plant(wheel, friction=friction), torque, 0.5, h, q0=0.3)
+    assert (q, v) == (0.3, 0.0)
+
+
+@pytest.mark.parametrize("h", [1e-3, 1e-2])
+def test_coulomb_sliding_matches_the_closed_form(wheel, h):
+    """Above breakaway, from rest: I q'' = tau - Fc, so q = (tau - Fc) t^2 / (2 I) exactly."""
+    friction = JointFriction(wheel, coulomb=1.5, static=1.5)
+    q, v = run_plant(Plant(wheel, friction=friction), 4.0, 0.4, h)
+    acceleration = (4.0 - 1.5) / WHEEL_INERTIA
+    assert v == pytest.approx(acceleration * 0.4, rel=1e-12)
+    assert q == pytest.approx(0.5 * acceleration * 0.4**2, rel=1e-12)
+
+
+def test_coulomb_stops_a_spinning_wheel_at_the_right_time_and_stays(wheel):
+    friction = JointFriction(wheel, coulomb=1.5)
+    plant = Plant(wheel, friction=friction)
+    q, v = np.array([0.0]), np.array([3.0])
+    stop = 3.0 * WHEEL_INERTIA / 1.5  # 1 s
+    h = 1e-3
+    velocities = []
+    for _ in range(1500):
+        q, v = plant.advance(q, v, np.zeros(1), h, 1)
+        velocities.append(v[0])
+    stopped = np.flatnonzero(np.array(velocities) == 0.0)[0] + 1
+    assert stopped * h == pytest.approx(stop, abs=h)
+    assert np.all(np.array(velocities[stopped:]) == 0.0)  # no chattering of the friction itself
+    assert q[0] == pytest.approx(0.5 * 3.0 * stop, rel=1e-9)
+
+
+@pytest.mark.parametrize("h", [1e-3, 5e-4])
+def test_viscous_decay_converges_to_the_exponential(wheel, h):
+    friction = JointFriction(wheel, viscous=0.4)
+    _, v = run_plant(Plant(wheel, friction=friction), 0.0, 1.0, h, v0=2.0)
+    exact = 2.0 * np.exp(-0.4 / WHEEL_INERTIA * 1.0)
+    # implicit Euler on the viscous term: first order, error about (b h / I) / 2 of the decay
+    assert abs(v - exact) < 0.5 * (0.4 * h / WHEEL_INERTIA) * 2.0 * 1.1
+
+
+def test_urdf_dynamics_give_the_friction(wheel):
+    friction = JointFriction.from_urdf(wheel)
+    assert (friction.viscous.tolist(), friction.coulomb.tolist()) == ([0.4], [1.5])
+
+
+def test_coupled_projection_meets_the_complementarity_conditions(scara, rng):
+    """lambda = H (v_free - v) - D v: |lambda_i| <= c_i, and lambda_i = c_i sgn(v_i) where v_i moves."""
+    for _ in range(50):
+        q = scara.configuration(rng.uniform(-2, 2, 2))
+        inertia = scara.mass_matrix(q)
+        free = rng.normal(0, 0.02, 2)
+        threshold, damping = np.array([0.002, 0.001]), np.array([1e-3, 2e-3])
+        v = project_box_velocity(inertia, free, threshold, damping)
+        impulse = inertia @ (free - v) - damping * v
+        assert np.all(np.abs(impulse) <= threshold * (1 + 1e-9) + 1e-15)
+        moving = np.abs(v) > 1e-14
+        np.testing.assert_allclose(impulse[moving], threshold[moving] * np.sign(v[moving]), rtol=1e-9, atol=1e-15)
+
+
+def test_per_joint_friction_is_an_approximation_the_coupled_one_is_not(scara):
+    q = scara.configuration(np.array([0.0, 0.0]))  # strongly coupled: H12 / H11 = 0.38
+    inertia = scara.mass_matrix(q)
+    free = np.array([0.004, -0.006])
+    threshold, zero = np.array([0.01, 0.001]), np.zeros(2)
+    coupled = project_box_velocity(inertia, free, threshold, zero)
+    approximate = JointFriction(scara, coulomb=[10.0, 1.0], coupled=False).project(inertia, free, 1e-3, np.zeros(2))
+    # Coupled: joint 1 sticks, joint 2 slides on at +0.54 mm/s with exactly its friction impulse.
+    np.testing.assert_allclose(coupled, [0.0, 5.4059e-4], rtol=1e-4)
+    np.testing.assert_allclose((inertia @ (free - coupled))[1], threshold[1], rtol=1e-9)
+    # Per joint: joint 2 goes the other way, on an impulse 2.6 times what friction can give.
+    assert approximate[1] < 0 and (inertia @ (free - approximate))[1] > 2.5 * threshold[1]
+
+
+@pytest.mark.parametrize("h", [1e-4, 1e-3, 3e-3])
+def test_actuator_lag_is_the_exact_first_order_response(scara, h):
+    lag = ActuatorLag(scara, [1.1e-3, 1.4e-3])
+    decay, mean = lag.coefficients(h)
+    command = np.array([10.0, -4.0])
+    impulse = np.zeros(2)
+    steps = round(6e-3 / h)
+    for _ in range(steps):
+        impulse += h * lag.step(command, decay, mean)
+    t, T = steps * h, np.array([1.1e-3, 1.4e-3])
+    np.testing.assert_allclose(lag.torque, command * (1 - np.exp(-t / T)), rtol=1e-12)
+    # the torque the rigid body saw integrates to the exact impulse of the lagged torque
+    np.testing.assert_allclose(impulse, command * (t - T * (1 - np.exp(-t / T))), rtol=1e-12)
+
+
+def test_encoder_quantises_filters_and_seeds(scara4):
+    counts = [4096, 4096, 10000, 4096]  # the quill counts per metre
+    encoder = Encoder(scara4, counts=counts, velocity_cutoff=50.0)
+    position, velocity = encoder.measure(np.array([0.1, -0.2, 0.25003, 1.0]), 1e-3)
+    resolution = np.array([2 * np.pi / 4096, 2 * np.pi / 4096, 1e-4, 2 * np.pi / 4096])
+    np.testing.assert_allclose(position, np.round(np.array([0.1, -0.2, 0.25003, 1.0]) / resolution) * resolution)
+    assert np.all(np.abs(position - [0.1, -0.2, 0.25003, 1.0]) <= resolution / 2)
+    np.testing.assert_array_equal(velocity, 0.0)  # nothing to difference yet
+    moved = np.array([0.1, -0.2, 0.25003, 1.0]) + 0.01
+    _, first = encoder.measure(moved, 1e-3)
+    a = np.exp(-2 * np.pi * 50.0 * 1e-3)
+    difference = (encoder.quantise(moved) - position) / 1e-3
+    np.testing.assert_allclose(first, (1 - a) * difference, rtol=1e-12)  # the filter starts at rest
+    _, second = encoder.measure(moved, 1e-3)
+    np.testing.assert_allclose(second, a * first, rtol=1e-12)  # no more motion: it decays
+    noisy = [Encoder(scara4, counts=counts, noise=1e-4, seed=s).measure(moved, 1e-3)[0] for s in (1, 1, 2)]
+    np.testing.assert_array_equal(noisy[0], noisy[1])
+    assert not np.array_equal(noisy[0], noisy[2])
+
+
+def test_delay_shifts_the_torque_by_whole_ticks():
+    delay = ComputationDelay(2, 1)
+    out = [delay.push(np.array([float(k)]))[0] for k in range(5)]
+    assert out == [0.0, 0.0, 0.0, 1.0, 2.0]
+    assert ComputationDelay(0, 1).push(np.array([7.0]))[0] == 7.0
+
+
+def test_payload_adds_its_mass_at_the_tool(scara):
+    loaded = scara.with_payload(2.0)
+    # the tool sits 0.25 m from joint 2 and 0.5 m from joint 1 when the arm is stretched
+    np.testing.assert_allclose(
+        loaded.mass_matrix([0, 0]) - scara.mass_matrix([0, 0]),
+        [[2.0 * 0.5**2, 2.0 * 0.5 * 0.25], [2.0 * 0.5 * 0.25, 2.0 * 0.25**2]],
+        atol=1e-12,
+    )
+    armature = loaded.with_armature([0.3, 0.1])
+    np.testing.assert_allclose(
+        armature.mass_matrix([0, 0]) - loaded.mass_matrix([0, 0]), np.diag([0.3, 0.1]), atol=1e-12
+    )
+
+
+def test_plant_spec_builds_only_what_is_asked(scara):
+    assert PlantSpec().build(scara).ideal
+    plant = PlantSpec(friction={"coulomb": [2.0, 1.0]}, actuator_lag=1e-3, delay_ticks=1).build(scara)
+    assert plant.friction is not None and plant.actuator is not None and plant.encoder is None
+    assert plant.delay_line.ticks == 1
+
+
+@pytest.mark.parametrize(
+    "spec, match",
+    [
+        ({"delay_ticks": -1}, "delay_ticks must be a whole number >= 0"),
+        ({"delay_ticks": 0.5}, "delay_ticks must be a whole number >= 0"),
+        ({"mass_scale": 0}, "mass_scale must be a finite number > 0"),
+        ({"friction": "lots"}, 'friction must be a table or "urdf"'),
+        ({"sensor_noise": 1e-3}, "sensor_noise needs encoder_counts"),
+        ({"payload": {"center": [0, 0, 0]}}, "payload must be a table with a mass"),
+    ],
+)
+def test_bad_plant_specs(spec, match):
+    with pytest.raises(InvalidArgument, match=match):
+        PlantSpec(**spec)
+
+
+@pytest.mark.parametrize(
+    "spec, match",
+    [
+        ({"friction": {"coulomb": [-1.0, 0.0]}}, "friction coulomb must be finite and >= 0"),
+        ({"friction": {"coulomb": 2.0, "static": 1.0}}, "must be >= coulomb"),
+        ({"friction": {"kinetic": 1.0}}, r"unknown plant friction keys \['kinetic'\]"),
+        ({"actuator_lag": [1e-3]}, "actuator time_constant must be a scalar or have 2 entries"),
+        ({"encoder_counts": 0}, "sensor counts must be finite and > 0"),
+        ({"payload": {"mass": -1.0}}, "payload mass must be a finite number >= 0"),
+        ({"armature": [1.0, -1.0]}, "armature must be 2 finite numbers >= 0"),
+    ],
+)
+def test_bad_plant_values_are_named_at_build(scara, spec, match):
+    with pytest.raises(InvalidArgument, match=match):
+        PlantSpec(**spec).build(scara)

@@ -1,5 +1,23 @@
-"""The simulated plant: what the controller's torques act on (the rigid body today)."""
+"""The simulated plant: the rigid body, and the effects the controller's model leaves out."""
 
+from .effects import ActuatorLag, ComputationDelay, Encoder, JointFriction, Payload, project_box_velocity, shrink
+from .plant import PLANT_PRESETS, REALISTIC_SCARA, Plant, PlantSpec, plant_preset, realistic_rule
 from .rigid_body import Integrator, RigidBodyPlant
 
-__all__ = ["Integrator", "RigidBodyPlant"]
+__all__ = [
+    "PLANT_PRESETS",
+    "REALISTIC_SCARA",
+    "ActuatorLag",
+    "ComputationDelay",
+    "Encoder",
+    "Integrator",
+    "JointFriction",
+    "Payload",
+    "Plant",
+    "PlantSpec",
+    "RigidBodyPlant",
+    "plant_preset",
+    "project_box_velocity",
+    "realistic_rule",
+    "shrink",
+]

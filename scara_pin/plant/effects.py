@@ -1,0 +1,292 @@
+"""Plant effects the paper left out: friction, actuator lag, sensing, computation delay.
+
+Every effect is a small object with explicit state, written on arrays of shape ``(nv,)`` and
+``(batch, nv)`` alike (elementwise numpy), so that one loop can step a batch of plants in
+lockstep; the parts that need the arm's inertia (the coupled friction projection) take ``H``
+per member. An effect that is off is ``None`` in :class:`~scara_pin.plant.plant.Plant` and
+costs nothing.
+
+Friction (:class:`JointFriction`): viscous + Coulomb + Stribeck,
+``f(v) = b v + (Fc + (Fs - Fc) exp(-(v / vs)^2)) sgn(v)``, set-valued at ``v = 0`` where it is any
+force in ``[-Fs, Fs]``. An explicit force at the integrator's stages would chatter around zero
+velocity; instead, as time-stepping simulators do, the rigid body is stepped without friction to
+a free velocity ``v_free``, and the velocity after the step solves
+``H (v - v_free) = -h (b v + lambda)``, ``lambda_i`` in ``F_i(v) [-1, 1]``, ``lambda_i = F_i sgn(v_i)``
+where ``v_i != 0``. Per joint that is a soft-thresholding (:func:`shrink`); coupled through
+``H`` it is a small box problem, solved by projected Gauss-Seidel to 1e-13 (``H`` is symmetric
+positive definite, so the iteration converges). Sticking is then exact at any step: a joint
+whose free velocity the friction can cancel within the step stops exactly. The Stribeck level
+``F_i`` is taken at the step's starting velocity (semi-implicit), so a joint at rest meets its
+full breakaway level. The velocity change is applied as a
+constant force over the step, so positions move by ``h / 2 (v - v_free)`` more: a joint that
+sticks from rest stays exactly where it was.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from ..errors import InvalidArgument
+from ..robot import Robot, is_real_number
+
+__all__ = [
+    "ActuatorLag",
+    "ComputationDelay",
+    "Encoder",
+    "JointFriction",
+    "project_box_velocity",
+    "shrink",
+]
+
+
+def shrink(x: np.ndarray, threshold: np.ndarray) -> np.ndarray:
+    """Soft-thresholding ``sgn(x) max(|x| - threshold, 0)``: the projection behind friction and relays."""
+    return np.sign(x) * np.maximum(np.abs(x) - threshold, 0.0)
+
+
+def _per_joint(name: str, value, nv: int, *, positive: bool = False) -> np.ndarray:
+    if isinstance(value, (str, bytes, bool)) or value is None:
+        raise InvalidArgument(f"{name} must be a number or one number per joint, got {value!r}")
+    try:
+        array = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidArgument(f"{name} must be a number or one number per joint, got {value!r}") from None
+    if array.ndim == 0:
+        array = np.full(nv, float(array))
+    if array.shape != (nv,):
+        raise InvalidArgument(f"{name} must be a scalar or have {nv} entries (one per joint), got {array.shape}")
+    if not np.all(np.isfinite(array)) or np.any(array < 0) or (positive and np.any(array <= 0)):
+        relation = "> 0" if positive else ">= 0"
+        raise InvalidArgument(f"{name} must be finite and {relation} for every joint, got {array.tolist()}")
+    array.flags.writeable = False
+    return array
+
+
+def project_box_velocity(
+    inertia: np.ndarray, free_velocity: np.ndarray, threshold: np.ndarray, damping: np.ndarray
+) -> np.ndarray:
+    """Solve ``H (v - v_free) = -(D v + lambda)``, ``|lambda_i| <= c_i``, ``lambda_i = c_i sgn(v_i)`` if ``v_i != 0``.
+
+    Args:
+        inertia: ``H`` (nv x nv, symmetric positive definite).
+        free_velocity: ``v_free`` (nv).
+        threshold: ``c = h F`` per joint, the friction impulse bound (>= 0).
+        damping: ``D = h b`` per joint, the implicit viscous term (>= 0).
+
+    Returns:
+        ``v``, by projected Gauss-Seidel (exact in one sweep where ``H`` is diagonal).
+    """
+    system = inertia + np.diag(damping)
+    rhs = inertia @ free_velocity
+    diagonal = np.diag(system).copy()
+    v = free_velocity / (1.0 + damping / diagonal)
+    off = system - np.diag(diagonal)
+    scale = max(float(np.abs(free_velocity).max(initial=0.0)), 1e-300)
+    for _ in range(200):
+        change = 0.0
+        for i in range(v.size):
+            residual = rhs[i] - off[i] @ v
+            updated = shrink(np.array(residual), threshold[i]) / diagonal[i]
+            change = max(change, abs(float(updated) - v[i]))
+            v[i] = float(updated)
+        if change <= 1e-13 * scale:
+            break
+    return v
+
+
+class JointFriction:
+    """Viscous + Coulomb + Stribeck joint friction, integrated by a velocity-level projection.
+
+    Args:
+        robot: the plant (its joints' count).
+        viscous: ``b`` [N m s/rad or N s/m], >= 0.
+        coulomb: ``Fc`` [N m or N], >= 0.
+        static: ``Fs >= Fc``, the breakaway level [N m or N]; default ``Fc`` (no Stribeck dip).
+        stribeck_velocity: ``vs`` [rad/s or m/s], > 0: how fast ``Fs`` decays to ``Fc``.
+        coupled: solve the coupled box problem through ``H`` (True) or per joint with
+            ``m_i = 1 / (H^-1)_ii`` (False, an approximation).
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        *,
+        viscous=0.0,
+        coulomb=0.0,
+        static=None,
+        stribeck_velocity=0.01,
+        coupled: bool = True,
+    ) -> None:
+        nv = robot.nv
+        self.viscous = _per_joint("friction viscous", viscous, nv)
+        self.coulomb = _per_joint("friction coulomb", coulomb, nv)
+        self.static = self.coulomb if static is None else _per_joint("friction static", static, nv)
+        if np.any(self.static < self.coulomb):
+            raise InvalidArgument(
+                f"friction static {self.static.tolist()} must be >= coulomb {self.coulomb.tolist()} on every joint"
+            )
+        self.stribeck_velocity = _per_joint("friction stribeck_velocity", stribeck_velocity, nv, positive=True)
+        self.coupled = bool(coupled)
+
+    @classmethod
+    def from_urdf(cls, robot: Robot, **overrides) -> JointFriction:
+        """Friction from the URDF's ``<dynamics damping friction>`` (viscous, Coulomb), then ``overrides``."""
+        values = {"viscous": robot.joint_damping, "coulomb": robot.joint_friction, **overrides}
+        return cls(robot, **values)
+
+    @property
+    def active(self) -> bool:
+        """Whether any joint has friction."""
+        return bool(np.any(self.viscous > 0) or np.any(self.coulomb > 0) or np.any(self.static > 0))
+
+    def level(self, velocity: np.ndarray) -> np.ndarray:
+        """The dry-friction level ``Fc + (Fs - Fc) exp(-(v / vs)^2)`` at ``velocity`` [N m or N]."""
+        return self.coulomb + (self.static - self.coulomb) * np.exp(-((velocity / self.stribeck_velocity) ** 2))
+
+    def force(self, velocity: np.ndarray) -> np.ndarray:
+        """``f(v)`` for ``v != 0`` (0 where ``v = 0``: the set-valued part is the projection's)."""
+        return self.viscous * velocity + self.level(velocity) * np.sign(velocity)
+
+    def project(self, inertia: np.ndarray, free_velocity: np.ndarray, h: float, velocity: np.ndarray) -> np.ndarray:
+        """The velocity after a step of ``h`` [s] whose frictionless result was ``free_velocity``.
+
+        ``velocity`` is the one at the start of the step: the Stribeck level is taken there, so a
+        joint at rest meets its full breakaway level ``Fs``.
+        """
+        threshold = h * self.level(velocity)
+        damping = h * self.viscous
+        if self.coupled:
+            return project_box_velocity(inertia, free_velocity, threshold, damping)
+        mass = 1.0 / np.diag(np.linalg.inv(inertia))
+        return shrink(free_velocity, threshold / mass) / (1.0 + damping / mass)
+
+
+class ActuatorLag:
+    """First-order torque lag per joint: ``T tau' = tau_cmd - tau``, updated exactly.
+
+    Over a plant step of ``h`` with the command held, ``tau(h) = tau_cmd + (tau0 - tau_cmd) e^(-h/T)``;
+    the rigid body sees the step's mean torque ``tau_cmd + (tau0 - tau_cmd) (T/h)(1 - e^(-h/T))``
+    (the exact impulse of the lagged torque over the step, held constant inside it).
+
+    Args:
+        robot: the plant.
+        time_constant: ``T`` per joint [s], >= 0 (0: no lag on that joint).
+    """
+
+    def __init__(self, robot: Robot, time_constant) -> None:
+        self.time_constant = _per_joint("actuator time_constant", time_constant, robot.nv)
+        self.torque = np.zeros(robot.nv)
+
+    def reset(self, torque=None) -> None:
+        """Start from ``torque`` (default zero)."""
+        self.torque = np.zeros_like(self.time_constant) if torque is None else np.array(torque, dtype=float)
+
+    def coefficients(self, h: float) -> tuple[np.ndarray, np.ndarray]:
+        """``(decay, mean_weight)`` for a step of ``h``: ``e^(-h/T)`` and ``(T/h)(1 - e^(-h/T))``."""
+        lag = self.time_constant
+        with np.errstate(divide="ignore", invalid="ignore"):
+            decay = np.where(lag > 0, np.exp(-h / np.where(lag > 0, lag, 1.0)), 0.0)
+            mean = np.where(lag > 0, lag / h * (1.0 - decay), 0.0)
+        return decay, mean
+
+    def step(self, command: np.ndarray, decay: np.ndarray, mean: np.ndarray) -> np.ndarray:
+        """Advance one plant step under ``command``; return the torque the rigid body sees."""
+        offset = self.torque - command
+        applied = command + offset * mean
+        self.torque = command + offset * decay
+        return applied
+
+
+class Encoder:
+    """What the controller measures: quantised (and optionally noisy) positions, estimated velocities.
+
+    Position: rounded to the encoder's resolution ``2 pi / counts`` [rad] (revolute) or
+    ``1 / counts`` [m] (prismatic, counts per metre), plus Gaussian noise of ``noise`` [rad or m]
+    from a seeded generator. Velocity: as a drive computes it from the measured positions, the
+    backward difference over the control period, low-pass filtered (first order, cutoff
+    ``velocity_cutoff`` [Hz]: ``v <- a v + (1 - a) dq / T`` with ``a = exp(-2 pi fc T)``); with
+    ``velocity_cutoff=None`` the difference is used as it is.
+
+    Args:
+        robot: the plant (joint kinds choose rad or m).
+        counts: counts per revolution (revolute, continuous) or per metre (prismatic), > 0.
+        noise: position noise standard deviation per joint [rad or m], >= 0.
+        velocity_cutoff: [Hz], > 0, or None.
+        seed: seed of the noise generator.
+    """
+
+    def __init__(self, robot: Robot, *, counts, noise=0.0, velocity_cutoff: float | None = None, seed: int = 0) -> None:
+        nv = robot.nv
+        counts = _per_joint("sensor counts", counts, nv, positive=True)
+        prismatic = np.array([kind.value == "prismatic" for kind in robot.joint_kinds])
+        self.resolution = np.where(prismatic, 1.0 / counts, 2.0 * math.pi / counts)
+        self.noise = _per_joint("sensor noise", noise, nv)
+        if velocity_cutoff is not None and not (
+            is_real_number(velocity_cutoff) and math.isfinite(velocity_cutoff) and velocity_cutoff > 0
+        ):
+            raise InvalidArgument(f"sensor velocity_cutoff must be a number > 0 [Hz] or None, got {velocity_cutoff!r}")
+        self.velocity_cutoff = None if velocity_cutoff is None else float(velocity_cutoff)
+        self.seed = int(seed)
+        self.reset()
+
+    def reset(self, position=None) -> None:
+        """Restart the noise generator and the velocity estimate (at rest at ``position``)."""
+        self._rng = np.random.default_rng(self.seed)
+        self._last: np.ndarray | None = None if position is None else self.quantise(np.asarray(position, float))
+        self._velocity = np.zeros_like(self.noise)  # the filter starts at rest
+
+    def quantise(self, position: np.ndarray) -> np.ndarray:
+        """Positions rounded to the encoder's counts."""
+        return np.round(position / self.resolution) * self.resolution
+
+    def measure(self, position: np.ndarray, period: float) -> tuple[np.ndarray, np.ndarray]:
+        """``(measured position, estimated velocity)`` from the true joint coordinates."""
+        measured = self.quantise(position)
+        if np.any(self.noise > 0):
+            measured = measured + self.noise * self._rng.standard_normal(measured.shape)
+        if self._last is None:
+            velocity = np.zeros_like(measured)
+        else:
+            velocity = (measured - self._last) / period
+            if self.velocity_cutoff is not None:
+                a = math.exp(-2.0 * math.pi * self.velocity_cutoff * period)
+                velocity = a * self._velocity + (1.0 - a) * velocity
+        self._last = measured
+        self._velocity = velocity
+        return measured, velocity
+
+
+class ComputationDelay:
+    """The torque computed at tick k acts from tick k + ticks (a ring buffer; zeros before)."""
+
+    def __init__(self, ticks: int, nv: int) -> None:
+        if isinstance(ticks, bool) or not isinstance(ticks, (int, np.integer)) or ticks < 0:
+            raise InvalidArgument(f"delay must be a whole number of ticks >= 0, got {ticks!r}")
+        self.ticks = int(ticks)
+        self._nv = nv
+        self.reset()
+
+    def reset(self) -> None:
+        """Empty the buffer (zero torque for the first ``ticks`` ticks)."""
+        self._buffer = [np.zeros(self._nv) for _ in range(self.ticks)]
+        self._index = 0
+
+    def push(self, torque: np.ndarray) -> np.ndarray:
+        """Store this tick's torque; return the one that acts now."""
+        if self.ticks == 0:
+            return torque
+        out = self._buffer[self._index]
+        self._buffer[self._index] = torque
+        self._index = (self._index + 1) % self.ticks
+        return out
+
+
+class Payload(NamedTuple):
+    """A load at the tool: mass [kg], centre of mass in the tool frame [m], inertia about it [kg m^2]."""
+
+    mass: float
+    center: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    inertia: tuple[float, float, float] = (0.0, 0.0, 0.0)
