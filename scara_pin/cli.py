@@ -99,12 +99,15 @@ def _scenario_from_args(args: argparse.Namespace):
         ("plant_substeps", "plant_substeps"),
         ("integrator", "integrator"),
     ):
-        value = getattr(args, option)
+        value = getattr(args, option, None)
         if value is not None:
             changes[field] = value
-    if args.unlock:
+    plant = _plant_from_args(args, dict(scenario.plant))
+    if plant != dict(scenario.plant):
+        changes["plant"] = plant
+    if getattr(args, "unlock", None):
         changes["unlocked_joints"] = tuple(args.unlock)
-    if args.lock is not None:
+    if getattr(args, "lock", None) is not None:
         locked = {}
         for item in args.lock:
             name, _, value = item.partition("=")
@@ -115,18 +118,62 @@ def _scenario_from_args(args: argparse.Namespace):
         changes["locked_joints"] = locked
     gains = {} if "controller" in changes and changes["controller"] != scenario.controller else dict(scenario.gains)
     for option, (name, *_) in _gain_options().items():
-        value = getattr(args, "gain_" + option.replace("-", "_"))
+        value = getattr(args, "gain_" + option.replace("-", "_"), None)
         if value is not None:
             gains[name] = value
     changes["gains"] = gains
     return dataclasses.replace(scenario, **changes)
 
 
+_PLANT_OPTIONS = {
+    # option: (PlantSpec field, friction key or None, help)
+    "friction-coulomb": ("friction", "coulomb", "plant: Coulomb friction per joint [N m or N]"),
+    "friction-static": ("friction", "static", "plant: breakaway (static) friction per joint [N m or N]"),
+    "friction-viscous": ("friction", "viscous", "plant: viscous friction per joint [N m s/rad or N s/m]"),
+    "stribeck-velocity": ("friction", "stribeck_velocity", "plant: Stribeck velocity [rad/s or m/s]"),
+    "actuator-lag": ("actuator_lag", None, "plant: first-order torque lag time constant per joint [s]"),
+    "armature": ("armature", None, "plant: rotor inertia per joint added to H [kg m^2 or kg]"),
+    "encoder-counts": ("encoder_counts", None, "plant: encoder counts per revolution (per metre if prismatic)"),
+    "sensor-noise": ("sensor_noise", None, "plant: position noise standard deviation [rad or m]"),
+    "velocity-cutoff": ("velocity_cutoff", None, "plant: low-pass cutoff of the velocity estimate [Hz]"),
+    "delay": ("delay_ticks", None, "plant: computation delay [whole control ticks]"),
+    "payload-mass": ("payload", "mass", "plant: payload at the tool [kg]"),
+    "sensor-seed": ("seed", None, "plant: seed of the sensor noise"),
+}
+
+
+def _plant_from_args(args: argparse.Namespace, plant: dict) -> dict:
+    """The scenario's ``[plant]`` table changed by ``--plant`` and the per-effect options."""
+    if getattr(args, "plant", None) is not None:
+        plant = {"preset": args.plant}
+    for option, (field, key, _) in _PLANT_OPTIONS.items():
+        value = getattr(args, "plant_" + option.replace("-", "_"), None)
+        if value is None:
+            continue
+        if key is None:
+            plant[field] = value
+        else:
+            table = plant.get(field)
+            table = dict(table) if isinstance(table, dict) else {}
+            table[key] = value
+            plant[field] = table
+    return plant
+
+
+def _add_plant_options(parser: argparse.ArgumentParser) -> None:
+    group = parser.add_argument_group("the plant (what the controller does not know; each effect off by default)")
+    group.add_argument("--plant", choices=["ideal", "realistic"], help="a plant preset [default: ideal]")
+    for option, (field, _, text) in _PLANT_OPTIONS.items():
+        kind = int if field in ("delay_ticks", "seed") else float if field in ("velocity_cutoff",) else _numbers
+        group.add_argument(f"--{option}", dest="plant_" + option.replace("-", "_"), type=kind, help=text)
+
+
 def _format_summary(result, metrics) -> str:
     lines = [
         f"robot {result.robot}, controller {result.controller}, control period {result.control_period * 1e3:g} ms, "
         f"plant step {result.plant_step * 1e3:g} ms ({result.integrator}), {result.sim_time_s:.3f} s simulated "
-        f"in {result.wall_time_s:.3f} s ({result.sim_time_s / result.wall_time_s:.1f}x real time)",
+        f"in {result.wall_time_s:.3f} s ({result.sim_time_s / result.wall_time_s:.1f}x real time)"
+        + _plant_note(result),
         f"{'joint':<20}{'max|e| ':>12}{'max|de|':>12}{'rms e':>12}{'final e':>12}{'max|u|':>10}{'limit':>10}"
         f"{'TV(u)':>12}{'sat':>6}",
     ]
@@ -147,6 +194,13 @@ def _format_summary(result, metrics) -> str:
     for violation in result.joint_limit_violations:
         lines.append(_violation_line(violation))
     return "\n".join(lines)
+
+
+def _plant_note(result) -> str:
+    plant = result.metadata.get("scenario", {}).get("plant") or {}
+    return (
+        f", plant {plant.get('preset', 'ideal')}" + (" (changed)" if set(plant) - {"preset"} else "") if plant else ""
+    )
 
 
 def _violation_line(violation) -> str:
@@ -304,6 +358,58 @@ def _cmd_view(args: argparse.Namespace) -> int:
     return 0
 
 
+def _names(text: str) -> list[str]:
+    return [part.strip() for part in text.split(",") if part.strip()]
+
+
+def _scales(text: str) -> list[float]:
+    values = _numbers(text)
+    return values if isinstance(values, list) else [values]
+
+
+def _add_study_scenario_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--config", metavar="SCENARIO.toml", help="a TOML scenario; options given here override it")
+    parser.add_argument("--robot", help="catalog name or URDF path [default: scara]")
+    parser.add_argument("--lock", action="append", metavar="JOINT[=VALUE]", help="lock a joint (repeatable)")
+    parser.add_argument("--unlock", action="append", metavar="JOINT", help="free a joint the default locks")
+    parser.add_argument("--control-period", type=float, metavar="S", help="controller period [s] [default: 0.001]")
+    parser.add_argument("--duration", type=float, metavar="S", help="simulated time [s]")
+    parser.add_argument("--hold", type=float, metavar="S", help="time the goal is held after the motion [s]")
+    parser.add_argument(
+        "--controllers", type=_names, default=None, metavar="A,B,...", help="controllers [default: all registered]"
+    )
+    _add_plant_options(parser)
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    import json
+
+    from .controllers import CONTROLLERS
+    from .studies import compare
+
+    if args.plot:
+        _check_outputs(argparse.Namespace(plot=args.plot))
+    base = _scenario_from_args(args)
+    controllers = args.controllers or list(CONTROLLERS)
+    rows = compare(base, controllers, args.mass_scales)
+    if args.plot:
+        from .viz import plot_comparison
+
+        plot_comparison(rows, args.plot)
+    if args.json:
+        print(json.dumps(rows))
+        return 0
+    print(f"robot {rows[0]['robot']}, plant {rows[0]['plant']}, control period {rows[0]['control_period'] * 1e3:g} ms")
+    header = f"{'controller':<12}{'mass':>6}  {'max|e| per joint [rad or m]':<40}{'TV(u) per joint':<36}{'sat':>5}"
+    print(header)
+    for row in rows:
+        errors = " ".join(f"{x:.2e}" for x in row["max_abs_position_error"])
+        variation = " ".join(f"{x:.0f}" for x in row["torque_total_variation"])
+        saturated = max(row["saturated_fraction"])
+        print(f"{row['controller']:<12}{row['mass_scale']:>6g}  {errors:<40}{variation:<36}{saturated:>5.0%}")
+    return 0
+
+
 def _add_visual_options(parser: argparse.ArgumentParser, *, live_flag: bool) -> None:
     group = parser.add_argument_group("seeing the run")
     if live_flag:
@@ -332,6 +438,7 @@ def _add_simulate_options(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--plant-substeps", type=int, metavar="N", help="plant steps per control period [default: 1]")
     parser.add_argument("--integrator", choices=["rk4", "euler"], help="plant integrator [default: rk4]")
+    _add_plant_options(parser)
     gains = parser.add_argument_group("gains (a number, or one per joint comma-separated)")
     for option, (_, text, flag, owners) in _gain_options().items():
         dest = "gain_" + option.replace("-", "_")
@@ -367,6 +474,19 @@ def build_parser() -> argparse.ArgumentParser:
     simulate = sub.add_parser("simulate", help="run a closed-loop simulation (default: the paper's case)")
     _add_simulate_options(simulate)
     simulate.set_defaults(func=_cmd_simulate)
+    compare = sub.add_parser("compare", help="controllers x plant mass scales on one scenario, side by side")
+    _add_study_scenario_options(compare)
+    compare.add_argument(
+        "--mass-scale",
+        dest="mass_scales",
+        type=_scales,
+        default=[1.0],
+        metavar="S,S,...",
+        help="plant mass scales [default: 1.0]",
+    )
+    compare.add_argument("--json", action="store_true", help="print a JSON list of rows")
+    compare.add_argument("--plot", metavar="FIG.png", help="the controllers side by side (PNG, SVG or PDF)")
+    compare.set_defaults(func=_cmd_compare)
     view = sub.add_parser("view", help="replay a saved run in meshcat (live, or as a playback page)")
     view.add_argument("result", metavar="RUN.npz", help="a result saved by `simulate --out`")
     _add_visual_options(view, live_flag=True)

@@ -10,7 +10,7 @@ from ..errors import InvalidArgument, MissingDependency
 from ..files import atomic_write
 from ..results import SimulationResult
 
-__all__ = ["FIGURE_FORMATS", "plot_result", "result_figure"]
+__all__ = ["FIGURE_FORMATS", "plot_comparison", "plot_result", "result_figure"]
 
 FIGURE_FORMATS = (".png", ".svg", ".pdf")
 
@@ -119,3 +119,54 @@ def result_figure(result: SimulationResult, *, switching_gain=None, boundary_lay
     )
     figure.tight_layout()
     return figure
+
+
+def _pyplot():
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        raise MissingDependency("matplotlib is not installed; pip install 'scara_pin[plot]'") from None
+    return plt
+
+
+def plot_comparison(rows, path: str | Path) -> Path:
+    """Controllers side by side: worst joint's max position error and torque variation per plant mass.
+
+    Args:
+        rows: :func:`scara_pin.studies.compare` rows.
+        path: PNG, SVG or PDF.
+    """
+    path = Path(path)
+    if path.suffix.lower() not in FIGURE_FORMATS:
+        raise InvalidArgument(f"figure must end in {', '.join(FIGURE_FORMATS)}, got '{path}'")
+    plt = _pyplot()
+    controllers = list(dict.fromkeys(row["controller"] for row in rows))
+    masses = list(dict.fromkeys(row["mass_scale"] for row in rows))
+    figure, axes = plt.subplots(1, 2, figsize=(11, 4))
+    width = 0.8 / max(len(masses), 1)
+    for m, mass in enumerate(masses):
+        cells = {row["controller"]: row for row in rows if row["mass_scale"] == mass}
+        x = np.arange(len(controllers)) + (m - (len(masses) - 1) / 2) * width
+        for ax, key in zip(axes, ("max_abs_position_error", "torque_total_variation"), strict=True):
+            values = [max(cells[c][key]) if c in cells else np.nan for c in controllers]
+            ax.bar(x, values, width, label=f"plant mass x{mass:g}", color=f"C{m}")
+    for ax, label in zip(axes, ("max |e| over joints [rad or m]", "TV(u) of the worst joint [N m or N]"), strict=True):
+        ax.set_xticks(np.arange(len(controllers)), controllers)
+        ax.set_yscale("log")
+        ax.set_ylabel(label)
+        ax.grid(True, axis="y", linewidth=0.3)
+    axes[0].legend(fontsize=8)
+    first = rows[0]
+    figure.suptitle(f"{first['robot']}, plant {first['plant']}, control period {first['control_period'] * 1e3:g} ms")
+    figure.tight_layout()
+
+    def write(tmp: str) -> None:
+        figure.savefig(tmp, format=path.suffix.lower()[1:], dpi=110)
+
+    try:
+        return atomic_write(path, write)
+    finally:
+        plt.close(figure)

@@ -1,0 +1,108 @@
+"""One run as a pure function of plain data, and many runs spread over any executor.
+
+A study's unit of work is :func:`run_scenario`: scenario data in, a row of metrics out (plain
+lists and numbers), so it can be shipped to a process or a Dask worker and reproduced from its
+inputs. :func:`map_tasks` runs tasks on a :class:`concurrent.futures.Executor` (a local process
+pool by default, ``distributed.Client(address).get_executor()`` for a cluster) and returns the
+results in the tasks' order, whatever order they finish in.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import multiprocessing
+import os
+from collections.abc import Callable, Iterator, Sequence
+from typing import Any
+
+from ..errors import InvalidArgument, MissingDependency
+
+__all__ = ["close_executor", "executor_for", "map_tasks", "run_scenario", "summary_row"]
+
+
+def summary_row(result, metrics) -> dict[str, Any]:
+    """The metric keys of ``simulate --json`` for one result."""
+    row: dict[str, Any] = {
+        "robot": result.robot,
+        "controller": result.controller,
+        "joint_names": list(result.joint_names),
+        "control_period": result.control_period,
+        "effort_limit": result.effort_limit.tolist(),
+        "parameters": result.parameters,
+        "sim_time_s": result.sim_time_s,
+        "wall_time_s": result.wall_time_s,
+        "joint_limit_violations": [v._asdict() for v in result.joint_limit_violations],
+    }
+    row.update(metrics.as_dict())
+    return row
+
+
+def run_scenario(data: dict[str, Any]) -> dict[str, Any]:
+    """Build and run the scenario described by ``data`` (:meth:`Scenario.as_dict`); its row of metrics."""
+    from ..metrics import tracking_metrics
+    from ..scenario import scenario_from_dict
+
+    result = scenario_from_dict(data, origin="study scenario").build().run()
+    return summary_row(result, tracking_metrics(result))
+
+
+def executor_for(workers: int | None = None, scheduler: str | None = None) -> concurrent.futures.Executor:
+    """A process pool of ``workers`` (default: all cores), or a Dask cluster's executor.
+
+    Args:
+        workers: local processes, >= 1.
+        scheduler: the address of an existing Dask scheduler (``tcp://host:8786``); then the
+            study runs on that cluster's workers through ``Client.get_executor()``.
+
+    Raises:
+        MissingDependency: a scheduler is given but Dask's distributed is not installed.
+        InvalidArgument: ``workers`` is not a whole number >= 1.
+    """
+    if scheduler is not None:
+        try:
+            from distributed import Client
+        except ImportError:
+            raise MissingDependency("Dask distributed is not installed; pip install 'scara_pin[study]'") from None
+        client = Client(scheduler, set_as_default=False)
+        executor = client.get_executor()
+        executor._scara_pin_client = client  # type: ignore[attr-defined]  # closed with the executor
+        return executor
+    count = (os.cpu_count() or 1) if workers is None else workers
+    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+        raise InvalidArgument(f"workers must be a whole number >= 1, got {workers!r}")
+    return concurrent.futures.ProcessPoolExecutor(max_workers=count, mp_context=multiprocessing.get_context("spawn"))
+
+
+def map_tasks(
+    function: Callable[[Any], Any],
+    tasks: Sequence[Any],
+    executor: concurrent.futures.Executor | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> list[Any]:
+    """``[function(task) for task in tasks]``, computed on ``executor`` (here, in order, if None)."""
+    if executor is None:
+        out = []
+        for task in tasks:
+            out.append(function(task))
+            if progress is not None:
+                progress(1)
+        return out
+    futures = {executor.submit(function, task): index for index, task in enumerate(tasks)}
+    results: list[Any] = [None] * len(tasks)
+    for future in _as_completed(futures):
+        results[futures[future]] = future.result()
+        if progress is not None:
+            progress(1)
+    return results
+
+
+def _as_completed(futures) -> Iterator[concurrent.futures.Future]:
+    return concurrent.futures.as_completed(futures)
+
+
+def close_executor(executor: concurrent.futures.Executor) -> None:
+    """Shut ``executor`` down (and its Dask client, for a cluster's)."""
+    executor.shutdown(wait=True)
+    client = getattr(executor, "_scara_pin_client", None)
+    if client is not None:
+        client.close()
