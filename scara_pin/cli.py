@@ -410,6 +410,75 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_montecarlo(args: argparse.Namespace) -> int:
+    import json
+
+    from .controllers import CONTROLLERS
+    from .errors import InvalidArgument
+    from .studies import close_executor, executor_for
+    from .studies.montecarlo import montecarlo, summarise, write_rows
+
+    if args.out:
+        if not args.out.lower().endswith((".csv", ".parquet")):
+            raise InvalidArgument(f"--out must end in .csv or .parquet, got '{args.out}'")
+        from .files import check_writable
+
+        check_writable(args.out, "--out")
+    if args.plot:
+        _check_outputs(argparse.Namespace(plot=args.plot))
+    base = _scenario_from_args(args)
+    controllers = args.controllers or list(CONTROLLERS)
+    executor = executor_for(args.workers, args.scheduler) if (args.scheduler or args.workers != 1) else None
+    bar = None
+    if not args.json and sys.stderr.isatty():
+        from tqdm import tqdm
+
+        bar = tqdm(total=args.runs, unit="plant", file=sys.stderr)
+    try:
+        rows = montecarlo(
+            base,
+            controllers,
+            args.runs,
+            args.seed,
+            executor=executor,
+            batch=args.batch,
+            progress=None if bar is None else bar.update,
+        )
+    finally:
+        if bar is not None:
+            bar.close()
+        if executor is not None:
+            close_executor(executor)
+    summary = summarise(rows)
+    settings = {
+        "runs": args.runs,
+        "seed": args.seed,
+        "controllers": controllers,
+        "scenario": base.as_dict(),
+        "workers": args.workers,
+        "scheduler": args.scheduler,
+        "batch": args.batch,
+    }
+    if args.out:
+        write_rows(rows, args.out, settings)
+    if args.plot:
+        from .viz import plot_distributions
+
+        plot_distributions(rows, args.plot)
+    if args.json:
+        print(json.dumps({"runs": args.runs, "seed": args.seed, "rows": rows, "summary": summary}))
+        return 0
+    print(f"{args.runs} random plants around robot {rows[0]['robot']}, seed {args.seed}")
+    print(f"{'controller':<12}{'max|e| median':>16}{'p95':>12}{'max':>12}{'TV(u) p95':>14}   (worst joint)")
+    for controller, metrics in summary.items():
+        error, variation = metrics["max_abs_position_error"], metrics["torque_total_variation"]
+        print(
+            f"{controller:<12}{max(error['median']):>16.3e}{max(error['p95']):>12.3e}{max(error['max']):>12.3e}"
+            f"{max(variation['p95']):>14.0f}"
+        )
+    return 0
+
+
 def _add_visual_options(parser: argparse.ArgumentParser, *, live_flag: bool) -> None:
     group = parser.add_argument_group("seeing the run")
     if live_flag:
@@ -487,6 +556,17 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument("--json", action="store_true", help="print a JSON list of rows")
     compare.add_argument("--plot", metavar="FIG.png", help="the controllers side by side (PNG, SVG or PDF)")
     compare.set_defaults(func=_cmd_compare)
+    study = sub.add_parser("montecarlo", help="every controller on N seeded random plants (local cores or Dask)")
+    _add_study_scenario_options(study)
+    study.add_argument("--runs", type=int, default=32, metavar="N", help="random plants [default: 32]")
+    study.add_argument("--seed", type=int, default=0, metavar="S", help="the study's seed [default: 0]")
+    study.add_argument("--workers", type=int, default=None, metavar="K", help="local processes [default: all cores]")
+    study.add_argument("--scheduler", metavar="ADDRESS", help="run on this Dask scheduler (tcp://host:8786)")
+    study.add_argument("--batch", type=int, default=4, metavar="B", help="runs per task [default: 4]")
+    study.add_argument("--json", action="store_true", help="print runs, seed, rows and summary as JSON")
+    study.add_argument("--out", metavar="ROWS.csv", help="write the rows (.csv or .parquet) with the settings")
+    study.add_argument("--plot", metavar="FIG.png", help="the distributions per controller")
+    study.set_defaults(func=_cmd_montecarlo)
     view = sub.add_parser("view", help="replay a saved run in meshcat (live, or as a playback page)")
     view.add_argument("result", metavar="RUN.npz", help="a result saved by `simulate --out`")
     _add_visual_options(view, live_flag=True)

@@ -499,6 +499,11 @@ class Robot:
         copy.data = copy.model.createData()
         return copy
 
+    @property
+    def body_count(self) -> int:
+        """Bodies of the URDF model (one per joint, locked ones included): what ``with_link_scales`` scales."""
+        return self._full_model.njoints - 1
+
     def tool_frame(self) -> int:
         """The frame taken as the tool: the last frame attached to the last joint."""
         model = self.model

@@ -35,6 +35,7 @@ class PlantSpec:
     Attributes:
         mass_scale: all masses and inertias times this.
         link_mass_scales: per body of the URDF (Pinocchio's joint order), on top of ``mass_scale``.
+        link_inertia_scales: the same for rotational inertias (default: the mass scales).
         payload: ``{"mass": kg, "center": [m] x3, "inertia": [kg m^2] x3}`` at the tool frame.
         armature: rotor inertia per joint added to H's diagonal [kg m^2 or kg].
         friction: ``{"viscous", "coulomb", "static", "stribeck_velocity"}`` per joint; ``"urdf"``
@@ -50,6 +51,7 @@ class PlantSpec:
 
     mass_scale: float = 1.0
     link_mass_scales: tuple[float, ...] | None = None
+    link_inertia_scales: tuple[float, ...] | None = None
     payload: Mapping[str, Any] | None = None
     armature: Any = None
     friction: Mapping[str, Any] | str | None = None
@@ -96,8 +98,10 @@ class PlantSpec:
     def rigid_body(self, robot: Robot) -> Robot:
         """The plant's rigid body: ``robot`` with masses, payload and armature as specified."""
         body = robot if self.mass_scale == 1.0 else robot.with_mass_scale(self.mass_scale)
-        if self.link_mass_scales is not None:
-            body = body.with_link_scales(self.link_mass_scales)
+        if self.link_mass_scales is not None or self.link_inertia_scales is not None:
+            ones = (1.0,) * body.body_count
+            masses = self.link_mass_scales if self.link_mass_scales is not None else ones
+            body = body.with_link_scales(masses, self.link_inertia_scales)
         if self.payload is not None:
             payload = dict(self.payload)
             body = body.with_payload(

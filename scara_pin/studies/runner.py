@@ -79,20 +79,28 @@ def map_tasks(
     executor: concurrent.futures.Executor | None = None,
     progress: Callable[[int], None] | None = None,
 ) -> list[Any]:
-    """``[function(task) for task in tasks]``, computed on ``executor`` (here, in order, if None)."""
+    """``[function(task) for task in tasks]``, computed on ``executor`` (here, in order, if None).
+
+    ``progress(index)`` is called as each task finishes, with the task's index.
+    """
     if executor is None:
         out = []
-        for task in tasks:
+        for index, task in enumerate(tasks):
             out.append(function(task))
             if progress is not None:
-                progress(1)
+                progress(index)
         return out
     futures = {executor.submit(function, task): index for index, task in enumerate(tasks)}
     results: list[Any] = [None] * len(tasks)
-    for future in _as_completed(futures):
-        results[futures[future]] = future.result()
-        if progress is not None:
-            progress(1)
+    try:
+        for future in _as_completed(futures):
+            results[futures[future]] = future.result()
+            if progress is not None:
+                progress(futures[future])
+    except BaseException:
+        for future in futures:
+            future.cancel()
+        raise
     return results
 
 

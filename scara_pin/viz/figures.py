@@ -10,7 +10,7 @@ from ..errors import InvalidArgument, MissingDependency
 from ..files import atomic_write
 from ..results import SimulationResult
 
-__all__ = ["FIGURE_FORMATS", "plot_comparison", "plot_result", "result_figure"]
+__all__ = ["FIGURE_FORMATS", "plot_comparison", "plot_distributions", "plot_result", "result_figure"]
 
 FIGURE_FORMATS = (".png", ".svg", ".pdf")
 
@@ -161,6 +161,42 @@ def plot_comparison(rows, path: str | Path) -> Path:
     axes[0].legend(fontsize=8)
     first = rows[0]
     figure.suptitle(f"{first['robot']}, plant {first['plant']}, control period {first['control_period'] * 1e3:g} ms")
+    figure.tight_layout()
+
+    def write(tmp: str) -> None:
+        figure.savefig(tmp, format=path.suffix.lower()[1:], dpi=110)
+
+    try:
+        return atomic_write(path, write)
+    finally:
+        plt.close(figure)
+
+
+def plot_distributions(rows, path: str | Path) -> Path:
+    """Monte Carlo distributions: per controller, max position error and TV(u) of the worst joint (boxes).
+
+    Args:
+        rows: :func:`scara_pin.studies.montecarlo.montecarlo` rows.
+        path: PNG, SVG or PDF.
+    """
+    path = Path(path)
+    if path.suffix.lower() not in FIGURE_FORMATS:
+        raise InvalidArgument(f"figure must end in {', '.join(FIGURE_FORMATS)}, got '{path}'")
+    plt = _pyplot()
+    controllers = list(dict.fromkeys(row["controller"] for row in rows))
+    figure, axes = plt.subplots(1, 2, figsize=(11, 4))
+    for ax, key, label in (
+        (axes[0], "max_abs_position_error", "max |e|, worst joint [rad or m]"),
+        (axes[1], "torque_total_variation", "TV(u), worst joint [N m or N]"),
+    ):
+        data = [[max(row[key]) for row in rows if row["controller"] == c] for c in controllers]
+        ax.boxplot(data, whis=(5, 95))
+        ax.set_xticks(np.arange(1, len(controllers) + 1), controllers)
+        ax.set_yscale("log")
+        ax.set_ylabel(label)
+        ax.grid(True, axis="y", linewidth=0.3)
+    runs = len({row["run"] for row in rows})
+    figure.suptitle(f"{rows[0]['robot']}: {runs} random plants (boxes: quartiles, whiskers 5-95 %)")
     figure.tight_layout()
 
     def write(tmp: str) -> None:

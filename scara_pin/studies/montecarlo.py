@@ -1,0 +1,213 @@
+"""Monte Carlo robustness study: N seeded random plants, every controller on the same plants.
+
+Run ``r`` of a study seeded ``S`` draws its plant from ``numpy.random.SeedSequence(S).spawn(N)[r]``
+alone, so a run's plant depends on ``(S, r)`` only: the same seed gives the same numbers with one
+worker, K workers or a Dask cluster, in any batch grouping. Each run's seed also seeds its sensor
+noise, so identical tasks never occur (Dask would otherwise deduplicate them).
+
+What is drawn (:data:`RANGES`, uniform): each body's mass and, independently, its rotational
+inertia times 0.8-1.2 (model error of +-20 %, inside the +-30 % the gains cover); a payload at
+the tool of 0-10 % of the arm's moving mass; and the friction of the base plant (the preset's,
+e.g. ``realistic``) times 0.5-1.5, or, on an ideal base, no friction.
+
+Runs are grouped into tasks of ``batch`` runs so that a cluster's per-task overhead does not
+dominate; results come back in run order.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import csv
+import dataclasses
+import io
+import json
+import math
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..controllers import CONTROLLERS
+from ..errors import InvalidArgument, MissingDependency
+from ..files import atomic_write
+from ..scenario import Scenario
+from .runner import map_tasks, run_scenario
+
+__all__ = ["DEFAULT_BATCH", "RANGES", "draw_plant", "montecarlo", "summarise", "write_rows"]
+
+RANGES = {
+    "link_mass_scale": (0.8, 1.2),
+    "link_inertia_scale": (0.8, 1.2),
+    "payload_fraction": (0.0, 0.1),
+    "friction_scale": (0.5, 1.5),
+}
+"""Uniform ranges of the drawn plant parameters (see the module docstring)."""
+
+DEFAULT_BATCH = 4
+"""Runs per task: enough to amortise a Dask task's overhead (a few ms) over runs of ~0.1-1 s."""
+
+METRICS = (
+    "max_abs_position_error",
+    "max_abs_velocity_error",
+    "rms_position_error",
+    "max_abs_torque",
+    "torque_total_variation",
+    "saturated_fraction",
+)
+
+
+def run_seeds(seed: int, runs: int) -> list[int]:
+    """Each run's own seed, from the study's."""
+    return [int(child.generate_state(1)[0]) for child in np.random.SeedSequence(seed).spawn(runs)]
+
+
+def draw_plant(base: Scenario, run_seed: int) -> dict[str, Any]:
+    """The ``[plant]`` table of one random plant around ``base``'s."""
+    robot = base.load_robot()
+    spec = base.plant_spec(robot)
+    rng = np.random.default_rng(run_seed)
+    bodies = robot.body_count
+    mass_scales = rng.uniform(*RANGES["link_mass_scale"], bodies)
+    inertia_scales = rng.uniform(*RANGES["link_inertia_scale"], bodies)
+    moving_mass = float(sum(inertia.mass for inertia in robot.model.inertias[1:]))
+    payload = float(rng.uniform(*RANGES["payload_fraction"]) * moving_mass)
+    friction_scale = float(rng.uniform(*RANGES["friction_scale"]))
+    plant = dict(base.plant)
+    base_scales = np.asarray(_base_scales(spec, bodies))
+    plant["link_mass_scales"] = tuple((mass_scales * base_scales).tolist())
+    plant["link_inertia_scales"] = tuple((inertia_scales * base_scales).tolist())
+    plant["payload"] = {"mass": payload}
+    if isinstance(spec.friction, dict):
+        plant["friction"] = {key: _scaled(key, value, friction_scale, robot.nv) for key, value in spec.friction.items()}
+    plant["seed"] = run_seed % 2**31
+    return plant
+
+
+def _scaled(key: str, value, scale: float, nv: int):
+    """A friction parameter times ``scale`` (the Stribeck velocity is a speed, not a level: kept)."""
+    if key in ("stribeck_velocity", "coupled"):
+        return value
+    return tuple((scale * np.asarray(value, dtype=float) * np.ones(nv)).tolist())
+
+
+def _base_scales(spec, bodies: int) -> tuple[float, ...]:
+    return tuple(spec.link_mass_scales) if spec.link_mass_scales is not None else (1.0,) * bodies
+
+
+def _run_batch(task: tuple[dict[str, Any], list[str], list[tuple[int, int]]]) -> list[dict[str, Any]]:
+    """One task: every controller on each of a few runs' plants (a top-level function: it is pickled)."""
+    from ..scenario import scenario_from_dict
+
+    data, controllers, runs = task
+    base = scenario_from_dict(data, origin="study scenario")
+    rows = []
+    for run, run_seed in runs:
+        plant = draw_plant(base, run_seed)
+        for controller in controllers:
+            gains = dict(base.gains) if controller == base.controller else {}
+            cell = dataclasses.replace(base, controller=controller, gains=gains, plant=plant)
+            row = run_scenario(cell.as_dict())
+            rows.append({"controller": controller, "run": run, "run_seed": run_seed, **row})
+    return rows
+
+
+def montecarlo(
+    base: Scenario,
+    controllers: Sequence[str],
+    runs: int,
+    seed: int,
+    *,
+    executor: concurrent.futures.Executor | None = None,
+    batch: int = DEFAULT_BATCH,
+    progress: Callable[[int], None] | None = None,
+) -> list[dict[str, Any]]:
+    """Every controller on ``runs`` random plants; rows in (run, controller) order.
+
+    Raises:
+        InvalidArgument: unknown controllers, ``runs`` or ``batch`` not a whole number >= 1.
+    """
+    unknown = [name for name in controllers if name not in CONTROLLERS]
+    if unknown or not controllers:
+        raise InvalidArgument(f"unknown controllers {unknown}; known: {', '.join(CONTROLLERS)}")
+    for name, value in (("runs", runs), ("batch", batch)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise InvalidArgument(f"{name} must be a whole number >= 1, got {value!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise InvalidArgument(f"seed must be a whole number >= 0, got {seed!r}")
+    seeds = list(enumerate(run_seeds(seed, runs)))
+    data = base.as_dict()
+    tasks = [(data, list(controllers), seeds[start : start + batch]) for start in range(0, runs, batch)]
+
+    def finished(index: int) -> None:
+        if progress is not None:
+            progress(len(tasks[index][2]))
+
+    chunks = map_tasks(_run_batch, tasks, executor, progress=finished)
+    return [row for chunk in chunks for row in chunk]
+
+
+def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, dict[str, dict[str, list[float]]]]:
+    """Per controller and metric: ``median``, ``p95`` and ``max`` over runs, per joint."""
+    out: dict[str, dict[str, dict[str, list[float]]]] = {}
+    for controller in dict.fromkeys(row["controller"] for row in rows):
+        mine = [row for row in rows if row["controller"] == controller]
+        out[controller] = {}
+        for metric in METRICS:
+            values = np.array([row[metric] for row in mine], dtype=float)
+            out[controller][metric] = {
+                "median": np.median(values, axis=0).tolist(),
+                "p95": np.percentile(values, 95, axis=0).tolist(),
+                "max": values.max(axis=0).tolist(),
+            }
+    return out
+
+
+def _flat(rows: Sequence[dict[str, Any]]) -> tuple[list[str], list[list[Any]]]:
+    """One column per scalar and per joint of each metric."""
+    joints = rows[0]["joint_names"]
+    columns = ["controller", "run", "run_seed"] + [f"{m}_{j}" for m in METRICS for j in joints]
+    table = [[row["controller"], row["run"], row["run_seed"], *(x for m in METRICS for x in row[m])] for row in rows]
+    return columns, table
+
+
+def write_rows(rows: Sequence[dict[str, Any]], path: str | Path, settings: dict[str, Any]) -> Path:
+    """The rows as CSV (settings in a ``#`` header line) or Parquet (settings in the schema metadata).
+
+    Raises:
+        InvalidArgument: another extension.
+        MissingDependency: Parquet without pyarrow.
+    """
+    path = Path(path)
+    columns, table = _flat(rows)
+    if path.suffix.lower() == ".csv":
+
+        def write(tmp: str) -> None:
+            buffer = io.StringIO()
+            buffer.write(f"# scara_pin montecarlo {json.dumps(settings)}\n")
+            writer = csv.writer(buffer)
+            writer.writerow(columns)
+            writer.writerows(table)
+            Path(tmp).write_text(buffer.getvalue(), encoding="utf-8")
+
+        return atomic_write(path, write)
+    if path.suffix.lower() == ".parquet":
+        try:
+            import pyarrow as pa
+            import pyarrow.parquet as pq
+        except ImportError:
+            raise MissingDependency("Parquet needs pyarrow; pip install pyarrow (or write .csv)") from None
+        arrays = {name: [row[i] for row in table] for i, name in enumerate(columns)}
+        frame = pa.table(arrays).replace_schema_metadata({"scara_pin_montecarlo": json.dumps(settings)})
+        return atomic_write(path, lambda tmp: pq.write_table(frame, tmp))
+    raise InvalidArgument(f"--out must end in .csv or .parquet, got '{path}'")
+
+
+def p95_of_worst_joint(summary: dict, controller: str, metric: str = "max_abs_position_error") -> float:
+    """The 95th percentile of ``metric`` on the worst joint, for one controller."""
+    return float(max(summary[controller][metric]["p95"]))
+
+
+def finite(rows: Sequence[dict[str, Any]]) -> bool:
+    """Every metric of every row is finite (no diverged run slipped through)."""
+    return all(math.isfinite(x) for row in rows for m in METRICS for x in row[m])
