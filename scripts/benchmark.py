@@ -7,6 +7,8 @@ These machines are shared and noisy: compare ratios, not absolute times.
 * Real-time factor of the paper's case (1.914 s simulated, 1 ms hold, RK4 at 1 ms), beside a
   plain Python RK4 loop over ``pinocchio.aba`` at the same 1 ms step with the same controller:
   what the code costs, step for step.
+* Monte Carlo throughput (runs per second, warm workers): in-process, 1 and 2 local processes,
+  and a Dask cluster of two local workers on the same study.
 * What the 1 ms step buys, separately: the same plain loop at 0.1 ms (ten times the work), and
   the paper's case at 1 ms against a 10x finer plant step (max state difference).
 
@@ -116,13 +118,66 @@ def real_time_factor(repeat: int) -> dict:
     }
 
 
+def _warm(executor, count: int) -> None:
+    """Start every worker and import the library there, so that the timing is of the study alone."""
+    from scara_pin.studies.runner import map_tasks
+
+    map_tasks(_import_library, list(range(4 * count)), executor)
+
+
+def _import_library(_: int) -> int:
+    import scara_pin.scenario  # noqa: F401
+
+    return 0
+
+
+def study_throughput(runs: int) -> dict:
+    from scara_pin.studies import close_executor, executor_for
+    from scara_pin.studies.montecarlo import montecarlo
+
+    base = Scenario(hold=0.1)
+    controllers = ["vs", "vs-eq"]
+    out = {}
+    start = time.perf_counter()
+    montecarlo(base, controllers, runs, 1)
+    out["in_process_runs_per_s"] = runs / (time.perf_counter() - start)
+    for workers in (1, 2):
+        executor = executor_for(workers)
+        try:
+            _warm(executor, workers)
+            start = time.perf_counter()
+            montecarlo(base, controllers, runs, 1, executor=executor, batch=max(1, runs // (4 * workers)))
+            out[f"pool_{workers}_runs_per_s"] = runs / (time.perf_counter() - start)
+        finally:
+            close_executor(executor)
+    try:
+        from distributed import LocalCluster
+    except ImportError:
+        out["dask_2_runs_per_s"] = None
+        return out
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, host="127.0.0.1") as c:
+        executor = executor_for(scheduler=c.scheduler_address)
+        try:
+            _warm(executor, 2)
+            start = time.perf_counter()
+            montecarlo(base, controllers, runs, 1, executor=executor, batch=max(1, runs // 8))
+            out["dask_2_runs_per_s"] = runs / (time.perf_counter() - start)
+        finally:
+            close_executor(executor)
+    return out
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=5, help="batches per timing; the best is kept")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--study-runs", type=int, default=32, help="Monte Carlo runs per throughput figure")
+    parser.add_argument("--no-study", action="store_true", help="skip the Monte Carlo throughput figures")
     args = parser.parse_args()
     report = {robot: controller_ticks(robot, args.repeat) for robot in ("scara", "panda")}
     report["simulation"] = real_time_factor(args.repeat)
+    if not args.no_study:
+        report["study"] = study_throughput(args.study_runs)
     if args.json:
         print(json.dumps(report, indent=2))
         return
@@ -142,6 +197,18 @@ def main() -> None:
         f"at 1 ms the plant stays within max |dq| {sim['max_q_difference_vs_10x_finer_rad']:.1e} rad, "
         f"max |dv| {sim['max_v_difference_vs_10x_finer_rad_s']:.1e} rad/s of a 10x finer step"
     )
+    study = report.get("study")
+    if study:
+        one, two = study["pool_1_runs_per_s"], study["pool_2_runs_per_s"]
+        print(
+            f"Monte Carlo (paper case, vs and vs-eq, warm workers): in-process {study['in_process_runs_per_s']:.2f} "
+            f"runs/s, 1 process {one:.2f}, 2 processes {two:.2f} ({two / one:.2f}x)"
+        )
+        dask = study["dask_2_runs_per_s"]
+        if dask is None:
+            print("  Dask: distributed not installed (pip install 'scara_pin[study]'); row skipped")
+        else:
+            print(f"  Dask cluster of 2 local workers: {dask:.2f} runs/s ({dask / two:.2f}x the 2-process pool)")
 
 
 if __name__ == "__main__":

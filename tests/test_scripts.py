@@ -22,7 +22,8 @@ def test_reproduce_paper_quick():
 
 
 def test_benchmark_reports_ratios_and_accuracy():
-    report = json.loads(run(SCRIPTS / "benchmark.py", "--repeat", "1", "--json"))
+    report = json.loads(run(SCRIPTS / "benchmark.py", "--repeat", "1", "--json", "--study-runs", "4"))
+    assert report["study"]["pool_2_runs_per_s"] > 0
     assert set(report["scara"]) >= {"rnea_us", "vs_us", "ct_us"}
     assert report["simulation"]["max_q_difference_vs_10x_finer_rad"] < 5e-10
     assert {"plain_rk4_1ms_rtf", "plain_rk4_0p1ms_rtf", "scara_pin_rtf"} <= set(report["simulation"])
@@ -37,3 +38,8 @@ def test_arm_table_rows():
     out = run(SCRIPTS / "arm_table.py", "--arms", "ur5,xarm6_gripper")
     rows = [line for line in out.splitlines() if line.startswith("| ur5") or line.startswith("| xarm6_gripper")]
     assert len(rows) == 2 and "drive_joint" in rows[1]
+
+
+def test_reproduce_experiment_quick():
+    out = run(SCRIPTS / "reproduce_experiment.py", "--quick")
+    assert "| ideal (the simulation's plant) |" in out and "| all: realistic preset |" in out
