@@ -245,3 +245,54 @@ def test_live_viewer_stops_cleanly_on_signals_and_frees_its_ports(saved_run, sig
     assert not any(child.is_running() and child.status() != psutil.STATUS_ZOMBIE for child in children)
     listening = [c for c in psutil.net_connections(kind="inet") if c.status == psutil.CONN_LISTEN]
     assert port not in {c.laddr.port for c in listening}
+
+
+def test_plant_options_reach_the_plant(capsys):
+    argv = [
+        "simulate",
+        "--duration",
+        "0.3",
+        "--json",
+        "--friction-coulomb",
+        "20,5",
+        "--delay",
+        "1",
+        "--encoder-counts",
+        "65536",
+        "--velocity-cutoff",
+        "200",
+    ]
+    assert main(argv) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert main(["simulate", "--duration", "0.3", "--json"]) == 0
+    ideal = json.loads(capsys.readouterr().out)
+    assert max(out["max_abs_position_error"]) > 1.5 * max(ideal["max_abs_position_error"])
+
+
+def test_parquet_without_pyarrow_says_how_to_get_it(tmp_path, capsys, monkeypatch):
+    import builtins
+
+    real_import = builtins.__import__
+
+    def no_pyarrow(name, *args, **kwargs):
+        if name.startswith("pyarrow"):
+            raise ImportError(name)
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", no_pyarrow)
+    argv = [
+        "montecarlo",
+        "--runs",
+        "1",
+        "--controllers",
+        "vs",
+        "--workers",
+        "1",
+        "--hold",
+        "0.0",
+        "--out",
+        str(tmp_path / "rows.parquet"),
+    ]
+    assert main(argv) == 2
+    assert "pip install pyarrow" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []

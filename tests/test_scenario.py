@@ -128,3 +128,35 @@ def test_scenario_round_trips_through_plain_data():
     scenario = Scenario(robot="ur5", controller="pid", gains={"kp": 50.0}, mass_scale=1.1, hold=0.2)
     again = scenario_from_dict(scenario.as_dict())
     assert dataclasses.asdict(again) == dataclasses.asdict(scenario)
+
+
+def test_plant_table_reads_presets_and_changes(tmp_path):
+    path = write(tmp_path, "[plant]\npreset = 'realistic'\ndelay_ticks = 0\nfriction = { coulomb = [2.0, 1.0] }\n")
+    scenario = load_scenario(path)
+    spec = scenario.plant_spec(scenario.load_robot())
+    assert spec.delay_ticks == 0 and spec.friction == {"coulomb": (2.0, 1.0)}
+    assert spec.actuator_lag == (1.1e-3, 1.4e-3)  # the rest of the preset stays
+    simulation = scenario.build()
+    assert simulation.effects.friction is not None and simulation.effects.delay_line is None
+    assert simulation.metadata["plant"]["encoder_counts"] == 400000
+
+
+def test_mass_scale_multiplies_the_plant_presets():
+    scenario = Scenario(mass_scale=1.2, plant={"preset": "realistic"})
+    assert scenario.plant_spec(scenario.load_robot()).mass_scale == pytest.approx(1.1 * 1.2)
+
+
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ("[plant]\npreset = 'lab'\n", "unknown plant preset 'lab'; known: ideal, realistic"),
+        ("[plant]\ndelay_ticks = -1\n", r"\[plant\]: plant delay_ticks must be a whole number >= 0"),
+        ("[plant]\nlag = 1e-3\n", r"unknown keys \['lag'\] in \[plant\]"),
+        ("plant = 3\n", "plant must be a table"),
+    ],
+)
+def test_bad_plant_tables_name_the_file_and_key(tmp_path, text, match):
+    path = write(tmp_path, text)
+    with pytest.raises(InvalidScenario, match=match) as info:
+        load_scenario(path)
+    assert str(path) in str(info.value)
