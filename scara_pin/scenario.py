@@ -11,6 +11,7 @@ inspected before it runs. Whatever a scenario leaves out takes a documented defa
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import itertools
 import math
 from collections.abc import Mapping
@@ -251,15 +252,26 @@ class Scenario:
             return segments[0]
         return Piecewise(segments)
 
-    def build_controller(self, robot: Robot, reference: Trajectory) -> Controller:
-        """The controller with default gains, overridden by :attr:`gains`."""
+    def build_controller(self, robot: Robot, reference: Trajectory, delay_ticks: int = 0) -> Controller:
+        """The controller with default gains, overridden by :attr:`gains`.
+
+        A law that predicts over its own tick (``vs-implicit``) is also told the control period and
+        the computation delay of its own loop (``delay_ticks``): facts of the controller's
+        hardware, not of the plant it does not know.
+        """
         gains = default_gains(self.controller, robot, reference, self.control_period, self.model_error)
         gains.update(self.gains)
-        return CONTROLLERS[self.controller](robot, **gains)
+        cls = CONTROLLERS[self.controller]
+        parameters = inspect.signature(cls).parameters
+        if "control_period" in parameters:  # a law that predicts over one tick
+            gains["control_period"] = self.control_period
+        if "delay_ticks" in parameters:
+            gains["delay_ticks"] = delay_ticks
+        return cls(robot, **gains)
 
     def coverage_findings(self, controller: Controller, reference: Trajectory) -> list[str]:
         """Joints whose switching gain cannot cover what the law cannot predict (sliding mode only)."""
-        if self.controller not in ("vs", "vs-eq"):
+        if self.controller not in ("vs", "vs-eq", "vs-implicit"):
             return []
         u0 = controller.parameters()["switching_gain"]
         coverage = switching_coverage(self.controller, controller.robot, reference, u0, self.model_error)
@@ -275,9 +287,9 @@ class Scenario:
         robot.check_complete(self.requirements())  # reported before any default is derived
         plan = self.plan_reference(robot)
         reference = plan.trajectory
-        controller = self.build_controller(robot, reference)
-        warnings = [*robot.warnings(), *plan.findings, *self.coverage_findings(controller, reference)]
         spec = self.plant_spec(robot)
+        controller = self.build_controller(robot, reference, spec.delay_ticks)
+        warnings = [*robot.warnings(), *plan.findings, *self.coverage_findings(controller, reference)]
         plant = spec.build(robot, integrator=self.integrator)
         return Simulation(
             plant,

@@ -154,7 +154,7 @@ def default_gains(
         IncompleteModel: the arm cannot hold itself against gravity within 90 % of its limits.
         InvalidArgument: unknown controller name.
     """
-    if controller == "vs" and is_paper_scara(robot):
+    if controller in ("vs", "vs-implicit") and is_paper_scara(robot):
         return {key: list(value) for key, value in PAPER_GAINS.items()}
     return rule_gains(controller, robot, reference, control_period, model_error)
 
@@ -166,6 +166,8 @@ def rule_gains(
 
     Arguments and errors as for :func:`default_gains`.
     """
+    if controller == "vs-implicit":  # the same law, discretised otherwise: the same gains
+        controller = "vs"
     envelope = dynamics_envelope(robot, reference)
     omega = DEFAULT_BANDWIDTH
     m = envelope.inertia_diagonal
@@ -219,7 +221,7 @@ class Coverage(NamedTuple):
 
 def unpredicted_torque(controller: str, envelope: DynamicsEnvelope, model_error: float) -> np.ndarray:
     """The torque a sliding-mode law's switched term must supply under ``model_error`` (module doc)."""
-    if controller == "vs":
+    if controller in ("vs", "vs-implicit"):
         return (1.0 + model_error) * envelope.feedforward_torque + model_error * envelope.max_gravity
     return model_error * (envelope.feedforward_torque + envelope.max_gravity)
 

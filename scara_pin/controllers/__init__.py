@@ -2,6 +2,7 @@
 
 from .base import Controller, Gain, per_joint_gain
 from .computed_torque import ComputedTorqueController
+from .implicit import ImplicitSlidingMode
 from .pd import PDController, PDGravityController
 from .pid import PIDController
 from .sliding_mode import EquivalentControlSlidingMode, SlidingModeController
@@ -10,6 +11,7 @@ CONTROLLERS: dict[str, type[Controller]] = {
     cls.name: cls
     for cls in (
         SlidingModeController,
+        ImplicitSlidingMode,
         EquivalentControlSlidingMode,
         PDController,
         PIDController,
@@ -26,6 +28,7 @@ __all__ = [
     "Controller",
     "EquivalentControlSlidingMode",
     "Gain",
+    "ImplicitSlidingMode",
     "PDController",
     "PDGravityController",
     "PIDController",

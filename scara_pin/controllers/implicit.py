@@ -1,0 +1,179 @@
+"""The paper's law, discretised implicitly (Acary and Brogliato 2010; Acary, Brogliato and Orlov 2012).
+
+The explicit law holds ``u_k = G - u0 sat(sigma_k / eps)`` for a tick; where the boundary layer's
+gain is past the hold's stability limit it chatters. The implicit law takes the switched torque
+of tick k consistent with the sliding variable it produces at tick k + 1, predicted with the
+model over one tick (Brogliato and Polyakov, Int. J. Robust Nonlinear Control 2021, tutorial):
+
+* Prediction. With ``u = G(q) + w`` held for the period ``T``, the model gives
+  ``v+ = v + T H(q)^-1 (w - C(q, v) v)``; the desired velocity at the next tick is
+  ``v_d + T a_d``; the position error advances by the new velocity error (implicit Euler),
+  ``e+ = e + T e'+``. So ``sigma+ = k1 e+ + k2 e'+ = sigma_free + M w`` with
+  ``sigma_free = k1 e + (k1 T + k2) e'_free``, ``e'_free = v - T H^-1 C v - v_d - T a_d`` and
+  ``M = diag(k1 T + k2) T H^-1``. This is where the model enters: ``H`` and ``C v`` (and ``G``,
+  cancelled, as in the paper).
+* The law at the next tick. ``w_i = -u0_i sat(sigma+_i / eps_i)``, or ``w_i in -u0_i Sgn(sigma+_i)``
+  for the ideal relay ``eps_i = 0`` (8).
+* The projection. Dividing row i by ``c_i = k1_i T + k2_i`` (which leaves the set-valued law as
+  it is), ``w`` solves the box problem ``(T H^-1 + D) w + sigma_free / c in -N_[-u0, u0](w)``,
+  ``D = diag(eps_i / (u0_i c_i))``: the minimiser of ``1/2 w' A w + b' w`` over the box, ``A``
+  symmetric positive definite. Per joint (``H^-1`` diagonal) it has the closed form
+  ``w_i = -u0_i sat(sigma_free_i / (eps_i + c_i T (H^-1)_ii u0_i))``; coupled, it is solved by an
+  active-set method (exact, a few small solves), :func:`solve_box_qp`.
+
+With ``eps = 0`` the law reaches ``sigma+ = 0`` whenever ``u0`` can, and otherwise saturates: the
+relay's sliding without its chattering. ``coupled=False`` uses the per-joint closed form with the
+diagonal of ``H^-1`` (an approximation, kept to measure what the coupling is worth).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from ..robot import Robot
+from ..trajectories import Reference
+from .base import Gain
+from .sliding_mode import SlidingModeController
+
+__all__ = ["ImplicitSlidingMode", "solve_box_qp"]
+
+
+def solve_box_qp(matrix: np.ndarray, linear: np.ndarray, bound: np.ndarray) -> np.ndarray:
+    """``argmin 1/2 x' A x + b' x`` over ``|x_i| <= bound_i``, ``A`` symmetric positive definite.
+
+    An active-set method: solve with the free coordinates, fix those past a bound at it, free
+    those whose gradient points inwards, until the KKT conditions hold; projected Gauss-Seidel
+    finishes the rare case that cycles.
+    """
+    n = linear.size
+    at_bound = np.zeros(n)  # -1, 0 (free) or +1
+    x = np.zeros(n)
+    for _ in range(3 * n + 3):
+        free = at_bound == 0
+        x = at_bound * bound
+        if free.any():
+            rhs = -(linear[free] + matrix[np.ix_(free, ~free)] @ x[~free])
+            x[free] = np.linalg.solve(matrix[np.ix_(free, free)], rhs)
+        gradient = matrix @ x + linear
+        over = free & (np.abs(x) > bound)
+        inward = (~free) & (at_bound * gradient > 0)  # at +bound a positive gradient wants x smaller
+        if not over.any() and not inward.any():
+            return x
+        at_bound[over] = np.sign(x[over])
+        at_bound[inward] = 0.0
+    x = np.clip(x, -bound, bound)
+    for _ in range(500):
+        previous = x.copy()
+        for i in range(n):
+            residual = linear[i] + matrix[i] @ x - matrix[i, i] * x[i]
+            x[i] = min(max(-residual / matrix[i, i], -bound[i]), bound[i])
+        if np.abs(x - previous).max() <= 1e-14 * max(float(bound.max()), 1.0):
+            break
+    return x
+
+
+class ImplicitSlidingMode(SlidingModeController):
+    """The paper's law (surface, ``u0``, ``eps``, ``G`` cancelled) with the implicit discretisation.
+
+    Same arguments as :class:`SlidingModeController`, plus:
+
+    Args:
+        control_period: ``T`` [s], the hold the prediction spans (the loop's period).
+        coupled: solve the coupled projection (True) or the per-joint approximation (False).
+        delay_ticks: the loop's own computation delay in ticks: the state is first predicted with
+            the model through the torques still in flight, so the prediction starts when this
+            tick's torque acts.
+    """
+
+    name = "vs-implicit"
+    gains = (
+        *SlidingModeController.gains,
+        Gain("coupled", "coupled", "vs-implicit: solve the projection through H (not per joint)", flag=True),
+    )
+
+    def __init__(
+        self,
+        robot: Robot,
+        *,
+        k1,
+        k2,
+        switching_gain,
+        boundary_layer,
+        gravity_compensation: bool = True,
+        control_period: float = 1e-3,
+        coupled: bool = True,
+        delay_ticks: int = 0,
+    ) -> None:
+        super().__init__(
+            robot,
+            k1=k1,
+            k2=k2,
+            switching_gain=switching_gain,
+            boundary_layer=boundary_layer,
+            gravity_compensation=gravity_compensation,
+        )
+        from ..errors import InvalidArgument
+        from ..robot import is_real_number
+
+        if not (is_real_number(control_period) and 0 < control_period < float("inf")):
+            raise InvalidArgument(f"control_period must be a finite number > 0 [s], got {control_period!r}")
+        if not isinstance(coupled, (bool, np.bool_)):
+            raise InvalidArgument(f"coupled must be true or false, got {coupled!r}")
+        if isinstance(delay_ticks, bool) or not isinstance(delay_ticks, (int, np.integer)) or delay_ticks < 0:
+            raise InvalidArgument(f"delay_ticks must be a whole number >= 0, got {delay_ticks!r}")
+        self.control_period = float(control_period)
+        self.coupled = bool(coupled)
+        self.delay_ticks = int(delay_ticks)
+        self._pending: list[np.ndarray] = []
+        period = self.control_period
+        self._c = self.k1 * period + self.k2
+        self._d = self.boundary_layer / (self.switching_gain * self._c)
+
+    def reset(self) -> None:
+        """Forget sigma, the last torque, and the torques still in the delay line."""
+        super().reset()
+        self._pending = []
+
+    def _predict_through_delay(self, q, v):
+        """The state when this tick's torque starts to act: the model driven by the torques in flight."""
+        model, data, period = self.robot.model, self.data, self.control_period
+        for torque in self._pending:
+            acceleration = pin.aba(model, data, q, v, torque)
+            v = v + period * acceleration
+            q = self.robot.integrate(q, v, period)
+        return q, v
+
+    def _control(self, t, q, v, ref: Reference):
+        robot, model, data = self.robot, self.robot.model, self.data
+        period = self.control_period
+        if self.delay_ticks:
+            q, v = self._predict_through_delay(q, v)
+            shift = self.delay_ticks * period
+            ref = Reference(ref.q + shift * ref.v, ref.v + shift * ref.a, ref.a)
+        error = q - ref.q if self._plain_error else robot.position_error(q, ref.q)
+        inverse = pin.computeMinverse(model, data, q)
+        inverse = np.triu(inverse) + np.triu(inverse, 1).T
+        gravity = pin.computeGeneralizedGravity(model, data, q)
+        coriolis = pin.nonLinearEffects(model, data, q, v) - gravity
+        free_velocity_error = v - period * (inverse @ coriolis) - ref.v - period * ref.a
+        sigma_free = self.k1 * error + self._c * free_velocity_error
+        u0 = self.switching_gain
+        if self.coupled:
+            matrix = period * inverse + np.diag(self._d)
+            switched = solve_box_qp(matrix, sigma_free / self._c, u0)
+        else:
+            denominator = self.boundary_layer + self._c * period * np.diag(inverse) * u0
+            switched = -u0 * np.clip(sigma_free / denominator, -1.0, 1.0)
+        predicted = sigma_free + self._c * period * (inverse @ switched)
+        self._scaled_sigma = (self.k1 * error + self.k2 * (v - ref.v)) / self._sigma_scale
+        self._predicted_sigma = predicted
+        torque = switched + gravity if self.gravity_compensation else switched
+        if self.delay_ticks:  # what the plant will feel: the torque as compute() will clamp it
+            self._pending = [*self._pending, np.clip(torque, -self._limit, self._limit)][-self.delay_ticks :]
+        return torque
+
+    @property
+    def predicted_sigma(self) -> np.ndarray:
+        """``sigma+`` the last call's torque leads to, by the model (a copy)."""
+        return np.array(getattr(self, "_predicted_sigma", np.zeros(self.robot.nv)))
