@@ -202,7 +202,47 @@ def rule_gains(
         return {"k1": k1.tolist(), "k2": k2.tolist(), "switching_gain": u0.tolist(), "boundary_layer": eps.tolist()}
     from .controllers import CONTROLLERS
 
+    if controller == "sta":
+        return _super_twisting_rule(robot, reference, control_period, model_error)
     raise InvalidArgument(f"no gain rule for controller '{controller}'; known: {', '.join(CONTROLLERS)}")
+
+
+STA_RATE_WINDOW = 0.02
+"""Window over which the rule measures the rate of the torque the law must reject [s]."""
+
+
+def _super_twisting_rule(robot: Robot, reference: Trajectory, control_period: float, model_error: float) -> dict:
+    """Moreno and Osorio's gains for the rate ``L`` of the torque the law cannot predict.
+
+    ``L_i = (1 + d) max |M_i(t + W) - M_i(t)| / W`` with ``M = H a_d + C v_d`` along the reference
+    (gravity is cancelled), ``W`` = :data:`STA_RATE_WINDOW` (the LSPB's acceleration steps spread
+    over it), plus the same for the gravity error ``d G``; ``alpha = 1.5 sqrt(L)``, ``beta = 1.1 L``;
+    the surface as the ``vs`` rule's (``k1 = 0.05 / T``, ``k2 = 1``).
+    """
+    times = np.arange(0.0, reference.duration + STA_RATE_WINDOW, STA_RATE_WINDOW / 4)
+    samples = reference.sample_many(times)
+    motion, gravity = [], []
+    data = robot.model.createData()
+    for coords, velocity, acceleration in zip(samples.q, samples.v, samples.a, strict=True):
+        q = robot.configuration(coords)
+        g = pin.computeGeneralizedGravity(robot.model, data, q)
+        motion.append(pin.rnea(robot.model, data, q, velocity, acceleration) - g)
+        gravity.append(g)
+    lag = 4  # samples per window
+    motion_rate = np.abs(np.diff(np.array(motion)[::1], n=1, axis=0))
+    rate = np.array([np.abs(np.array(motion)[k + lag] - np.array(motion)[k]) for k in range(len(motion) - lag)])
+    gravity_rate = np.array(
+        [np.abs(np.array(gravity)[k + lag] - np.array(gravity)[k]) for k in range(len(gravity) - lag)]
+    )
+    del motion_rate
+    bound = ((1 + model_error) * rate.max(axis=0) + model_error * gravity_rate.max(axis=0)) / STA_RATE_WINDOW
+    bound = np.maximum(bound, 1e-3 * np.asarray(robot.effort_limit))  # a floor for joints that barely move
+    return {
+        "k1": [_SURFACE_RATE_PER_SAMPLE / control_period] * robot.nv,
+        "k2": [1.0] * robot.nv,
+        "alpha": (1.5 * np.sqrt(bound)).tolist(),
+        "beta": (1.1 * bound).tolist(),
+    }
 
 
 class Coverage(NamedTuple):

@@ -6,6 +6,7 @@ from .implicit import ImplicitSlidingMode
 from .pd import PDController, PDGravityController
 from .pid import PIDController
 from .sliding_mode import EquivalentControlSlidingMode, SlidingModeController
+from .super_twisting import SuperTwistingController
 
 CONTROLLERS: dict[str, type[Controller]] = {
     cls.name: cls
@@ -13,6 +14,7 @@ CONTROLLERS: dict[str, type[Controller]] = {
         SlidingModeController,
         ImplicitSlidingMode,
         EquivalentControlSlidingMode,
+        SuperTwistingController,
         PDController,
         PIDController,
         PDGravityController,
@@ -33,5 +35,6 @@ __all__ = [
     "PDGravityController",
     "PIDController",
     "SlidingModeController",
+    "SuperTwistingController",
     "per_joint_gain",
 ]
