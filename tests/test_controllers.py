@@ -40,6 +40,25 @@ def vs_gains(nv, **overrides):
     return {"k1": K1[:nv], "k2": K2[:nv], "switching_gain": U0[:nv], "boundary_layer": EPS[:nv], **overrides}
 
 
+SAMPLE = {
+    "k1": [12.0, 7.0],
+    "k2": [1.3, 0.6],
+    "switching_gain": [30.0, 12.0],
+    "boundary_layer": [0.08, 0.2],
+    "kp": [50.0, 20.0],
+    "ki": [3.0, 2.0],
+    "kd": [1.0, 2.0],
+    "alpha": [30.0, 11.0],
+    "beta": [900.0, 300.0],
+}
+
+
+def sample_gains(name, **overrides):
+    """Per-joint gains, not 1 and different per joint, for every declared gain of a registered controller."""
+    values = {**SAMPLE, **overrides}
+    return {gain.name: values[gain.name] for gain in CONTROLLERS[name].gains if not gain.flag}
+
+
 def sat(x):
     return x if abs(x) < 1.0 else float(np.sign(x))
 
@@ -214,12 +233,7 @@ def test_compute_returns_an_array_the_caller_owns(scara):
 @pytest.mark.parametrize("name", list(CONTROLLERS))
 def test_gains_are_read_only_and_parameters_report_what_the_law_uses(scara, name):
     cls = CONTROLLERS[name]
-    gains = {
-        "vs": vs_gains(2),
-        "vs-eq": vs_gains(2),
-        "pid": {"kp": [50.0, 20.0], "ki": [3.0, 2.0], "kd": [1.0, 2.0]},
-    }.get(name, {"kp": [50.0, 20.0], "kd": [1.0, 2.0]})
-    controller = cls(scara, **gains)
+    controller = cls(scara, **sample_gains(name))
     for gain in cls.gains:
         if gain.flag:
             continue
@@ -237,9 +251,7 @@ def test_gains_are_read_only_and_parameters_report_what_the_law_uses(scara, name
 
 @pytest.mark.parametrize("name", list(CONTROLLERS))
 def test_reset_forgets_everything_a_run_left(scara, name):
-    gains = vs_gains(2) if name.startswith("vs") else {"kp": [1e5, 10.0], "kd": [1.0, 2.0]}
-    if name == "pid":
-        gains["ki"] = [100.0, 50.0]
+    gains = sample_gains(name, kp=[1e5, 10.0], ki=[100.0, 50.0])
     fresh, used = CONTROLLERS[name](scara, **gains), CONTROLLERS[name](scara, **gains)
     for k in range(50):
         used.compute(k * 1e-3, np.array([0.5, 0.01]), np.array([0.3, 0.1]), reference([0.0, 0.0]))

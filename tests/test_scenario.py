@@ -58,7 +58,7 @@ def test_relative_urdf_path_is_taken_from_the_file(tmp_path):
     [
         ("robot = 'scara'\ncontroler = 'vs'\n", InvalidScenario, r"unknown keys \['controler'\]"),
         ("[reference]\ngoall = [1, 1]\n", InvalidScenario, r"unknown keys \['goall'\] in \[reference\]"),
-        ("controller = 'smc'\n", InvalidScenario, "unknown controller 'smc'; known: vs, vs-eq"),
+        ("controller = 'smc'\n", InvalidScenario, "unknown controller 'smc'; known: vs, vs-implicit, vs-eq"),
         ("controller = 'pd'\n[gains]\nk1 = 3.0\n", InvalidScenario, r"gains \['k1'\] do not apply to controller 'pd'"),
         ("robot = 5\n", InvalidScenario, "robot must be a non-empty string, got 5"),
         ("hold = -1\n", InvalidScenario, "hold must be a finite number >= 0"),
