@@ -88,8 +88,21 @@ def main() -> None:
         robot = base.load_robot()
         tuned = rule_gains("vs", robot, base.trajectory(robot), base.control_period)
         row("vs, gains by scara_pin.tuning, 1 ms", dataclasses.replace(base, gains=tuned).build().run())
+        implicit = dataclasses.replace(base, controller="vs-implicit")
+        row("vs-implicit, paper (23), 1 ms", implicit.build().run())
+        relay = dict(paper.PAPER_GAINS, boundary_layer=[0.0, 0.0])
+        row("vs-implicit, ideal relay (eps 0), 1 ms", dataclasses.replace(implicit, gains=relay).build().run())
+        row(
+            "vs-implicit per joint (diag H^-1), 1 ms",
+            dataclasses.replace(implicit, gains={"coupled": False}).build().run(),
+        )
+        for plant in ({}, {"preset": "realistic"}):
+            label = "realistic plant" if plant else "ideal plant"
+            for name in ("vs", "vs-implicit", "vs-eq", "sta"):
+                scenario = dataclasses.replace(base, controller=name, plant=plant)
+                row(f"{name}, {label}, 1 ms", scenario.build().run())
         for scale in (1.0, 1.3):
-            for name in ("vs", "vs-eq", "ct", "pdg", "pid"):
+            for name in ("vs", "vs-implicit", "vs-eq", "sta", "ct", "pdg", "pid"):
                 scenario = dataclasses.replace(base, controller=name, mass_scale=scale)
                 row(f"{name}, plant mass x{scale}, T = 1 ms", scenario.build().run())
     chattering_analysis(base)
