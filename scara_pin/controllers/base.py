@@ -103,7 +103,7 @@ class Controller(abc.ABC):
         self._last_tau = np.zeros(nv)
 
     def __setattr__(self, name: str, value: Any) -> None:
-        if name in self.__dict__ and any(gain.name == name for gain in type(self).gains):
+        if name[0] != "_" and name in self.__dict__ and any(gain.name == name for gain in type(self).gains):
             raise AttributeError(
                 f"gain {name} of {type(self).__name__} is read-only after construction; build a new controller"
             )

@@ -47,8 +47,10 @@ def solve_box_qp(matrix: np.ndarray, linear: np.ndarray, bound: np.ndarray) -> n
     finishes the rare case that cycles.
     """
     n = linear.size
-    at_bound = np.zeros(n)  # -1, 0 (free) or +1
-    x = np.zeros(n)
+    x = np.linalg.solve(matrix, -linear)  # the usual case: no bound is active
+    if np.all(np.abs(x) <= bound):
+        return x
+    at_bound = np.where(np.abs(x) > bound, np.sign(x), 0.0)  # -1, 0 (free) or +1
     for _ in range(3 * n + 3):
         free = at_bound == 0
         x = at_bound * bound
@@ -129,6 +131,8 @@ class ImplicitSlidingMode(SlidingModeController):
         period = self.control_period
         self._c = self.k1 * period + self.k2
         self._d = self.boundary_layer / (self.switching_gain * self._c)
+        self._lower = np.tril_indices(robot.nv, -1)
+        self._diagonal = np.diag_indices(robot.nv)
 
     def reset(self) -> None:
         """Forget sigma, the last torque, and the torques still in the delay line."""
@@ -152,15 +156,16 @@ class ImplicitSlidingMode(SlidingModeController):
             shift = self.delay_ticks * period
             ref = Reference(ref.q + shift * ref.v, ref.v + shift * ref.a, ref.a)
         error = q - ref.q if self._plain_error else robot.position_error(q, ref.q)
-        inverse = pin.computeMinverse(model, data, q)
-        inverse = np.triu(inverse) + np.triu(inverse, 1).T
+        inverse = pin.computeMinverse(model, data, q).copy()
+        inverse[self._lower] = inverse.T[self._lower]  # Pinocchio fills the upper triangle
         gravity = pin.computeGeneralizedGravity(model, data, q)
         coriolis = pin.nonLinearEffects(model, data, q, v) - gravity
         free_velocity_error = v - period * (inverse @ coriolis) - ref.v - period * ref.a
         sigma_free = self.k1 * error + self._c * free_velocity_error
         u0 = self.switching_gain
         if self.coupled:
-            matrix = period * inverse + np.diag(self._d)
+            matrix = period * inverse
+            matrix[self._diagonal] += self._d
             switched = solve_box_qp(matrix, sigma_free / self._c, u0)
         else:
             denominator = self.boundary_layer + self._c * period * np.diag(inverse) * u0

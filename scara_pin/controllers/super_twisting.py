@@ -80,6 +80,7 @@ class SuperTwistingController(Controller):
             raise InvalidArgument(f"control_period must be a finite number > 0 [s], got {control_period!r}")
         self.control_period = float(control_period)
         self._c = self.k1 * self.control_period + self.k2
+        self._lower = np.tril_indices(robot.nv, -1)
         self.reset()
 
     def reset(self) -> None:
@@ -102,10 +103,11 @@ class SuperTwistingController(Controller):
         model, data, period = self.robot.model, self.data, self.control_period
         error = q - ref.q if self._plain_error else self.robot.position_error(q, ref.q)
         self._sigma = self.k1 * error + self.k2 * (v - ref.v)
-        inverse = pin.computeMinverse(model, data, q)
-        inverse = np.triu(inverse) + np.triu(inverse, 1).T
-        gravity = pin.computeGeneralizedGravity(model, data, q) if self.gravity_compensation else np.zeros(v.size)
-        coriolis = pin.nonLinearEffects(model, data, q, v) - pin.computeGeneralizedGravity(model, data, q)
+        inverse = pin.computeMinverse(model, data, q).copy()
+        inverse[self._lower] = inverse.T[self._lower]  # Pinocchio fills the upper triangle
+        model_gravity = pin.computeGeneralizedGravity(model, data, q)
+        gravity = model_gravity if self.gravity_compensation else np.zeros(v.size)
+        coriolis = pin.nonLinearEffects(model, data, q, v) - model_gravity
         free_velocity_error = v - period * (inverse @ coriolis) - ref.v - period * ref.a
         sigma_free = self.k1 * error + self._c * free_velocity_error
         mobility = np.diag(inverse)
