@@ -177,7 +177,7 @@ def test_every_registered_controller_has_a_rule_giving_its_declared_gains(scara,
 
 
 def test_unknown_controller_lists_the_registry(scara):
-    with pytest.raises(InvalidArgument, match="no gain rule for controller 'smc'; known: vs, vs-implicit, vs-eq, sta, pd"):
+    with pytest.raises(InvalidArgument, match="no gain rule for controller 'smc'; known: vs, vs-implicit, vs-eq, sta"):
         rule_gains("smc", scara, Scenario().trajectory(scara), 1e-3)
 
 

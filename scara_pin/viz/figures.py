@@ -21,19 +21,9 @@ def plot_result(result: SimulationResult, path: str | Path, *, switching_gain=No
     Raises:
         InvalidArgument: the extension is not one of :data:`FIGURE_FORMATS`.
     """
-    path = Path(path)
-    if path.suffix.lower() not in FIGURE_FORMATS:
-        raise InvalidArgument(f"figure must end in {', '.join(FIGURE_FORMATS)}, got '{path}'")
+    path = _figure_path(path)
     figure = result_figure(result, switching_gain=switching_gain, boundary_layer=boundary_layer)
-    import matplotlib.pyplot as plt
-
-    def write(tmp: str) -> None:
-        figure.savefig(tmp, format=path.suffix.lower()[1:], dpi=110)
-
-    try:
-        return atomic_write(path, write)
-    finally:
-        plt.close(figure)
+    return _save(figure, path)
 
 
 def result_figure(result: SimulationResult, *, switching_gain=None, boundary_layer=None):
@@ -121,6 +111,26 @@ def result_figure(result: SimulationResult, *, switching_gain=None, boundary_lay
     return figure
 
 
+def _figure_path(path: str | Path) -> Path:
+    path = Path(path)
+    if path.suffix.lower() not in FIGURE_FORMATS:
+        raise InvalidArgument(f"figure must end in {', '.join(FIGURE_FORMATS)}, got '{path}'")
+    return path
+
+
+def _save(figure, path: Path) -> Path:
+    """Write ``figure`` completely or not at all, in the format of the extension, and close it."""
+    import matplotlib.pyplot as plt
+
+    def write(tmp: str) -> None:
+        figure.savefig(tmp, format=path.suffix.lower()[1:], dpi=110)
+
+    try:
+        return atomic_write(path, write)
+    finally:
+        plt.close(figure)
+
+
 def _pyplot():
     try:
         import matplotlib
@@ -139,9 +149,7 @@ def plot_comparison(rows, path: str | Path) -> Path:
         rows: :func:`scara_pin.studies.compare` rows.
         path: PNG, SVG or PDF.
     """
-    path = Path(path)
-    if path.suffix.lower() not in FIGURE_FORMATS:
-        raise InvalidArgument(f"figure must end in {', '.join(FIGURE_FORMATS)}, got '{path}'")
+    path = _figure_path(path)
     plt = _pyplot()
     controllers = list(dict.fromkeys(row["controller"] for row in rows))
     masses = list(dict.fromkeys(row["mass_scale"] for row in rows))
@@ -163,13 +171,7 @@ def plot_comparison(rows, path: str | Path) -> Path:
     figure.suptitle(f"{first['robot']}, plant {first['plant']}, control period {first['control_period'] * 1e3:g} ms")
     figure.tight_layout()
 
-    def write(tmp: str) -> None:
-        figure.savefig(tmp, format=path.suffix.lower()[1:], dpi=110)
-
-    try:
-        return atomic_write(path, write)
-    finally:
-        plt.close(figure)
+    return _save(figure, path)
 
 
 def plot_distributions(rows, path: str | Path) -> Path:
@@ -179,9 +181,7 @@ def plot_distributions(rows, path: str | Path) -> Path:
         rows: :func:`scara_pin.studies.montecarlo.montecarlo` rows.
         path: PNG, SVG or PDF.
     """
-    path = Path(path)
-    if path.suffix.lower() not in FIGURE_FORMATS:
-        raise InvalidArgument(f"figure must end in {', '.join(FIGURE_FORMATS)}, got '{path}'")
+    path = _figure_path(path)
     plt = _pyplot()
     controllers = list(dict.fromkeys(row["controller"] for row in rows))
     figure, axes = plt.subplots(1, 2, figsize=(11, 4))
@@ -199,10 +199,4 @@ def plot_distributions(rows, path: str | Path) -> Path:
     figure.suptitle(f"{rows[0]['robot']}: {runs} random plants (boxes: quartiles, whiskers 5-95 %)")
     figure.tight_layout()
 
-    def write(tmp: str) -> None:
-        figure.savefig(tmp, format=path.suffix.lower()[1:], dpi=110)
-
-    try:
-        return atomic_write(path, write)
-    finally:
-        plt.close(figure)
+    return _save(figure, path)
