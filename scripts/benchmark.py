@@ -128,6 +128,7 @@ def _warm(executor, count: int) -> None:
 def _import_library(_: int) -> int:
     import scara_pin.scenario  # noqa: F401
 
+    time.sleep(0.3)  # long enough that every worker of the pool is started and takes a share
     return 0
 
 

@@ -70,7 +70,13 @@ def executor_for(workers: int | None = None, scheduler: str | None = None) -> co
     count = (os.cpu_count() or 1) if workers is None else workers
     if isinstance(count, bool) or not isinstance(count, int) or count < 1:
         raise InvalidArgument(f"workers must be a whole number >= 1, got {workers!r}")
+    # One process per core, each single-threaded: BLAS threads in every worker would oversubscribe.
+    for variable in _THREAD_VARIABLES:
+        os.environ.setdefault(variable, "1")
     return concurrent.futures.ProcessPoolExecutor(max_workers=count, mp_context=multiprocessing.get_context("spawn"))
+
+
+_THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 def map_tasks(
