@@ -180,3 +180,14 @@ def test_montecarlo_bad_input_is_one_line(argv, match, capsys):
 def test_unknown_controller_in_a_study():
     with pytest.raises(InvalidArgument, match="unknown controllers"):
         montecarlo(SHORT, ["smc"], 1, 0)
+
+
+def test_parquet_rows_carry_the_settings(tmp_path):
+    pyarrow_parquet = pytest.importorskip("pyarrow.parquet")
+    out = tmp_path / "rows.parquet"
+    assert (
+        main(["montecarlo", "--runs", "2", "--controllers", "vs", "--workers", "1", "--hold", "0.0", "--out", str(out)])
+        == 0
+    )
+    table = pyarrow_parquet.read_table(out)
+    assert table.num_rows == 2 and json.loads(table.schema.metadata[b"scara_pin_montecarlo"])["runs"] == 2
