@@ -160,3 +160,11 @@ def test_bad_plant_tables_name_the_file_and_key(tmp_path, text, match):
     with pytest.raises(InvalidScenario, match=match) as info:
         load_scenario(path)
     assert str(path) in str(info.value)
+
+
+def test_the_shipped_tuned_scenario_runs_on_its_plant():
+    scenario = load_scenario("vs_tuned_realistic")
+    assert scenario.plant == {"preset": "realistic"} and scenario.controller == "vs"
+    metrics = tracking_metrics(scenario.build().run())
+    assert np.all(metrics.max_abs_position_error < 1e-2)  # measured 5.9e-3 / 8.2e-3 rad
+    assert np.all(metrics.torque_total_variation < 2000.0)  # measured 754 / 263; the start's (25): ~2e4

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg.lapack import dposv as _dposv
 
 from ..robot import Robot
 from ..trajectories import Reference
@@ -37,6 +38,18 @@ from .base import Gain
 from .sliding_mode import SlidingModeController
 
 __all__ = ["ImplicitSlidingMode", "solve_box_qp"]
+
+
+def _solve_spd(matrix: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """``matrix^-1 rhs`` for a symmetric positive definite ``matrix``, by LAPACK's Cholesky (dposv).
+
+    scipy's thin LAPACK wrapper costs about 2 us on a 2 x 2 where ``numpy.linalg.solve`` costs 9:
+    at a 1 kHz tick that is the difference.
+    """
+    _, solution, info = _dposv(matrix, rhs)
+    if info != 0:  # not positive definite to working precision: the general solver
+        return np.linalg.solve(matrix, rhs)
+    return solution
 
 
 def solve_box_qp(matrix: np.ndarray, linear: np.ndarray, bound: np.ndarray) -> np.ndarray:
@@ -47,7 +60,7 @@ def solve_box_qp(matrix: np.ndarray, linear: np.ndarray, bound: np.ndarray) -> n
     finishes the rare case that cycles.
     """
     n = linear.size
-    x = np.linalg.solve(matrix, -linear)  # the usual case: no bound is active
+    x = _solve_spd(matrix, -linear)  # the usual case: no bound is active
     if np.all(np.abs(x) <= bound):
         return x
     at_bound = np.where(np.abs(x) > bound, np.sign(x), 0.0)  # -1, 0 (free) or +1
@@ -56,7 +69,7 @@ def solve_box_qp(matrix: np.ndarray, linear: np.ndarray, bound: np.ndarray) -> n
         x = at_bound * bound
         if free.any():
             rhs = -(linear[free] + matrix[np.ix_(free, ~free)] @ x[~free])
-            x[free] = np.linalg.solve(matrix[np.ix_(free, free)], rhs)
+            x[free] = _solve_spd(matrix[np.ix_(free, free)], rhs)
         gradient = matrix @ x + linear
         over = free & (np.abs(x) > bound)
         inward = (~free) & (at_bound * gradient > 0)  # at +bound a positive gradient wants x smaller
