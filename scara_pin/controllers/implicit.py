@@ -141,6 +141,7 @@ class ImplicitSlidingMode(SlidingModeController):
         self.coupled = bool(coupled)
         self.delay_ticks = int(delay_ticks)
         self._pending: list[np.ndarray] = []
+        self._parts: tuple | None = None
         period = self.control_period
         self._c = self.k1 * period + self.k2
         self._d = self.boundary_layer / (self.switching_gain * self._c)
@@ -151,6 +152,7 @@ class ImplicitSlidingMode(SlidingModeController):
         """Forget sigma, the last torque, and the torques still in the delay line."""
         super().reset()
         self._pending = []
+        self._parts = None
 
     def _predict_through_delay(self, q, v):
         """The state when this tick's torque starts to act: the model driven by the torques in flight."""
@@ -183,15 +185,25 @@ class ImplicitSlidingMode(SlidingModeController):
         else:
             denominator = self.boundary_layer + self._c * period * np.diag(inverse) * u0
             switched = -u0 * np.clip(sigma_free / denominator, -1.0, 1.0)
-        predicted = sigma_free + self._c * period * (inverse @ switched)
-        self._scaled_sigma = (self.k1 * error + self.k2 * (v - ref.v)) / self._sigma_scale
-        self._predicted_sigma = predicted
+        # sigma and the predicted sigma+ are kept as their parts; the properties assemble them.
+        self._parts = (error, v - ref.v, sigma_free, inverse, switched)
         torque = switched + gravity if self.gravity_compensation else switched
         if self.delay_ticks:  # what the plant will feel: the torque as compute() will clamp it
             self._pending = [*self._pending, np.clip(torque, -self._limit, self._limit)][-self.delay_ticks :]
         return torque
 
     @property
+    def sigma(self) -> np.ndarray:
+        """``sigma = k1 e + k2 e'`` at the last call."""
+        if self._parts is None:
+            return np.zeros(self.robot.nv)
+        error, velocity_error = self._parts[:2]
+        return self.k1 * error + self.k2 * velocity_error
+
+    @property
     def predicted_sigma(self) -> np.ndarray:
-        """``sigma+`` the last call's torque leads to, by the model (a copy)."""
-        return np.array(getattr(self, "_predicted_sigma", np.zeros(self.robot.nv)))
+        """``sigma+`` the last call's torque leads to, by the model."""
+        if self._parts is None:
+            return np.zeros(self.robot.nv)
+        _, _, sigma_free, inverse, switched = self._parts
+        return sigma_free + self._c * self.control_period * (inverse @ switched)
