@@ -431,9 +431,12 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
     executor = executor_for(args.workers, args.scheduler) if (args.scheduler or args.workers != 1) else None
     bar = None
     if not args.json and sys.stderr.isatty():
-        from tqdm import tqdm
-
-        bar = tqdm(total=args.runs, unit="plant", file=sys.stderr)
+        try:
+            from tqdm import tqdm
+        except ImportError:  # the bar is a nicety: pip install 'scara_pin[study]' brings it
+            tqdm = None
+        if tqdm is not None:
+            bar = tqdm(total=args.runs, unit="plant", file=sys.stderr)
     try:
         rows = montecarlo(
             base,
