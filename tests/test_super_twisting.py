@@ -86,3 +86,40 @@ def test_explicit_euler_of_the_same_law_would_chatter():
     explicit = np.abs(np.diff(np.array(torques), axis=0)).sum(axis=0)
     implicit = tracking_metrics(simulation.run(), stop=0.999).torque_total_variation
     assert np.all(explicit > 5.0 * implicit), (explicit, implicit)  # measured 1740 / 824 against 13x less
+
+
+def test_the_coupled_step_satisfies_the_coupled_inclusion(scara4, rng):
+    """sigma+ = sigma_free + diag(c) T H^-1 w, and per joint the law at sigma+ (as the scalar test)."""
+    k1, k2 = np.array([12.0, 7.0, 20.0, 5.0]), np.array([1.3, 0.6, 1.0, 2.0])
+    alpha, beta, period = np.array([30.0, 11.0, 400.0, 2.0]), np.array([900.0, 300.0, 5e4, 40.0]), 2e-3
+    controller = SuperTwistingController(
+        scara4, k1=k1, k2=k2, alpha=alpha, beta=beta, control_period=period, coupled=True
+    )
+    for _ in range(40):
+        q, v = random_state(scara4, rng, speed=0.3)
+        coords = scara4.coordinates(q)
+        ref = Reference(coords + rng.normal(0, 1e-3, 4), v + rng.normal(0, 1e-2, 4), rng.normal(0, 1, 4))
+        z = controller.integral
+        w = controller.compute(0.0, q, v, ref) - scara4.gravity(q)
+        if controller.saturated.any():
+            continue
+        inverse = np.linalg.inv(scara4.mass_matrix(q))
+        coriolis = scara4.bias(q, v) - scara4.gravity(q)
+        c = k1 * period + k2
+        sigma_free = k1 * (q - ref.q) + c * (v - period * inverse @ coriolis - ref.v - period * ref.a)
+        sigma_next = sigma_free + c * (period * inverse @ w)
+        z_next, b = controller.integral, k2 * np.diag(inverse)
+        for i in range(4):
+            if abs(sigma_next[i]) < 1e-10:
+                assert abs(w[i] - z[i]) <= period * beta[i] * (1 + 1e-7) and z_next[i] == pytest.approx(w[i])
+            else:
+                s = np.sign(sigma_next[i])
+                assert z_next[i] == pytest.approx(z[i] - period * beta[i] * s, rel=1e-9, abs=1e-9)
+                expected = -alpha[i] * np.sqrt(abs(sigma_next[i]) / b[i]) * s + z_next[i]
+                assert w[i] == pytest.approx(expected, rel=1e-6, abs=1e-6)
+
+
+def test_coupled_sta_on_ur5_meets_the_paper_case_targets():
+    metrics = tracking_metrics(Scenario(robot="ur5", controller="sta", gains={"coupled": True}).build().run())
+    assert np.all(metrics.max_abs_position_error <= 1e-3)  # measured 6.3e-5 rad
+    assert np.all(metrics.torque_total_variation <= 300.0)  # measured 79 N m
