@@ -40,6 +40,22 @@ from .sliding_mode import SlidingModeController
 __all__ = ["ImplicitSlidingMode", "solve_box_qp"]
 
 
+def _fills_full_inverse(robot: Robot) -> bool:
+    """Whether ``pinocchio.computeMinverse`` returns the whole symmetric matrix (versions differ)."""
+    model, data = robot.model, robot.model.createData()
+    rng = np.random.default_rng(0)
+    for _ in range(3):
+        q = (
+            pin.randomConfiguration(model, np.full(model.nq, -1.0), np.full(model.nq, 1.0))
+            if robot.has_continuous
+            else robot.configuration(rng.uniform(-1.0, 1.0, robot.nv))
+        )
+        inverse = np.array(pin.computeMinverse(model, data, q))
+        if not np.array_equal(inverse, inverse.T):
+            return False
+    return True
+
+
 def _solve_spd(matrix: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     """``matrix^-1 rhs`` for a symmetric positive definite ``matrix``, by LAPACK's Cholesky (dposv).
 
@@ -61,7 +77,7 @@ def solve_box_qp(matrix: np.ndarray, linear: np.ndarray, bound: np.ndarray) -> n
     """
     n = linear.size
     x = _solve_spd(matrix, -linear)  # the usual case: no bound is active
-    if np.all(np.abs(x) <= bound):
+    if (np.abs(x) <= bound).all():
         return x
     at_bound = np.where(np.abs(x) > bound, np.sign(x), 0.0)  # -1, 0 (free) or +1
     for _ in range(3 * n + 3):
@@ -146,7 +162,8 @@ class ImplicitSlidingMode(SlidingModeController):
         self._c = self.k1 * period + self.k2
         self._d = self.boundary_layer / (self.switching_gain * self._c)
         self._lower = np.tril_indices(robot.nv, -1)
-        self._diagonal = np.diag_indices(robot.nv)
+        self._damping_matrix = np.diag(self._d)
+        self._full_inverse = _fills_full_inverse(robot)
 
     def reset(self) -> None:
         """Forget sigma, the last torque, and the torques still in the delay line."""
@@ -171,17 +188,17 @@ class ImplicitSlidingMode(SlidingModeController):
             shift = self.delay_ticks * period
             ref = Reference(ref.q + shift * ref.v, ref.v + shift * ref.a, ref.a)
         error = q - ref.q if self._plain_error else robot.position_error(q, ref.q)
-        inverse = pin.computeMinverse(model, data, q).copy()
-        inverse[self._lower] = inverse.T[self._lower]  # Pinocchio fills the upper triangle
+        inverse = pin.computeMinverse(model, data, q)
+        if not self._full_inverse:  # only the upper triangle is filled: complete it
+            inverse = inverse.copy()
+            inverse[self._lower] = inverse.T[self._lower]
         gravity = pin.computeGeneralizedGravity(model, data, q)
         coriolis = pin.nonLinearEffects(model, data, q, v) - gravity
-        free_velocity_error = v - period * (inverse @ coriolis) - ref.v - period * ref.a
+        free_velocity_error = v - ref.v - period * (inverse @ coriolis + ref.a)
         sigma_free = self.k1 * error + self._c * free_velocity_error
         u0 = self.switching_gain
         if self.coupled:
-            matrix = period * inverse
-            matrix[self._diagonal] += self._d
-            switched = solve_box_qp(matrix, sigma_free / self._c, u0)
+            switched = solve_box_qp(period * inverse + self._damping_matrix, sigma_free / self._c, u0)
         else:
             denominator = self.boundary_layer + self._c * period * np.diag(inverse) * u0
             switched = -u0 * np.clip(sigma_free / denominator, -1.0, 1.0)
