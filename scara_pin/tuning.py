@@ -212,12 +212,15 @@ STA_RATE_WINDOW = 0.02
 
 
 def _super_twisting_rule(robot: Robot, reference: Trajectory, control_period: float, model_error: float) -> dict:
-    """Moreno and Osorio's gains for the rate ``L`` of the torque the law cannot predict.
+    """Moreno and Osorio's gains for the rate ``L`` of the acceleration the law cannot predict.
 
-    ``L_i = (1 + d) max |M_i(t + W) - M_i(t)| / W`` with ``M = H a_d + C v_d`` along the reference
-    (gravity is cancelled), ``W`` = :data:`STA_RATE_WINDOW` (the LSPB's acceleration steps spread
-    over it), plus the same for the gravity error ``d G``; ``alpha = 1.5 sqrt(L)``, ``beta = 1.1 L``;
-    the surface as the ``vs`` rule's (``k1 = 0.05 / T``, ``k2 = 1``).
+    ``sta`` commands accelerations (``u = G + H nu``), so its disturbance is what its model
+    leaves out, in acceleration: ``a_d + H^-1 C v`` along the reference (the motion, for a plant
+    up to ``1 + d`` times heavier) and ``d H^-1 G`` (the gravity error).
+    ``L_i = ((1 + d) max |A_i(t + W) - A_i(t)| + d max |B_i(t + W) - B_i(t)|) / W`` with those two
+    sampled along the reference and ``W`` = :data:`STA_RATE_WINDOW` (the LSPB's acceleration steps
+    spread over it), at least 1; ``alpha = 1.5 sqrt(L)``, ``beta = 1.1 L``; the surface as the
+    ``vs`` rule's (``k1 = 0.05 / T``, ``k2 = 1``).
     """
     times = np.arange(0.0, reference.duration + STA_RATE_WINDOW, STA_RATE_WINDOW / 4)
     samples = reference.sample_many(times)
@@ -225,18 +228,16 @@ def _super_twisting_rule(robot: Robot, reference: Trajectory, control_period: fl
     data = robot.model.createData()
     for coords, velocity, acceleration in zip(samples.q, samples.v, samples.a, strict=True):
         q = robot.configuration(coords)
+        inverse = np.linalg.inv(robot.mass_matrix(q))
         g = pin.computeGeneralizedGravity(robot.model, data, q)
-        motion.append(pin.rnea(robot.model, data, q, velocity, acceleration) - g)
-        gravity.append(g)
+        coriolis = pin.nonLinearEffects(robot.model, data, q, velocity) - g
+        motion.append(acceleration + inverse @ coriolis)
+        gravity.append(inverse @ g)
     lag = 4  # samples per window
-    motion_rate = np.abs(np.diff(np.array(motion)[::1], n=1, axis=0))
-    rate = np.array([np.abs(np.array(motion)[k + lag] - np.array(motion)[k]) for k in range(len(motion) - lag)])
-    gravity_rate = np.array(
-        [np.abs(np.array(gravity)[k + lag] - np.array(gravity)[k]) for k in range(len(gravity) - lag)]
-    )
-    del motion_rate
-    bound = ((1 + model_error) * rate.max(axis=0) + model_error * gravity_rate.max(axis=0)) / STA_RATE_WINDOW
-    bound = np.maximum(bound, 1e-3 * np.asarray(robot.effort_limit))  # a floor for joints that barely move
+    motion_array, gravity_array = np.array(motion), np.array(gravity)
+    rate = np.abs(motion_array[lag:] - motion_array[:-lag]).max(axis=0)
+    gravity_rate = np.abs(gravity_array[lag:] - gravity_array[:-lag]).max(axis=0)
+    bound = np.maximum(((1 + model_error) * rate + model_error * gravity_rate) / STA_RATE_WINDOW, 1.0)
     return {
         "k1": [_SURFACE_RATE_PER_SAMPLE / control_period] * robot.nv,
         "k2": [1.0] * robot.nv,

@@ -197,3 +197,27 @@ def test_a_switching_gain_that_cannot_cover_the_model_error_is_said_before_the_r
     assert not [
         w for w in Scenario(robot=str(urdf), controller="vs", model_error=0.1).build().warnings if "switching" in w
     ]
+
+
+@pytest.mark.parametrize("name", ["scara", "ur5"])
+def test_super_twisting_rule_by_hand(load, name):
+    """L = ((1 + d) rate of a_d + H^-1 C v, + d rate of H^-1 G) over 20 ms; alpha = 1.5 sqrt(L), beta = 1.1 L."""
+    robot = load(name)
+    reference = Scenario(robot=name).trajectory(robot)
+    gains = rule_gains("sta", robot, reference, 1e-3)
+    window = 0.02
+    times = np.arange(0.0, reference.duration + window, window / 4)
+    motion, gravity = [], []
+    for t in times:
+        desired = reference.sample(t)
+        q = robot.configuration(desired.q)
+        inverse = np.linalg.inv(robot.mass_matrix(q))
+        g = robot.gravity(q)
+        motion.append(desired.a + inverse @ (robot.bias(q, desired.v) - g))
+        gravity.append(inverse @ g)
+    motion, gravity = np.array(motion), np.array(gravity)
+    rate = lambda x: np.abs(x[4:] - x[:-4]).max(axis=0)  # noqa: E731
+    bound = np.maximum((1.3 * rate(motion) + 0.3 * rate(gravity)) / window, 1.0)
+    np.testing.assert_allclose(gains["alpha"], 1.5 * np.sqrt(bound), rtol=1e-9)
+    np.testing.assert_allclose(gains["beta"], 1.1 * bound, rtol=1e-9)
+    assert gains["k1"] == [50.0] * robot.nv and gains["k2"] == [1.0] * robot.nv

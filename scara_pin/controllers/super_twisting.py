@@ -1,24 +1,28 @@
-"""Super-twisting (second-order sliding mode) control on the paper's surface, discretised implicitly.
+"""Super-twisting (second-order sliding mode) on the paper's surface, decoupled through H, implicit.
 
-On the paper's surface ``sigma = k1 e + k2 e'`` the torque ``u = G(q) + w`` with the
-super-twisting law (Levant 1993; gains after Moreno and Osorio, IEEE TAC 2012)
+On the paper's surface ``sigma = k1 e + k2 e'`` the torque is ``u = G(q) + H(q) nu``: the model's
+inertia turns a per-joint acceleration command ``nu`` into torques, so that (with ``G`` cancelled
+as in the paper) ``sigma' = k2 (nu - a_d) + k1 e' - k2 H^-1 C v`` joint by joint, whatever the
+arm's coupling. Each joint's ``nu`` follows the super-twisting law (Levant 1993; gains after
+Moreno and Osorio, IEEE TAC 2012)
 
-    w = -alpha sqrt(|sigma| / b) sgn(sigma) + z,    z' = -beta sgn(sigma),
+    nu = -alpha sqrt(|sigma| / k2) sgn(sigma) + z,    z' = -beta sgn(sigma),
 
-is continuous (the discontinuity is integrated into ``z``) and drives ``sigma`` and ``sigma'`` to
-zero in finite time against a disturbance torque whose rate is bounded by ``L``, with
-``alpha = 1.5 sqrt(L)``, ``beta = 1.1 L``. ``b = k2 (H^-1)_ii`` is how the joint's torque moves its
-sigma, so ``sigma / b`` is in the units of a torque impulse and the gains in those of the torque.
+a continuous command (the discontinuity is integrated into ``z``) that drives ``sigma`` and
+``sigma'`` to zero in finite time against an acceleration disturbance whose rate is bounded by
+``L``, with ``alpha = 1.5 sqrt(L)``, ``beta = 1.1 L``.
 
 Explicit Euler of this law chatters at a 1 ms hold. The implicit discretisation of Brogliato,
 Polyakov and Efimov (IEEE TAC 2020) evaluates the set-valued sign at the next tick's sigma,
-predicted with the model over the tick as for :mod:`scara_pin.controllers.implicit`
-(``sigma+ = sigma_free + g w``, ``g = (k1 T + k2) T (H^-1)_ii``, per joint): with ``x = sqrt(|sigma+|)``
-it is a quadratic with one admissible root, or ``sigma+ = 0`` exactly (the sliding case)
-when ``|-sigma_free / g - z| <= T beta``. Then ``z`` is updated with the same sign.
+predicted with the model over the tick as for :mod:`scara_pin.controllers.implicit`: with
+``u = G + H nu`` the prediction is exactly per joint, ``sigma+ = sigma_free + (k1 T + k2) T nu``,
+and with ``x = sqrt(|sigma+|)`` each joint's step is a quadratic with one admissible root, or
+exact sliding ``sigma+ = 0`` when ``|-sigma_free / g - z| <= T beta``. Then ``z`` is updated with
+the same sign.
 
-Anti-windup under effort limits: ``|z|`` stays within the effort room (``effort - |G|``), and ``z``
-does not integrate further into a side where the whole command is at the limit.
+Anti-windup under effort limits: each joint's ``|z|`` stays within its effort room over its
+inertia (``(effort - |G|) / H_ii``), and ``z`` does not integrate further into a side where the
+joint's torque is at its limit.
 """
 
 from __future__ import annotations
@@ -37,77 +41,36 @@ __all__ = ["SuperTwistingController"]
 
 
 def _scalar_step(sigma_free, g, alpha, step, z):
-    """Per joint: ``(w, z+)`` with ``sigma+ = sigma_free + g w`` and the law at ``sigma+`` (module docstring)."""
-    w = -sigma_free / g  # the sliding case: sigma+ = 0
-    sliding = np.abs(w - z) <= step
+    """Per joint: ``(nu, z+)`` with ``sigma+ = sigma_free + g nu`` and the law at ``sigma+`` (module doc)."""
+    nu = -sigma_free / g  # the sliding case: sigma+ = 0
+    sliding = np.abs(nu - z) <= step
     positive = ~sliding & (sigma_free + g * (z - step) > 0)
     sign = np.where(sliding, 0.0, np.where(positive, 1.0, -1.0))
     r = sigma_free + g * (z - sign * step)
     x = np.where(sliding, 0.0, 0.5 * (np.sqrt((g * alpha) ** 2 + 4.0 * np.abs(r)) - g * alpha))
-    z_next = np.where(sliding, w, z - step * sign)
-    return np.where(sliding, w, z_next - alpha * x * sign), z_next
-
-
-def _coupled_step(stiffness, sigma_free, c, alpha, step, z):
-    """The implicit step through the full ``H``: a strongly convex problem, solved by coordinate descent.
-
-    With ``sigma+ = c y`` the inclusion becomes ``(H/T) y + phi(y) = (H/T)(sigma_free / c) + z``,
-    ``phi_i(y) = (alpha_i sqrt(c_i |y|) + T beta_i) sgn(y)``: the optimality condition of
-    ``1/2 y' (H/T) y - b' y + sum (2/3 alpha_i sqrt(c_i) |y_i|^(3/2) + T beta_i |y_i|)``, whose
-    coordinate minimisers have a closed form (zero, or the root of a quadratic in ``sqrt|y_i|``).
-    Coordinate descent decreases it monotonically and converges (Tseng 2001).
-    """
-    n = sigma_free.size
-    b = stiffness @ (sigma_free / c) + z
-    a = (alpha * np.sqrt(c)).tolist()
-    tau, diagonal = step.tolist(), np.diag(stiffness).tolist()
-    rows, target = stiffness.tolist(), b.tolist()
-    y = [0.0] * n
-    for _ in range(200):
-        change = 0.0
-        for i in range(n):
-            row = rows[i]
-            r = target[i] - sum(row[j] * y[j] for j in range(n) if j != i)
-            if abs(r) <= tau[i]:
-                new = 0.0
-            else:
-                d = diagonal[i]
-                x = (-a[i] + math.sqrt(a[i] * a[i] + 4.0 * d * (abs(r) - tau[i]))) / (2.0 * d)
-                new = math.copysign(x * x, r)
-            change = max(change, abs(new - y[i]))
-            y[i] = new
-        if change <= 1e-15 * (1.0 + max(abs(v) for v in y)):
-            break
-    y_array = np.array(y)
-    w = stiffness @ (y_array - sigma_free / c)
-    z_next = np.where(y_array == 0.0, w, z - step * np.sign(y_array))
-    return w, z_next
+    z_next = np.where(sliding, nu, z - step * sign)
+    return np.where(sliding, nu, z_next - alpha * x * sign), z_next
 
 
 class SuperTwistingController(Controller):
-    """Super-twisting on the paper's surface, implicit discretisation, gravity cancelled.
+    """Super-twisting on the paper's surface, decoupled through the model's ``H``, implicit.
 
     Args:
         robot: the controller's model.
         k1, k2: the surface, as for :class:`~scara_pin.controllers.SlidingModeController`.
-        alpha: proportional (square-root) gain, > 0 [N m / sqrt(N m s)].
-        beta: integral gain, > 0 [N m / s].
+        alpha: square-root gain, > 0 [rad/s^2 per sqrt(rad/s)].
+        beta: integral gain, > 0 [rad/s^3] (m for prismatic joints).
         gravity_compensation: add ``G(q)``.
         control_period: ``T`` [s].
-        coupled: solve the implicit step through the full ``H`` (:func:`_coupled_step`) instead of
-            per joint with ``(H^-1)_ii``. Experimental, off by default: on UR5 it cuts the error 4x
-            (6.3e-5 rad) and the torque variation 8x, but on Panda joints 1 and 3 (parallel at the
-            default start) drift apart slowly and the run diverges.
     """
 
     name = "sta"
     gains = (
         Gain("k1", "k1", "position weight of sigma, > 0"),
         Gain("k2", "k2", "velocity weight of sigma, > 0"),
-        Gain("alpha", "alpha", "sta: square-root gain, > 0"),
-        Gain("beta", "beta", "sta: integral gain, > 0 [N m/s]"),
+        Gain("alpha", "alpha", "sta: square-root gain, > 0 [rad/s^2 / sqrt(rad/s)]"),
+        Gain("beta", "beta", "sta: integral gain, > 0 [rad/s^3]"),
         Gain("gravity_compensation", "gravity-compensation", "add G(q) by RNEA", flag=True),
-        Gain("coupled", "coupled", "sta: solve the implicit step through H (experimental)", flag=True),
     )
 
     def __init__(
@@ -120,12 +83,8 @@ class SuperTwistingController(Controller):
         beta,
         gravity_compensation: bool = True,
         control_period: float = 1e-3,
-        coupled: bool = False,
     ) -> None:
         super().__init__(robot)
-        if not isinstance(coupled, (bool, np.bool_)):
-            raise InvalidArgument(f"coupled must be true or false, got {coupled!r}")
-        self.coupled = bool(coupled)
         self.k1 = self._gain("k1", k1)
         self.k2 = self._gain("k2", k2)
         self.alpha = self._gain("alpha", alpha)
@@ -137,7 +96,9 @@ class SuperTwistingController(Controller):
             raise InvalidArgument(f"control_period must be a finite number > 0 [s], got {control_period!r}")
         self.control_period = float(control_period)
         self._c = self.k1 * self.control_period + self.k2
-        self._lower = np.tril_indices(robot.nv, -1)
+        self._g = self._c * self.control_period
+        self._alpha = self.alpha / np.sqrt(self.k2)
+        self._step = self.control_period * self.beta
         self.reset()
 
     def reset(self) -> None:
@@ -153,32 +114,27 @@ class SuperTwistingController(Controller):
 
     @property
     def integral(self) -> np.ndarray:
-        """The integral term ``z`` [N m or N] (a copy)."""
+        """The integral term ``z`` [rad/s^2 or m/s^2] (a copy)."""
         return self._z.copy()
 
     def _control(self, t, q, v, ref: Reference):
         model, data, period = self.robot.model, self.data, self.control_period
         error = q - ref.q if self._plain_error else self.robot.position_error(q, ref.q)
         self._sigma = self.k1 * error + self.k2 * (v - ref.v)
-        inverse = pin.computeMinverse(model, data, q).copy()
-        inverse[self._lower] = inverse.T[self._lower]  # Pinocchio fills the upper triangle
         model_gravity = pin.computeGeneralizedGravity(model, data, q)
-        gravity = model_gravity if self.gravity_compensation else np.zeros(v.size)
         coriolis = pin.nonLinearEffects(model, data, q, v) - model_gravity
-        free_velocity_error = v - period * (inverse @ coriolis) - ref.v - period * ref.a
-        sigma_free = self.k1 * error + self._c * free_velocity_error
-        mobility = np.diag(inverse)
-        alpha = self.alpha / np.sqrt(self.k2 * mobility)  # alpha sqrt(|sigma| / b), b = k2 (H^-1)_ii
-        step = period * self.beta
+        inertia = pin.crba(model, data, q)
+        inertia = np.triu(inertia) + np.triu(inertia, 1).T
+        inverse = pin.computeMinverse(model, data, q)
+        drift = (np.triu(inverse) + np.triu(inverse, 1).T) @ coriolis  # H^-1 C v
+        sigma_free = self.k1 * error + self._c * (v - ref.v - period * (drift + ref.a))
         z = self._z
-        if self.coupled and v.size > 1:
-            inertia = pin.crba(model, data, q)
-            inertia = np.triu(inertia) + np.triu(inertia, 1).T
-            w, z_next = _coupled_step(inertia / period, sigma_free, self._c, alpha, step, z)
-        else:
-            w, z_next = _scalar_step(sigma_free, self._c * period * mobility, alpha, step, z)
-        room = np.maximum(self._limit - np.abs(gravity), 0.0)
-        # Anti-windup: z stays inside the effort room, and does not wind further into a saturated side.
-        pushing_out = (np.abs(w) >= room) & (np.sign(z_next - z) == np.sign(w))
+        nu, z_next = _scalar_step(sigma_free, self._g, self._alpha, self._step, z)
+        gravity = model_gravity if self.gravity_compensation else np.zeros(v.size)
+        torque = inertia @ nu + gravity
+        # Anti-windup: z inside each joint's effort room over its inertia, frozen into a saturated side.
+        room = np.maximum(self._limit - np.abs(gravity), 0.0) / np.diag(inertia)
+        saturated = np.abs(torque) >= self._limit
+        pushing_out = saturated & (np.sign(z_next - z) == np.sign(torque - gravity))
         self._z = np.clip(np.where(pushing_out, z, z_next), -room, room)
-        return w + gravity
+        return torque
