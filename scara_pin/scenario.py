@@ -281,9 +281,14 @@ class Scenario:
             for i in np.flatnonzero(~coverage.covered)
         ]
 
-    def build(self) -> Simulation:
-        """The configured simulation (nothing has run yet)."""
-        robot = self.load_robot()
+    def build(self, robot: Robot | None = None) -> Simulation:
+        """The configured simulation (nothing has run yet).
+
+        Args:
+            robot: the model :meth:`load_robot` gives, loaded already (a study reuses one across
+                the runs of a task instead of parsing the URDF again); by default it is loaded.
+        """
+        robot = self.load_robot() if robot is None else robot
         robot.check_complete(self.requirements())  # reported before any default is derived
         plan = self.plan_reference(robot)
         reference = plan.trajectory

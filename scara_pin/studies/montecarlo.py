@@ -62,9 +62,9 @@ def run_seeds(seed: int, runs: int) -> list[int]:
     return [int(child.generate_state(1)[0]) for child in np.random.SeedSequence(seed).spawn(runs)]
 
 
-def draw_plant(base: Scenario, run_seed: int) -> dict[str, Any]:
-    """The ``[plant]`` table of one random plant around ``base``'s."""
-    robot = base.load_robot()
+def draw_plant(base: Scenario, run_seed: int, robot=None) -> dict[str, Any]:
+    """The ``[plant]`` table of one random plant around ``base``'s (``robot``: its model, if loaded)."""
+    robot = base.load_robot() if robot is None else robot
     spec = base.plant_spec(robot)
     rng = np.random.default_rng(run_seed)
     bodies = robot.body_count
@@ -101,13 +101,14 @@ def _run_batch(task: tuple[dict[str, Any], list[str], list[tuple[int, int]]]) ->
 
     data, controllers, runs = task
     base = scenario_from_dict(data, origin="study scenario")
+    robot = base.load_robot()  # once per task: every cell has the same robot and locks
     rows = []
     for run, run_seed in runs:
-        plant = draw_plant(base, run_seed)
+        plant = draw_plant(base, run_seed, robot)
         for controller in controllers:
             gains = dict(base.gains) if controller == base.controller else {}
             cell = dataclasses.replace(base, controller=controller, gains=gains, plant=plant)
-            row = run_scenario(cell.as_dict())
+            row = run_scenario(cell.as_dict(), robot)
             rows.append({"controller": controller, "run": run, "run_seed": run_seed, **row})
     return rows
 

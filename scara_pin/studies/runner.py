@@ -37,12 +37,15 @@ def summary_row(result, metrics) -> dict[str, Any]:
     return row
 
 
-def run_scenario(data: dict[str, Any]) -> dict[str, Any]:
-    """Build and run the scenario described by ``data`` (:meth:`Scenario.as_dict`); its row of metrics."""
+def run_scenario(data: dict[str, Any], robot=None) -> dict[str, Any]:
+    """Build and run the scenario described by ``data`` (:meth:`Scenario.as_dict`); its row of metrics.
+
+    ``robot``: the scenario's model, already loaded (see :meth:`Scenario.build`).
+    """
     from ..metrics import tracking_metrics
     from ..scenario import scenario_from_dict
 
-    result = scenario_from_dict(data, origin="study scenario").build().run()
+    result = scenario_from_dict(data, origin="study scenario").build(robot).run()
     return summary_row(result, tracking_metrics(result))
 
 

@@ -71,8 +71,9 @@ def _run_on_plant(task: tuple[dict[str, Any], dict[str, Any], int]) -> dict[str,
 
     data, gains, run_seed = task
     base = scenario_from_dict(data, origin="tuning scenario")
-    cell = dataclasses.replace(base, gains=gains, plant=draw_plant(base, run_seed))
-    return run_scenario(cell.as_dict())
+    robot = base.load_robot()
+    cell = dataclasses.replace(base, gains=gains, plant=draw_plant(base, run_seed, robot))
+    return run_scenario(cell.as_dict(), robot)
 
 
 def _evaluate(base: Scenario, candidates: Sequence[dict], seeds: Sequence[int], executor) -> list[list[dict]]:
