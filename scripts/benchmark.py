@@ -126,8 +126,9 @@ def _warm(executor, count: int) -> None:
 
 
 def _import_library(_: int) -> int:
-    import scara_pin.scenario  # noqa: F401
+    from scara_pin import load_robot
 
+    load_robot("scara")  # imports everything a run needs (yourdfpy and trimesh load lazily, ~1 s)
     time.sleep(0.3)  # long enough that every worker of the pool is started and takes a share
     return 0
 
