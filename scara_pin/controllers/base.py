@@ -115,6 +115,13 @@ class Controller(abc.ABC):
         label = name if spec.option == name else f"{name} ({spec.option})"
         return per_joint_gain(label, value, self.robot.nv, allow_zero=spec.allow_zero)
 
+    @staticmethod
+    def _flag(name: str, value) -> bool:
+        """A declared boolean option, or InvalidGain naming it."""
+        if not isinstance(value, (bool, np.bool_)):
+            raise InvalidGain(f"{name} must be true or false, got {value!r}")
+        return bool(value)
+
     def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
         """Joint torques for the current state, limited to the effort limits.
 

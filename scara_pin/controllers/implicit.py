@@ -149,12 +149,10 @@ class ImplicitSlidingMode(SlidingModeController):
 
         if not (is_real_number(control_period) and 0 < control_period < float("inf")):
             raise InvalidArgument(f"control_period must be a finite number > 0 [s], got {control_period!r}")
-        if not isinstance(coupled, (bool, np.bool_)):
-            raise InvalidArgument(f"coupled must be true or false, got {coupled!r}")
         if isinstance(delay_ticks, bool) or not isinstance(delay_ticks, (int, np.integer)) or delay_ticks < 0:
             raise InvalidArgument(f"delay_ticks must be a whole number >= 0, got {delay_ticks!r}")
         self.control_period = float(control_period)
-        self.coupled = bool(coupled)
+        self.coupled = self._flag("coupled", coupled)
         self.delay_ticks = int(delay_ticks)
         self._pending: list[np.ndarray] = []
         self._parts: tuple | None = None

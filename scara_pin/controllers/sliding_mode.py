@@ -60,11 +60,7 @@ class SlidingModeController(Controller):
         self.k2 = self._gain("k2", k2)
         self.switching_gain = self._gain("switching_gain", switching_gain)
         self.boundary_layer = self._gain("boundary_layer", boundary_layer)
-        if not isinstance(gravity_compensation, (bool, np.bool_)):
-            from ..errors import InvalidGain
-
-            raise InvalidGain(f"gravity_compensation must be true or false, got {gravity_compensation!r}")
-        self.gravity_compensation = bool(gravity_compensation)
+        self.gravity_compensation = self._flag("gravity_compensation", gravity_compensation)
         ideal = self.boundary_layer == 0
         # sat(sigma / eps) = clip(k1/eps e + k2/eps e', -1, 1): the gains are pre-divided by eps.
         # An ideal relay (eps = 0, eq. 8) takes a finite slope large enough to switch on any

@@ -89,9 +89,7 @@ class SuperTwistingController(Controller):
         self.k2 = self._gain("k2", k2)
         self.alpha = self._gain("alpha", alpha)
         self.beta = self._gain("beta", beta)
-        if not isinstance(gravity_compensation, (bool, np.bool_)):
-            raise InvalidArgument(f"gravity_compensation must be true or false, got {gravity_compensation!r}")
-        self.gravity_compensation = bool(gravity_compensation)
+        self.gravity_compensation = self._flag("gravity_compensation", gravity_compensation)
         if not (is_real_number(control_period) and 0 < control_period < math.inf):
             raise InvalidArgument(f"control_period must be a finite number > 0 [s], got {control_period!r}")
         self.control_period = float(control_period)
