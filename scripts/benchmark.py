@@ -7,6 +7,10 @@ These machines are shared and noisy: compare ratios, not absolute times.
 * Real-time factor of the paper's case (1.914 s simulated, 1 ms hold, RK4 at 1 ms), beside a
   plain Python RK4 loop over ``pinocchio.aba`` at the same 1 ms step with the same controller:
   what the code costs, step for step.
+* MuJoCo on the same closed-loop job, where the optional ``bench`` extra installs it: the paper's
+  SCARA from our URDF (joints 3-4 fixed), MuJoCo's RK4 at 1 ms, the same ``vs`` controller in
+  Python, the reference sampled every tick or before the loop; the ratio of our run's time to
+  MuJoCo's, and how far the two final states are apart.
 * Monte Carlo throughput (runs per second, warm workers): in-process, 1 and 2 local processes,
   and a Dask cluster of two local workers on the same study.
 * What the 1 ms step buys, separately: the same plain loop at 0.1 ms (ten times the work), and
@@ -118,6 +122,63 @@ def real_time_factor(repeat: int) -> dict:
     }
 
 
+def mujoco_paper_case(repeat: int) -> dict | None:
+    """The paper's case in MuJoCo with our controller; None where MuJoCo is not installed."""
+    try:
+        import mujoco
+    except ImportError:
+        return None
+    from scara_pin.models import scara
+
+    xml = scara.urdf_string()
+    # The paper's 2-DOF case: joints 3 and 4 held (their vertical offset moves no planar dynamics).
+    xml = xml.replace('<joint name="joint3" type="prismatic">', '<joint name="joint3" type="fixed">')
+    xml = xml.replace('<joint name="joint4" type="revolute">', '<joint name="joint4" type="fixed">')
+    xml = xml.replace('<robot name="scara">', '<robot name="scara"><mujoco><compiler discardvisual="true"/></mujoco>')
+    model = mujoco.MjModel.from_xml_string(xml)
+    model.opt.timestep = 1e-3
+    model.opt.integrator = mujoco.mjtIntegrator.mjINT_RK4
+    model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
+    simulation = Scenario().build()
+    controller, reference, ticks, period = (
+        simulation.controller,
+        simulation.reference,
+        simulation.n_ticks,
+        simulation.control_period,
+    )
+    samples = reference.sample_many(np.arange(ticks) * period)
+    pre_sampled = [Reference(samples.q[k], samples.v[k], samples.a[k]) for k in range(ticks)]
+
+    def run(per_tick: bool) -> float:
+        data = mujoco.MjData(model)
+        controller.reset()
+        start = time.perf_counter()
+        for k in range(ticks):
+            t = k * period
+            ref = reference.sample(t) if per_tick else pre_sampled[k]
+            data.qfrc_applied[:] = controller.compute(t, data.qpos, data.qvel, ref)
+            mujoco.mj_step(model, data)
+        return time.perf_counter() - start
+
+    per_tick = min(run(True) for _ in range(repeat))
+    before = min(run(False) for _ in range(repeat))
+    ours = min(simulation.run().wall_time_s for _ in range(repeat))
+    result = simulation.run()
+    data, trajectory = mujoco.MjData(model), []  # once more, untimed, to compare the states tick by tick
+    controller.reset()
+    for k in range(ticks):
+        trajectory.append(data.qpos.copy())
+        data.qfrc_applied[:] = controller.compute(k * period, data.qpos, data.qvel, pre_sampled[k])
+        mujoco.mj_step(model, data)
+    return {
+        "mujoco_version": mujoco.__version__,
+        "mujoco_per_tick_reference_s": per_tick,
+        "mujoco_sampled_before_s": before,
+        "scara_pin_s": ours,
+        "max_q_difference_rad": float(np.abs(np.array(trajectory) - result.q[:ticks]).max()),
+    }
+
+
 def _warm(executor, count: int) -> None:
     """Start every worker and import the library there, so that the timing is of the study alone."""
     from scara_pin.studies.runner import map_tasks
@@ -178,6 +239,7 @@ def main() -> None:
     args = parser.parse_args()
     report = {robot: controller_ticks(robot, args.repeat) for robot in ("scara", "panda")}
     report["simulation"] = real_time_factor(args.repeat)
+    report["mujoco"] = mujoco_paper_case(args.repeat)
     if not args.no_study:
         report["study"] = study_throughput(args.study_runs)
     if args.json:
@@ -199,6 +261,16 @@ def main() -> None:
         f"at 1 ms the plant stays within max |dq| {sim['max_q_difference_vs_10x_finer_rad']:.1e} rad, "
         f"max |dv| {sim['max_v_difference_vs_10x_finer_rad_s']:.1e} rad/s of a 10x finer step"
     )
+    mj = report["mujoco"]
+    if mj is None:
+        print("MuJoCo: not installed (pip install 'scara_pin[bench]'); its rows are skipped")
+    else:
+        print(
+            f"MuJoCo {mj['mujoco_version']} on the same job (RK4 at 1 ms, our vs in Python): scara_pin takes "
+            f"{mj['scara_pin_s'] / mj['mujoco_per_tick_reference_s']:.2f}x MuJoCo's time with the reference sampled "
+            f"every tick, {mj['scara_pin_s'] / mj['mujoco_sampled_before_s']:.2f}x with it sampled before the loop "
+            f"(the two trajectories at most {mj['max_q_difference_rad']:.1e} rad apart)"
+        )
     study = report.get("study")
     if study:
         one, two = study["pool_1_runs_per_s"], study["pool_2_runs_per_s"]

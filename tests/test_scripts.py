@@ -24,6 +24,8 @@ def test_reproduce_paper_quick():
 def test_benchmark_reports_ratios_and_accuracy():
     report = json.loads(run(SCRIPTS / "benchmark.py", "--repeat", "1", "--json", "--study-runs", "4"))
     assert report["study"]["pool_2_runs_per_s"] > 0
+    mujoco = report["mujoco"]  # None without the bench extra (CI); else the same job agrees to round-off
+    assert mujoco is None or mujoco["max_q_difference_rad"] < 1e-12
     assert set(report["scara"]) >= {"rnea_us", "vs_us", "ct_us"}
     assert report["simulation"]["max_q_difference_vs_10x_finer_rad"] < 5e-10
     assert {"plain_rk4_1ms_rtf", "plain_rk4_0p1ms_rtf", "scara_pin_rtf"} <= set(report["simulation"])
