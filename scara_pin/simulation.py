@@ -83,17 +83,13 @@ class Simulation:
                 raise InvalidArgument(f"{name} must be a finite number > 0 [s], got {value!r}")
         if control_period > duration:
             raise InvalidArgument(f"control_period {control_period} s is longer than the duration {duration} s")
-        if not (isinstance(plant_substeps, (int, np.integer)) and not isinstance(plant_substeps, bool)):
-            raise InvalidArgument(f"plant_substeps must be an integer >= 1, got {plant_substeps!r}")
-        if plant_substeps < 1:
+        if isinstance(plant_substeps, bool) or not isinstance(plant_substeps, (int, np.integer)) or plant_substeps < 1:
             raise InvalidArgument(f"plant_substeps must be an integer >= 1, got {plant_substeps!r}")
         self.integrator = Integrator.parse(integrator)
         self.n_ticks = _tick_count(float(duration), float(control_period), plant)
         self.plant = plant
         self.effects = effects if effects is not None else Plant(plant, integrator=self.integrator)
-        if effects is not None:
-            self.integrator = effects.rigid_body.integrator
-        self.dynamics = self.effects.rigid_body
+        self.integrator = self.effects.rigid_body.integrator  # a given Plant brings its own
         self.controller = controller
         self.reference = reference
         self.duration = float(duration)
@@ -151,7 +147,7 @@ class Simulation:
         h = self.plant_step
         substeps = self.plant_substeps
         continuous = plant.has_continuous
-        step = self.dynamics.step
+        step = self.effects.rigid_body.step
         bounded_q, far_lo, far_hi = self._bounded_q, self._far_lower, self._far_upper
         ref_q, ref_v, ref_a = ref.q, ref.v, ref.a
         effects = self.effects

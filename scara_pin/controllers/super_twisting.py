@@ -120,11 +120,9 @@ class SuperTwistingController(Controller):
         error = q - ref.q if self._plain_error else self.robot.position_error(q, ref.q)
         self._sigma = self.k1 * error + self.k2 * (v - ref.v)
         model_gravity = pin.computeGeneralizedGravity(model, data, q)
-        coriolis = pin.nonLinearEffects(model, data, q, v) - model_gravity
+        drift = -pin.aba(model, data, q, v, model_gravity)  # H^-1 C v: ABA with G applied cancels gravity
         inertia = pin.crba(model, data, q)
         inertia = np.triu(inertia) + np.triu(inertia, 1).T
-        inverse = pin.computeMinverse(model, data, q)
-        drift = (np.triu(inverse) + np.triu(inverse, 1).T) @ coriolis  # H^-1 C v
         sigma_free = self.k1 * error + self._c * (v - ref.v - period * (drift + ref.a))
         z = self._z
         nu, z_next = _scalar_step(sigma_free, self._g, self._alpha, self._step, z)

@@ -232,26 +232,33 @@ def _realistic(robot: Robot) -> PlantSpec:
     return realistic_rule(robot)
 
 
-REALISTIC_SCARA = PlantSpec(
-    # Table A3: the electrical time constants of the bls72 (joint 1) and bls55 (joint 2) motors.
-    actuator_lag=(1.1e-3, 1.4e-3),
-    # Assumed (the paper gives none): dry friction 3 % of each joint's effort limit (Table A2),
-    # breakaway 1.5 x that, Stribeck velocity 0.05 rad/s, viscous 2 % of the limit per rad/s.
-    friction={
-        "coulomb": (0.03 * 333.0, 0.03 * 157.0),
-        "static": (0.045 * 333.0, 0.045 * 157.0),
-        "stribeck_velocity": 0.05,
-        "viscous": (0.02 * 333.0, 0.02 * 157.0),
-    },
-    # Assumed: a 2000-line encoder read in quadrature (8000 counts) behind a 50:1 reduction.
-    encoder_counts=8000 * 50,
-    # Assumed: the drive's velocity is the difference of positions, low-passed at 100 Hz.
-    velocity_cutoff=100.0,
-    # Assumed: one tick between reading the encoders and the torque acting (XOberon's cycle).
-    delay_ticks=1,
-    # The paper: "the physical parameters are not exact"; assumed 10 % heavier than the tables.
-    mass_scale=1.1,
-)
+def _realistic_spec(effort, actuator_lag) -> PlantSpec:
+    """The realistic rule for joints of these effort limits [N m or N] and this torque lag [s]."""
+    effort = np.asarray(effort, dtype=float)
+    return PlantSpec(
+        actuator_lag=actuator_lag,
+        # Assumed (the paper gives none): dry friction 3 % of each joint's effort limit, breakaway
+        # 1.5 x that, Stribeck velocity 0.05 rad/s, viscous 2 % of the limit per rad/s.
+        friction={
+            "coulomb": tuple((0.03 * effort).tolist()),
+            "static": tuple((0.045 * effort).tolist()),
+            "stribeck_velocity": 0.05,
+            "viscous": tuple((0.02 * effort).tolist()),
+        },
+        # Assumed: a 2000-line encoder read in quadrature (8000 counts) behind a 50:1 reduction.
+        encoder_counts=8000 * 50,
+        # Assumed: the drive's velocity is the difference of positions, low-passed at 100 Hz.
+        velocity_cutoff=100.0,
+        # Assumed: one tick between reading the encoders and the torque acting (XOberon's cycle).
+        delay_ticks=1,
+        # The paper: "the physical parameters are not exact"; assumed 10 % heavier than the tables.
+        mass_scale=1.1,
+    )
+
+
+# Table A2's effort limits of joints 1-2, and Table A3's electrical time constants of their motors
+# (bls72, bls55); every other number is the rule's, assumed as said in _realistic_spec.
+REALISTIC_SCARA = _realistic_spec((333.0, 157.0), (1.1e-3, 1.4e-3))
 """The paper's SCARA as its experiment met it; every number's source is in the comments."""
 
 
@@ -262,20 +269,7 @@ def realistic_rule(robot: Robot) -> PlantSpec:
     velocity, Stribeck velocity 0.05; a 1 ms torque lag; 400 000 counts per revolution (per
     metre); velocity low-passed at 100 Hz; one tick of delay; masses 10 % above the model's.
     """
-    effort = np.asarray(robot.effort_limit, dtype=float)
-    return PlantSpec(
-        actuator_lag=1e-3,
-        friction={
-            "coulomb": tuple(0.03 * effort),
-            "static": tuple(0.045 * effort),
-            "stribeck_velocity": 0.05,
-            "viscous": tuple(0.02 * effort),
-        },
-        encoder_counts=400000,
-        velocity_cutoff=100.0,
-        delay_ticks=1,
-        mass_scale=1.1,
-    )
+    return _realistic_spec(robot.effort_limit, 1e-3)
 
 
 PLANT_PRESETS = {"ideal": _ideal, "realistic": _realistic}
