@@ -291,3 +291,17 @@ def test_bad_plant_specs(spec, match):
 def test_bad_plant_values_are_named_at_build(scara, spec, match):
     with pytest.raises(InvalidArgument, match=match):
         PlantSpec(**spec).build(scara)
+
+
+def test_realistic_scara_preset_is_the_documented_one(scara):
+    """The README's table, written out: Table A3's lags, and the assumed friction, encoder, delay, masses."""
+    from scara_pin.plant import REALISTIC_SCARA, plant_preset
+
+    assert REALISTIC_SCARA.actuator_lag == (1.1e-3, 1.4e-3)
+    np.testing.assert_allclose(REALISTIC_SCARA.friction["coulomb"], [9.99, 4.71])
+    np.testing.assert_allclose(REALISTIC_SCARA.friction["static"], [14.985, 7.065])
+    np.testing.assert_allclose(REALISTIC_SCARA.friction["viscous"], [6.66, 3.14])
+    assert REALISTIC_SCARA.friction["stribeck_velocity"] == 0.05
+    assert (REALISTIC_SCARA.encoder_counts, REALISTIC_SCARA.velocity_cutoff) == (400000, 100.0)
+    assert (REALISTIC_SCARA.delay_ticks, REALISTIC_SCARA.mass_scale) == (1, 1.1)
+    assert plant_preset("realistic", scara) == REALISTIC_SCARA
