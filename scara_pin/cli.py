@@ -61,6 +61,22 @@ def _cmd_robots(args: argparse.Namespace) -> int:
     return 0
 
 
+def _gain_dest(option: str) -> str:
+    return "gain_" + option.replace("-", "_")
+
+
+def _add_gain_options(target, describe) -> None:
+    """One option per declared gain of the registry; ``describe(help, controllers, flag)`` words its help."""
+    for option, (_, text, flag, owners) in _gain_options().items():
+        help_text = describe(text, owners, flag)
+        if flag:
+            target.add_argument(
+                f"--{option}", dest=_gain_dest(option), action=argparse.BooleanOptionalAction, help=help_text
+            )
+        else:
+            target.add_argument(f"--{option}", dest=_gain_dest(option), type=_numbers, help=help_text)
+
+
 def _gain_options() -> dict[str, tuple[str, str, bool, list[str]]]:
     """CLI option -> (gain name, help, flag, controllers), from the controller registry."""
     from .controllers import CONTROLLERS
@@ -118,7 +134,7 @@ def _scenario_from_args(args: argparse.Namespace):
         changes["locked_joints"] = locked
     gains = {} if "controller" in changes and changes["controller"] != scenario.controller else dict(scenario.gains)
     for option, (name, *_) in _gain_options().items():
-        value = getattr(args, "gain_" + option.replace("-", "_"), None)
+        value = getattr(args, _gain_dest(option), None)
         if value is not None:
             gains[name] = value
     changes["gains"] = gains
@@ -577,13 +593,7 @@ def _add_simulate_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--integrator", choices=["rk4", "euler"], help="plant integrator [default: rk4]")
     _add_plant_options(parser)
     gains = parser.add_argument_group("gains (a number, or one per joint comma-separated)")
-    for option, (_, text, flag, owners) in _gain_options().items():
-        dest = "gain_" + option.replace("-", "_")
-        label = f"{'/'.join(owners)}: {text}"
-        if flag:
-            gains.add_argument(f"--{option}", dest=dest, action=argparse.BooleanOptionalAction, help=label)
-        else:
-            gains.add_argument(f"--{option}", dest=dest, type=_numbers, help=label)
+    _add_gain_options(gains, lambda text, owners, flag: f"{'/'.join(owners)}: {text}")
     out = parser.add_argument_group("outputs")
     out.add_argument("--out", metavar="FILE.npz", help="save the full result with its metadata")
     out.add_argument("--csv", metavar="FILE.csv", help="save the time series as CSV")
@@ -647,12 +657,9 @@ def build_parser() -> argparse.ArgumentParser:
     tuner.add_argument("--scheduler", metavar="ADDRESS", help="run on this Dask scheduler")
     tuner.add_argument("--json", action="store_true", help="print the result as JSON")
     tuner.add_argument("--out", metavar="TUNED.toml", help="write the tuned gains as a scenario")
-    for option, (_, _, flag, owners) in _gain_options().items():
-        dest = "gain_" + option.replace("-", "_")
-        if flag:
-            tuner.add_argument(f"--{option}", dest=dest, action=argparse.BooleanOptionalAction, help=argparse.SUPPRESS)
-        else:
-            tuner.add_argument(f"--{option}", dest=dest, type=_numbers, help=f"starting {'/'.join(owners)} gain")
+    _add_gain_options(
+        tuner, lambda text, owners, flag: argparse.SUPPRESS if flag else f"starting {'/'.join(owners)} gain"
+    )
     tuner.set_defaults(func=_cmd_tune)
     view = sub.add_parser("view", help="replay a saved run in meshcat (live, or as a playback page)")
     view.add_argument("result", metavar="RUN.npz", help="a result saved by `simulate --out`")
