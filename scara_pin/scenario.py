@@ -166,6 +166,11 @@ class Scenario:
         except (InvalidArgument, TypeError) as exc:
             raise InvalidScenario(f"[plant]: {exc}") from None
 
+    def with_controller(self, controller: str, **changes) -> Scenario:
+        """This scenario with another controller: its gains stay only if the controller does."""
+        gains = dict(self.gains) if controller == self.controller else {}
+        return dataclasses.replace(self, controller=controller, gains=gains, **changes)
+
     def requirements(self) -> tuple[Requirement, ...]:
         """What this scenario needs of the URDF: defaults derived from limits need them all."""
         needs = [Requirement.DYNAMICS, Requirement.EFFORT]

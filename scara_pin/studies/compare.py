@@ -9,7 +9,6 @@ keys of ``simulate --json``.
 from __future__ import annotations
 
 import concurrent.futures
-import dataclasses
 from collections.abc import Sequence
 from typing import Any
 
@@ -36,9 +35,8 @@ def grid(base: Scenario, controllers: Sequence[str], mass_scales: Sequence[float
         raise InvalidArgument(f"mass scales must be numbers > 0, got {list(mass_scales)}")
     cells = []
     for controller in controllers:
-        gains = dict(base.gains) if controller == base.controller else {}
         for mass in mass_scales:
-            cells.append(dataclasses.replace(base, controller=controller, gains=gains, mass_scale=float(mass)))
+            cells.append(base.with_controller(controller, mass_scale=float(mass)))
     return cells
 
 

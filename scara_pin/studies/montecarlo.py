@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import concurrent.futures
 import csv
-import dataclasses
 import io
 import json
 import math
@@ -74,9 +73,10 @@ def draw_plant(base: Scenario, run_seed: int, robot=None) -> dict[str, Any]:
     payload = float(rng.uniform(*RANGES["payload_fraction"]) * moving_mass)
     friction_scale = float(rng.uniform(*RANGES["friction_scale"]))
     plant = dict(base.plant)
-    base_scales = np.asarray(_base_scales(spec, bodies))
-    plant["link_mass_scales"] = tuple((mass_scales * base_scales).tolist())
-    plant["link_inertia_scales"] = tuple((inertia_scales * base_scales).tolist())
+    base_masses = np.ones(bodies) if spec.link_mass_scales is None else np.asarray(spec.link_mass_scales)
+    base_inertias = base_masses if spec.link_inertia_scales is None else np.asarray(spec.link_inertia_scales)
+    plant["link_mass_scales"] = tuple((mass_scales * base_masses).tolist())
+    plant["link_inertia_scales"] = tuple((inertia_scales * base_inertias).tolist())
     plant["payload"] = {"mass": payload}
     if isinstance(spec.friction, dict):
         plant["friction"] = {key: _scaled(key, value, friction_scale, robot.nv) for key, value in spec.friction.items()}
@@ -91,10 +91,6 @@ def _scaled(key: str, value, scale: float, nv: int):
     return tuple((scale * np.asarray(value, dtype=float) * np.ones(nv)).tolist())
 
 
-def _base_scales(spec, bodies: int) -> tuple[float, ...]:
-    return tuple(spec.link_mass_scales) if spec.link_mass_scales is not None else (1.0,) * bodies
-
-
 def _run_batch(task: tuple[dict[str, Any], list[str], list[tuple[int, int]]]) -> list[dict[str, Any]]:
     """One task: every controller on each of a few runs' plants (a top-level function: it is pickled)."""
     from ..scenario import scenario_from_dict
@@ -106,8 +102,7 @@ def _run_batch(task: tuple[dict[str, Any], list[str], list[tuple[int, int]]]) ->
     for run, run_seed in runs:
         plant = draw_plant(base, run_seed, robot)
         for controller in controllers:
-            gains = dict(base.gains) if controller == base.controller else {}
-            cell = dataclasses.replace(base, controller=controller, gains=gains, plant=plant)
+            cell = base.with_controller(controller, plant=plant)
             row = run_scenario(cell.as_dict(), robot)
             rows.append({"controller": controller, "run": run, "run_seed": run_seed, **row})
     return rows
