@@ -1,6 +1,6 @@
 """The simulated plant: the rigid body, and the effects the controller's model leaves out."""
 
-from .effects import ActuatorLag, ComputationDelay, Encoder, JointFriction, Payload, project_box_velocity, shrink
+from .effects import ActuatorLag, ComputationDelay, Encoder, JointFriction, project_box_velocity, shrink
 from .plant import PLANT_PRESETS, REALISTIC_SCARA, Plant, PlantSpec, plant_preset, realistic_rule
 from .rigid_body import Integrator, RigidBodyPlant
 
@@ -12,7 +12,6 @@ __all__ = [
     "Encoder",
     "Integrator",
     "JointFriction",
-    "Payload",
     "Plant",
     "PlantSpec",
     "RigidBodyPlant",

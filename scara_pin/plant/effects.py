@@ -25,7 +25,6 @@ sticks from rest stays exactly where it was.
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
 
 import numpy as np
 
@@ -283,10 +282,3 @@ class ComputationDelay:
         self._index = (self._index + 1) % self.ticks
         return out
 
-
-class Payload(NamedTuple):
-    """A load at the tool: mass [kg], centre of mass in the tool frame [m], inertia about it [kg m^2]."""
-
-    mass: float
-    center: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    inertia: tuple[float, float, float] = (0.0, 0.0, 0.0)
