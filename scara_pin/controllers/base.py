@@ -19,7 +19,7 @@ from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 
-from ..errors import InvalidGain, InvalidReference, InvalidState
+from ..errors import InvalidArgument, InvalidGain, InvalidReference, InvalidState
 from ..robot import Requirement, Robot, is_real_number
 from ..trajectories import Reference
 
@@ -114,6 +114,13 @@ class Controller(abc.ABC):
         spec = next(gain for gain in type(self).gains if gain.name == name)
         label = name if spec.option == name else f"{name} ({spec.option})"
         return per_joint_gain(label, value, self.robot.nv, allow_zero=spec.allow_zero)
+
+    @staticmethod
+    def _period(value) -> float:
+        """A control period [s] for a law that predicts over its tick, or InvalidArgument."""
+        if not (is_real_number(value) and 0 < value < math.inf):
+            raise InvalidArgument(f"control_period must be a finite number > 0 [s], got {value!r}")
+        return float(value)
 
     @staticmethod
     def _flag(name: str, value) -> bool:

@@ -32,6 +32,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg.lapack import dposv as _dposv
 
+from ..errors import InvalidArgument
 from ..robot import Robot
 from ..trajectories import Reference
 from .base import Gain
@@ -144,23 +145,17 @@ class ImplicitSlidingMode(SlidingModeController):
             boundary_layer=boundary_layer,
             gravity_compensation=gravity_compensation,
         )
-        from ..errors import InvalidArgument
-        from ..robot import is_real_number
-
-        if not (is_real_number(control_period) and 0 < control_period < float("inf")):
-            raise InvalidArgument(f"control_period must be a finite number > 0 [s], got {control_period!r}")
         if isinstance(delay_ticks, bool) or not isinstance(delay_ticks, (int, np.integer)) or delay_ticks < 0:
             raise InvalidArgument(f"delay_ticks must be a whole number >= 0, got {delay_ticks!r}")
-        self.control_period = float(control_period)
+        self.control_period = self._period(control_period)
         self.coupled = self._flag("coupled", coupled)
         self.delay_ticks = int(delay_ticks)
         self._pending: list[np.ndarray] = []
         self._parts: tuple | None = None
         period = self.control_period
         self._c = self.k1 * period + self.k2
-        self._d = self.boundary_layer / (self.switching_gain * self._c)
         self._lower = np.tril_indices(robot.nv, -1)
-        self._damping_matrix = np.diag(self._d)
+        self._damping_matrix = np.diag(self.boundary_layer / (self.switching_gain * self._c))
         self._full_inverse = _fills_full_inverse(robot)
 
     def reset(self) -> None:

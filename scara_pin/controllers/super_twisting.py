@@ -27,13 +27,10 @@ joint's torque is at its limit.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pinocchio as pin
 
-from ..errors import InvalidArgument
-from ..robot import Robot, is_real_number
+from ..robot import Robot
 from ..trajectories import Reference
 from .base import Controller, Gain
 
@@ -90,9 +87,7 @@ class SuperTwistingController(Controller):
         self.alpha = self._gain("alpha", alpha)
         self.beta = self._gain("beta", beta)
         self.gravity_compensation = self._flag("gravity_compensation", gravity_compensation)
-        if not (is_real_number(control_period) and 0 < control_period < math.inf):
-            raise InvalidArgument(f"control_period must be a finite number > 0 [s], got {control_period!r}")
-        self.control_period = float(control_period)
+        self.control_period = self._period(control_period)
         self._c = self.k1 * self.control_period + self.k2
         self._g = self._c * self.control_period
         self._alpha = self.alpha / np.sqrt(self.k2)
