@@ -191,3 +191,12 @@ def test_parquet_rows_carry_the_settings(tmp_path):
     )
     table = pyarrow_parquet.read_table(out)
     assert table.num_rows == 2 and json.loads(table.schema.metadata[b"scara_pin_montecarlo"])["runs"] == 2
+
+
+def test_grid_keeps_the_base_gains_only_for_the_base_controller():
+    from scara_pin.studies import grid
+
+    base = Scenario(hold=0.1, gains={"boundary_layer": [0.1, 0.3]})
+    cells = grid(base, ["vs", "ct"], [1.0, 1.3])
+    assert [dict(c.gains) for c in cells] == [{"boundary_layer": (0.1, 0.3)}] * 2 + [{}] * 2
+    assert [c.mass_scale for c in cells] == [1.0, 1.3, 1.0, 1.3]
