@@ -416,13 +416,21 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         print(json.dumps(rows))
         return 0
     print(f"robot {rows[0]['robot']}, plant {rows[0]['plant']}, control period {rows[0]['control_period'] * 1e3:g} ms")
-    header = f"{'controller':<12}{'mass':>6}  {'max|e| per joint [rad or m]':<40}{'TV(u) per joint':<36}{'sat':>5}"
+    nv = len(rows[0]["joint_names"])
+    error_width, variation_width = max(40, 9 * nv + 2), max(36, 8 * nv + 2)  # columns widen with the joints
+    header = (
+        f"{'controller':<12}{'mass':>6}  {'max|e| per joint [rad or m]':<{error_width}}"
+        f"{'TV(u) per joint':<{variation_width}}{'sat':>5}"
+    )
     print(header)
     for row in rows:
         errors = " ".join(f"{x:.2e}" for x in row["max_abs_position_error"])
         variation = " ".join(f"{x:.0f}" for x in row["torque_total_variation"])
         saturated = max(row["saturated_fraction"])
-        print(f"{row['controller']:<12}{row['mass_scale']:>6g}  {errors:<40}{variation:<36}{saturated:>5.0%}")
+        print(
+            f"{row['controller']:<12}{row['mass_scale']:>6g}  {errors:<{error_width}}{variation:<{variation_width}}"
+            f"{saturated:>5.0%}"
+        )
     return 0
 
 

@@ -281,4 +281,3 @@ class ComputationDelay:
         self._buffer[self._index] = torque
         self._index = (self._index + 1) % self.ticks
         return out
-
