@@ -123,11 +123,12 @@ class LinkInertial(NamedTuple):
     has_geometry: bool = False
 
 
-def _vector(name: str, value, size: int) -> np.ndarray:
-    """``value`` as a finite float vector of ``size``, or InvalidState naming ``name``."""
+def _vector(name: str, value, size: int, *, batch: bool = False) -> np.ndarray:
+    """``value`` as a finite float vector of ``size`` (rows of them with ``batch``), or InvalidState naming ``name``."""
     array = np.asarray(value, dtype=float)
-    if array.shape != (size,):
-        raise InvalidState(f"{name} must have shape ({size},), got {array.shape}")
+    if array.shape != (size,) and not (batch and array.ndim == 2 and array.shape[1] == size):
+        allowed = f"({size},) or (batch, {size})" if batch else f"({size},)"
+        raise InvalidState(f"{name} must have shape {allowed}, got {array.shape}")
     if not np.all(np.isfinite(array)):
         raise InvalidState(f"{name} must be finite, got {array}")
     return array
@@ -305,38 +306,38 @@ class Robot:
         return np.clip(np.zeros(self.nv), self._position_lower, self._position_upper)
 
     def configuration(self, coordinates) -> np.ndarray:
-        """Pinocchio configuration ``q`` (size nq) from joint coordinates (size nv)."""
-        coordinates = _vector("coordinates", coordinates, self.nv)
+        """Pinocchio configuration ``q`` (size nq) from joint coordinates (size nv); row by row for (batch, nv)."""
+        coordinates = _vector("coordinates", coordinates, self.nv, batch=True)
         if not self.has_continuous:
             return coordinates.copy()
-        q = np.empty(self.nq)
-        q[self._idx_q] = coordinates
-        angles = coordinates[self._continuous]
-        q[self._cos_index] = np.cos(angles)
-        q[self._cos_index + 1] = np.sin(angles)
+        q = np.empty((*coordinates.shape[:-1], self.nq))
+        q[..., self._idx_q] = coordinates
+        angles = coordinates[..., self._continuous]
+        q[..., self._cos_index] = np.cos(angles)
+        q[..., self._cos_index + 1] = np.sin(angles)
         return q
 
     def coordinates(self, q) -> np.ndarray:
-        """Joint coordinates (size nv) from a Pinocchio configuration ``q`` (size nq)."""
-        q = _vector("q", q, self.nq)
+        """Joint coordinates (size nv) from a Pinocchio configuration ``q`` (size nq); row by row for (batch, nq)."""
+        q = _vector("q", q, self.nq, batch=True)
         if not self.has_continuous:
             return q.copy()
-        out = q[self._idx_q].copy()
-        out[self._continuous] = np.arctan2(q[self._cos_index + 1], q[self._cos_index])
+        out = q[..., self._idx_q].copy()
+        out[..., self._continuous] = np.arctan2(q[..., self._cos_index + 1], q[..., self._cos_index])
         return out
 
     def position_error(self, q, desired) -> np.ndarray:
         """``actual - desired`` per joint coordinate; wrapped to [-pi, pi) on continuous joints.
 
         Args:
-            q: actual configuration (size nq).
+            q: actual configuration (size nq, or (batch, nq) row by row).
             desired: desired joint coordinates (size nv).
         """
         if not self.has_continuous:
             return np.subtract(q, desired)
-        error = q[self._idx_q] - desired
-        angle = np.arctan2(q[self._cos_index + 1], q[self._cos_index])
-        error[self._continuous] = wrap_angle(angle - desired[self._continuous])
+        error = q[..., self._idx_q] - desired
+        angle = np.arctan2(q[..., self._cos_index + 1], q[..., self._cos_index])
+        error[..., self._continuous] = wrap_angle(angle - desired[self._continuous])
         return error
 
     def integrate(self, q, v, dt: float) -> np.ndarray:

@@ -8,6 +8,13 @@ a fixed-step integrator: classical RK4 by default, ``plant_substeps`` steps per 
 plant's right-hand side is smooth inside each step and RK4 keeps its fourth order.
 
 Build and run are separate: a :class:`Simulation` can be inspected before :meth:`Simulation.run`.
+
+Batches: :class:`BatchSimulation` runs many plants of one arm (other masses, payloads, friction,
+sensor seeds) under one controller and reference in lockstep: every law, plant effect and
+integrator step is one numpy operation on ``(batch, nv)`` arrays, the model calls one call on a
+forest of the members (:mod:`scara_pin.dynamics`). It is the same loop as a single run's, on
+arrays with a leading batch axis, so each member's result is bit for bit the one its plant gives
+alone.
 """
 
 from __future__ import annotations
@@ -15,6 +22,7 @@ from __future__ import annotations
 import math
 import os
 import time
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -25,7 +33,7 @@ from .results import SimulationResult, limit_violations
 from .robot import Requirement, Robot, is_real_number
 from .trajectories import Reference, Trajectory
 
-__all__ = ["Integrator", "Simulation", "simulate"]  # Integrator re-exported from .plant
+__all__ = ["BatchSimulation", "Integrator", "Simulation", "simulate"]  # Integrator re-exported from .plant
 
 
 class Simulation:
@@ -46,6 +54,8 @@ class Simulation:
         warnings: findings to show before the run (a scenario's: URDF, effort, gain coverage).
     """
 
+    _batch: int | None = None
+
     def __init__(
         self,
         plant: Robot | Plant,
@@ -61,11 +71,25 @@ class Simulation:
         metadata: dict | None = None,
         warnings: list[str] | None = None,
     ) -> None:
+        self.integrator = Integrator.parse(integrator)
         if isinstance(plant, Plant):
-            effects: Plant | None = plant
+            effects = plant
             plant = plant.robot
         else:
-            effects = None
+            if not isinstance(plant, Robot):
+                raise InvalidArgument(f"plant must be a scara_pin Robot or Plant, got {type(plant).__name__}")
+            plant.check_complete((Requirement.DYNAMICS,))
+            effects = Plant(plant, integrator=self.integrator)
+        self._configure(effects, controller, reference, duration, control_period, plant_substeps)
+        start = reference.start if initial_position is None else initial_position
+        velocity = np.zeros(plant.nv) if initial_velocity is None else initial_velocity
+        self.initial_q, self.initial_v = plant.check_state(plant.configuration(start), velocity)
+        self.metadata = _with_robot(metadata, plant)
+        self.warnings = list(warnings or [])
+
+    def _configure(self, effects: Plant, controller, reference, duration, control_period, plant_substeps) -> None:
+        """Check and keep what a single run and a batch have alike."""
+        plant = effects.robot
         plant.check_complete((Requirement.DYNAMICS,))
         if not isinstance(controller, Controller):
             raise InvalidArgument(f"controller must be a scara_pin Controller, got {type(controller).__name__}")
@@ -85,44 +109,28 @@ class Simulation:
             raise InvalidArgument(f"control_period {control_period} s is longer than the duration {duration} s")
         if isinstance(plant_substeps, bool) or not isinstance(plant_substeps, (int, np.integer)) or plant_substeps < 1:
             raise InvalidArgument(f"plant_substeps must be an integer >= 1, got {plant_substeps!r}")
-        self.integrator = Integrator.parse(integrator)
-        self.n_ticks = _tick_count(float(duration), float(control_period), plant)
+        self.n_ticks = _tick_count(float(duration), float(control_period), plant, effects.batch or 1)
         self.plant = plant
-        self.effects = effects if effects is not None else Plant(plant, integrator=self.integrator)
-        self.integrator = self.effects.rigid_body.integrator  # a given Plant brings its own
+        self.effects = effects
+        self.integrator = effects.rigid_body.integrator  # a given Plant brings its own
         self.controller = controller
         self.reference = reference
         self.duration = float(duration)
         self.control_period = float(control_period)
         self.plant_substeps = int(plant_substeps)
         self.plant_step = self.control_period / self.plant_substeps
-        start = reference.start if initial_position is None else initial_position
-        velocity = np.zeros(plant.nv) if initial_velocity is None else initial_velocity
-        self.initial_q, self.initial_v = plant.check_state(plant.configuration(start), velocity)
-        self.metadata = dict(metadata or {})
-        self.warnings = list(warnings or [])
-        self.metadata.setdefault(
-            "robot",
-            {
-                "spec": plant.name if plant.source == "generated" else plant.source,
-                "locked_joints": plant.locked_joints,
-            },
-        )
-        self._divergence_bounds()
-
-    def _divergence_bounds(self) -> None:
-        """Per bounded joint: a run ends once the joint is a whole joint range past a limit."""
-        plant = self.plant
         self._bounded = plant.bounded_joints
         self._bounded_q = plant.configuration_index[self._bounded]
+        # Per bounded joint: a run ends once the joint is a whole joint range past a limit.
         span = plant.position_upper[self._bounded] - plant.position_lower[self._bounded]
         self._far_lower = plant.position_lower[self._bounded] - span
         self._far_upper = plant.position_upper[self._bounded] + span
 
     def __repr__(self) -> str:
         return (
-            f"Simulation(plant={self.plant.name!r}, controller={self.controller.name!r}, duration={self.duration}, "
-            f"control_period={self.control_period}, plant_step={self.plant_step}, integrator={self.integrator.value})"
+            f"{type(self).__name__}(plant={self.plant.name!r}, controller={self.controller.name!r}, "
+            f"duration={self.duration}, control_period={self.control_period}, plant_step={self.plant_step}, "
+            f"integrator={self.integrator.value})"
         )
 
     def run(self) -> SimulationResult:
@@ -132,39 +140,36 @@ class Simulation:
             DivergenceError: the state became non-finite or a joint went a whole range past its
                 limit; the message names the time and the joint.
         """
-        plant, controller = self.plant, self.controller
-        controller.reset()
+        logs = self._loop(self.initial_q, self.initial_v)
+        return self._result(self.plant, logs, self.metadata)
+
+    def _loop(self, initial_q: np.ndarray, initial_v: np.ndarray) -> _Logs:
+        """The closed loop on one arm's state, (nq,) and (nv,), or a batch's, (batch, nq) and (batch, nv)."""
+        controller, effects = self.controller, self.effects
+        controller.reset(self._batch)
+        wall_start = time.perf_counter()
         n = self.n_ticks + 1
         times = np.arange(n) * self.control_period
         ref = self.reference.sample_many(times)
-        nq, nv = plant.nq, plant.nv
-        q_log = np.empty((n, nq))
-        v_log = np.empty((n, nv))
-        tau_log = np.empty((n, nv))
-        has_sigma = controller.sigma is not None
-        sigma_log = np.empty((n, nv))
-        q, v = self.initial_q.copy(), self.initial_v.copy()
-        h = self.plant_step
-        substeps = self.plant_substeps
-        continuous = plant.has_continuous
-        step = self.effects.rigid_body.step
-        bounded_q, far_lo, far_hi = self._bounded_q, self._far_lower, self._far_upper
-        ref_q, ref_v, ref_a = ref.q, ref.v, ref.a
-        effects = self.effects
+        references = list(map(Reference, ref.q, ref.v, ref.a))
+        q, v = initial_q.copy(), initial_v.copy()
+        logs = _Logs(n, q.shape, v.shape, controller.sigma is not None, times, ref)
+        q_log, v_log, tau_log, sigma_log = logs.q, logs.v, logs.tau, logs.sigma
+        h, substeps, period = self.plant_step, self.plant_substeps, self.control_period
+        step, compute = effects.rigid_body.step, controller.compute
         effects.reset(q)
         ideal = effects.ideal
-        period = self.control_period
-        wall_start = time.perf_counter()
+        checked = 0  # ticks whose positions are checked against the joints' far range
         for k in range(n):
             q_log[k] = q
             v_log[k] = v
             if ideal:
-                tau = controller.compute(times[k], q, v, Reference(ref_q[k], ref_v[k], ref_a[k]))
+                tau = compute(times[k], q, v, references[k])
             else:
                 measured_q, measured_v = effects.measure(q, v, period)
-                tau = controller.compute(times[k], measured_q, measured_v, Reference(ref_q[k], ref_v[k], ref_a[k]))
+                tau = compute(times[k], measured_q, measured_v, references[k])
             tau_log[k] = tau
-            if has_sigma:
+            if sigma_log is not None:
                 sigma_log[k] = controller.sigma
             if k == n - 1:
                 break
@@ -173,14 +178,37 @@ class Simulation:
                     q, v = step(q, v, tau, h)
             else:
                 q, v = effects.advance(q, v, effects.delay(tau), period, substeps)
-            if not math.isfinite(q.sum() + v.sum()):
+            if not math.isfinite(np.vdot(q, q) + np.vdot(v, v)):
+                q_log[k + 1], v_log[k + 1] = q, v
+                self._check_range(q_log, checked, k + 2, times)
                 self._diverged(times[k + 1], q, v, "the state is not finite")
-            if bounded_q.size:
-                position = q[bounded_q]
-                if (position < far_lo).any() or (position > far_hi).any():
-                    self._diverged(times[k + 1], q, v, "a joint is a whole joint range past its limit")
-        wall_time = time.perf_counter() - wall_start
-        position = q_log if not continuous else self._unwrapped_coordinates(q_log, ref_q[0])
+            if k - checked >= _RANGE_CHECK_TICKS:
+                self._check_range(q_log, checked, k + 1, times)
+                checked = k + 1
+        self._check_range(q_log, checked, n, times)
+        logs.wall_time = time.perf_counter() - wall_start
+        return logs
+
+    def _check_range(self, q_log: np.ndarray, start: int, stop: int, times: np.ndarray) -> None:
+        """Raise at the first logged tick in [start, stop) where a joint is a whole range past a limit."""
+        if not self._bounded_q.size or start >= stop:
+            return
+        position = q_log[start:stop][..., self._bounded_q]
+        far = (position < self._far_lower) | (position > self._far_upper)
+        if far.any():
+            tick = start + int(np.flatnonzero(far.reshape(stop - start, -1).any(axis=1))[0])
+            self._diverged(times[tick], q_log[tick], None, "a joint is a whole joint range past its limit")
+
+    def _result(self, plant: Robot, logs: _Logs, metadata: dict, member=...) -> SimulationResult:
+        """One arm's result from the logs (``member``: its row in a batch's)."""
+        controller = self.controller
+        q_log, v_log, tau_log = logs.q[:, member], logs.v[:, member], logs.tau[:, member]
+        sigma_log = None if logs.sigma is None else logs.sigma[:, member]
+        if member is not ...:  # a member's own arrays, as a single run has them
+            q_log, v_log, tau_log = q_log.copy(), v_log.copy(), tau_log.copy()
+            sigma_log = None if sigma_log is None else sigma_log.copy()
+        times, ref = logs.times, logs.reference
+        position = q_log if not plant.has_continuous else self._unwrapped_coordinates(plant, q_log, ref.q[0])
         return SimulationResult(
             robot=plant.name,
             controller=controller.name,
@@ -190,48 +218,167 @@ class Simulation:
             q=q_log,
             position=position,
             v=v_log,
-            reference=Reference(ref_q, ref_v, ref_a),
+            reference=Reference(ref.q, ref.v, ref.a),
             tau=tau_log,
             saturated=np.abs(tau_log) >= controller.robot.effort_limit,
-            sigma=sigma_log if has_sigma else None,
+            sigma=sigma_log,
             effort_limit=np.array(controller.robot.effort_limit),
             control_period=self.control_period,
             plant_step=self.plant_step,
             integrator=self.integrator.value,
-            wall_time_s=wall_time,
+            wall_time_s=logs.wall_time if self._batch is None else logs.wall_time / self._batch,
             parameters=controller.parameters(),
-            metadata=self.metadata,
+            metadata=metadata,
             joint_limit_violations=limit_violations(
                 plant.joint_names, position, times, plant.position_lower, plant.position_upper
             ),
         )
 
-    def _unwrapped_coordinates(self, q_log: np.ndarray, desired_start: np.ndarray) -> np.ndarray:
+    @staticmethod
+    def _unwrapped_coordinates(plant: Robot, q_log: np.ndarray, desired_start: np.ndarray) -> np.ndarray:
         """Joint coordinates over time, continuous joints unwrapped and on the reference's turn."""
-        plant = self.plant
-        position = np.array([plant.coordinates(row) for row in q_log])
+        position = plant.coordinates(q_log)
         for j in plant.continuous_joints:
             angle = np.unwrap(position[:, j])
             turns = np.round((desired_start[j] - angle[0]) / (2 * np.pi))
             position[:, j] = angle + 2 * np.pi * turns
         return position
 
-    def _diverged(self, t: float, q: np.ndarray, v: np.ndarray, why: str) -> None:
+    def _diverged(self, t: float, q: np.ndarray, v: np.ndarray | None, why: str) -> None:
+        """Raise DivergenceError naming the time, the joints (and, in a batch, the members)."""
         plant = self.plant
         with np.errstate(invalid="ignore"):
-            bad = ~np.isfinite(v)
-            if plant.has_continuous:
-                bad |= ~np.isfinite(q[plant.configuration_index])
-            else:
-                bad |= ~np.isfinite(q)
+            q, v = np.atleast_2d(q), None if v is None else np.atleast_2d(v)
+            bad = np.zeros((q.shape[0], plant.nv), dtype=bool) if v is None else ~np.isfinite(v)
+            bad |= ~np.isfinite(q[:, plant.configuration_index])
             if self._bounded.size:
-                position = q[self._bounded_q]
-                bad[self._bounded] |= (position < self._far_lower) | (position > self._far_upper)
-        joints = [plant.joint_names[i] for i in np.flatnonzero(bad)] or list(plant.joint_names)
-        raise DivergenceError(f"simulation diverged at t={t:.4f} s on joint(s) {joints}: {why}")
+                position = q[:, self._bounded_q]
+                bad[:, self._bounded] |= (position < self._far_lower) | (position > self._far_upper)
+        joints = [plant.joint_names[i] for i in np.flatnonzero(bad.any(axis=0))] or list(plant.joint_names)
+        where = ""
+        if self._batch is not None:
+            where = f" in batch member(s) {np.flatnonzero(bad.any(axis=1)).tolist() or list(range(self._batch))}"
+        raise DivergenceError(f"simulation diverged at t={t:.4f} s{where} on joint(s) {joints}: {why}")
 
 
-def _tick_count(duration: float, control_period: float, plant: Robot) -> int:
+class BatchSimulation(Simulation):
+    """Plants of one arm in lockstep under one controller and reference; :meth:`run` gives a result each.
+
+    Each member's result is bit for bit what :class:`Simulation` gives for that plant alone
+    (same controller settings, same reference, same options): the loop is the same, on arrays
+    with a leading batch axis.
+
+    Args:
+        plants: the members: robots of one kinematic structure, or :class:`~scara_pin.plant.Plant`
+            objects with the same effects switched on (their values may differ).
+        controller: the controller (reset for the batch when the run starts).
+        reference: the desired trajectory every member follows.
+        metadata: facts saved with every result, or one dict per member.
+        Others as for :class:`Simulation`; the initial state is every member's.
+
+    Raises:
+        InvalidArgument: no plants, plants of other arms, or plants with other effects on.
+    """
+
+    def __init__(
+        self,
+        plants: Sequence[Robot | Plant],
+        controller: Controller,
+        reference: Trajectory,
+        *,
+        duration: float,
+        control_period: float = 1e-3,
+        plant_substeps: int = 1,
+        integrator: Integrator | str = Integrator.RK4,
+        initial_position=None,
+        initial_velocity=None,
+        metadata: dict | Sequence[dict] | None = None,
+        warnings: list[str] | None = None,
+    ) -> None:
+        if isinstance(plants, (Robot, Plant)) or not isinstance(plants, Sequence) or not plants:
+            raise InvalidArgument("plants must be a non-empty sequence of Robot or Plant objects")
+        members = []
+        for index, plant in enumerate(plants):
+            if isinstance(plant, Robot):
+                plant.check_complete((Requirement.DYNAMICS,))
+                plant = Plant(plant, integrator=integrator)
+            elif not isinstance(plant, Plant):
+                raise InvalidArgument(f"batch member {index} must be a Robot or Plant, got {type(plant).__name__}")
+            members.append(plant)
+        effects = Plant.stack(members)
+        self._batch = effects.batch
+        self._configure(effects, controller, reference, duration, control_period, plant_substeps)
+        for index, member in enumerate(members):
+            if member.robot.joint_names != self.plant.joint_names:
+                raise InvalidArgument(f"batch member {index} has joints {list(member.robot.joint_names)}")
+        single = Simulation(
+            members[0],
+            controller,
+            reference,
+            duration=duration,
+            control_period=control_period,
+            plant_substeps=plant_substeps,
+            initial_position=initial_position,
+            initial_velocity=initial_velocity,
+        )
+        self.initial_q = np.repeat(single.initial_q[None], len(members), axis=0)
+        self.initial_v = np.repeat(single.initial_v[None], len(members), axis=0)
+        self.members = members
+        if metadata is None or isinstance(metadata, dict):
+            self.member_metadata = [_with_robot(metadata, member.robot) for member in members]
+        else:
+            if len(metadata) != len(members):
+                raise InvalidArgument(f"metadata: {len(metadata)} dicts for {len(members)} plants")
+            self.member_metadata = [_with_robot(m, member.robot) for m, member in zip(metadata, members, strict=True)]
+        self.metadata = self.member_metadata[0]
+        self.warnings = list(warnings or [])
+
+    @property
+    def batch(self) -> int:
+        """The member count."""
+        return int(self._batch or 0)
+
+    def run(self) -> list[SimulationResult]:  # type: ignore[override]
+        """Simulate every member; their results in order. ``wall_time_s`` is the batch's per member.
+
+        Raises:
+            DivergenceError: a member's state became non-finite or a joint went a whole range past
+                its limit; the message names the member(s), the time and the joint(s).
+        """
+        logs = self._loop(self.initial_q, self.initial_v)
+        return [
+            self._result(member.robot, logs, metadata, member=index)
+            for index, (member, metadata) in enumerate(zip(self.members, self.member_metadata, strict=True))
+        ]
+
+
+_RANGE_CHECK_TICKS = 64
+"""Ticks between the checks of the joints' far range (a vectorised look at the logged positions)."""
+
+
+class _Logs:
+    """The per-tick logs of one run or a batch: (ticks, [batch,] n) arrays."""
+
+    def __init__(self, n: int, q_shape, v_shape, has_sigma: bool, times: np.ndarray, reference: Reference) -> None:
+        self.q = np.empty((n, *q_shape))
+        self.v = np.empty((n, *v_shape))
+        self.tau = np.empty((n, *v_shape))
+        self.sigma = np.empty((n, *v_shape)) if has_sigma else None
+        self.times = times
+        self.reference = reference
+        self.wall_time = 0.0
+
+
+def _with_robot(metadata: dict | None, plant: Robot) -> dict:
+    out = dict(metadata or {})
+    out.setdefault(
+        "robot",
+        {"spec": plant.name if plant.source == "generated" else plant.source, "locked_joints": plant.locked_joints},
+    )
+    return out
+
+
+def _tick_count(duration: float, control_period: float, plant: Robot, batch: int = 1) -> int:
     """Ticks of a run, refused when their logs cannot fit in this machine's memory."""
     ratio = duration / control_period
     if not math.isfinite(ratio) or ratio > 1e15:
@@ -240,7 +387,7 @@ def _tick_count(duration: float, control_period: float, plant: Robot) -> int:
         )
     ticks = round(ratio)
     # q, v, tau, sigma, saturated and the sampled reference (q, v, a), float64 each.
-    per_tick = 8 * (plant.nq + 7 * plant.nv)
+    per_tick = 8 * (plant.nq + 4 * plant.nv) * batch + 8 * 3 * plant.nv
     needed = (ticks + 1) * per_tick
     available = _physical_memory()
     if needed > 0.5 * available:

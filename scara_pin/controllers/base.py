@@ -9,6 +9,12 @@ owns; gains are read-only after construction (build a new controller to change t
 :meth:`Controller.reset` forgets everything a run leaves behind. Each controller owns its
 Pinocchio ``Data``, so two controllers on one robot may run in two threads. One controller
 object is not thread-safe: its integrators and last-call state belong to one loop.
+
+Batches: after ``reset(batch=B)`` a controller takes the states of B arms at once, ``q`` of shape
+``(B, nq)`` and ``v`` of ``(B, nv)``, under one reference, and returns ``(B, nv)`` torques. The
+laws are written once, in elementwise numpy that serves ``(nv,)`` and ``(B, nv)`` alike; model
+calls go through :class:`~scara_pin.dynamics.Dynamics` (one forest call or a loop over members),
+so each member's torque is exactly the one the controller computes for that arm alone.
 """
 
 from __future__ import annotations
@@ -19,11 +25,12 @@ from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 
+from ..dynamics import Dynamics
 from ..errors import InvalidArgument, InvalidGain, InvalidReference, InvalidState
 from ..robot import Requirement, Robot, is_real_number
 from ..trajectories import Reference
 
-__all__ = ["Controller", "Gain", "per_joint_gain"]
+__all__ = ["Controller", "Gain", "matrix_times", "per_joint_gain"]
 
 
 class Gain(NamedTuple):
@@ -42,6 +49,17 @@ class Gain(NamedTuple):
     help: str
     allow_zero: bool = False
     flag: bool = False
+
+
+def matrix_times(matrix: np.ndarray, vector: np.ndarray) -> np.ndarray:
+    """``matrix @ vector`` for one arm, or member by member for a batch ((B, n, n) and (B, n)).
+
+    Member by member on purpose: a stacked ``matmul`` may take another BLAS kernel than the
+    single product, and a member must come out exactly as it does alone.
+    """
+    if matrix.ndim == 2:
+        return matrix @ vector
+    return np.array([m @ x for m, x in zip(matrix, vector, strict=True)])
 
 
 def per_joint_gain(name: str, value, nv: int, *, allow_zero: bool = False) -> np.ndarray:
@@ -96,11 +114,12 @@ class Controller(abc.ABC):
         self._limit = np.array(robot.effort_limit, dtype=float)
         self._negative_limit = -self._limit
         nv = robot.nv
-        self._state_shapes = ((robot.nq,), (nv,))
         self._reference_shapes = ((nv,), (nv,), (nv,))
         # Without continuous joints the position error is a plain difference (the fast path).
         self._plain_error = not robot.has_continuous
-        self._last_tau = np.zeros(nv)
+        self._single = Dynamics(robot.model, self.data)
+        self._batches: dict[int, Dynamics] = {}
+        Controller.reset(self)
 
     def __setattr__(self, name: str, value: Any) -> None:
         if name[0] != "_" and name in self.__dict__ and any(gain.name == name for gain in type(self).gains):
@@ -150,9 +169,10 @@ class Controller(abc.ABC):
         if not (isinstance(q, np.ndarray) and isinstance(v, np.ndarray)):
             q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
         if (q.shape, v.shape) != self._state_shapes:
+            sized = "one arm" if self.batch is None else f"a batch of {self.batch} (reset() for one arm)"
             raise InvalidState(
                 f"state must have q of shape {self._state_shapes[0]} and v of shape {self._state_shapes[1]}, "
-                f"got {q.shape} and {v.shape}"
+                f"got {q.shape} and {v.shape}; the controller is reset for {sized}"
             )
         try:
             shapes = (ref.q.shape, ref.v.shape, ref.a.shape)
@@ -165,7 +185,7 @@ class Controller(abc.ABC):
                 f"{shapes[0]}, {shapes[1]}, {shapes[2]}"
             )
         tau = self._control(t, q, v, ref)
-        if not math.isfinite(tau @ tau):
+        if not math.isfinite(np.vdot(tau, tau)):
             raise InvalidState(f"non-finite torque at t={t}: check q, v and the reference for NaN or inf")
         np.maximum(tau, self._negative_limit, out=tau)
         np.minimum(tau, self._limit, out=tau)
@@ -186,9 +206,33 @@ class Controller(abc.ABC):
     def _control(self, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
         """Unlimited torque command; a fresh array :meth:`compute` may change in place."""
 
-    def reset(self) -> None:
-        """Forget what the last run left behind (last torque and saturation; subclasses: more)."""
-        self._last_tau = np.zeros(self.robot.nv)
+    def reset(self, batch: int | None = None) -> None:
+        """Forget what the last run left behind (last torque and saturation; subclasses: more).
+
+        Args:
+            batch: take the states of this many arms at once from now on (None: one arm).
+
+        Raises:
+            InvalidArgument: ``batch`` is not a whole number >= 1 (or None).
+        """
+        if batch is not None and (isinstance(batch, bool) or not isinstance(batch, (int, np.integer)) or batch < 1):
+            raise InvalidArgument(f"batch must be a whole number >= 1 or None, got {batch!r}")
+        robot = self.robot
+        self.batch = None if batch is None else int(batch)
+        self._state_shapes: tuple[tuple[int, ...], tuple[int, ...]]
+        if self.batch is None:
+            self._dynamics = self._single
+            self._state_shapes = ((robot.nq,), (robot.nv,))
+        else:
+            if self.batch not in self._batches:
+                self._batches[self.batch] = Dynamics([robot.model] * self.batch)
+            self._dynamics = self._batches[self.batch]
+            self._state_shapes = ((self.batch, robot.nq), (self.batch, robot.nv))
+        self._last_tau = self._zeros()
+
+    def _zeros(self) -> np.ndarray:
+        """Zeros of one torque (nv) or of the batch's (batch, nv)."""
+        return np.zeros(self._state_shapes[1])
 
     @property
     def saturated(self) -> np.ndarray:

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import pinocchio as pin
-
 from ..robot import Robot
 from ..trajectories import Reference
 from .base import Controller
@@ -35,4 +33,4 @@ class ComputedTorqueController(Controller):
         robot = self.robot
         error = q - ref.q if self._plain_error else robot.position_error(q, ref.q)
         command = ref.a - self.kd * (v - ref.v) - self.kp * error
-        return pin.rnea(robot.model, self.data, q, v, command)
+        return self._dynamics.rnea(q, v, command)

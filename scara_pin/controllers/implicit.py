@@ -29,32 +29,15 @@ diagonal of ``H^-1`` (an approximation, kept to measure what the coupling is wor
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 from scipy.linalg.lapack import dposv as _dposv
 
 from ..errors import InvalidArgument
 from ..robot import Robot
 from ..trajectories import Reference
-from .base import Gain
+from .base import Gain, matrix_times
 from .sliding_mode import SlidingModeController
 
 __all__ = ["ImplicitSlidingMode", "solve_box_qp"]
-
-
-def _fills_full_inverse(robot: Robot) -> bool:
-    """Whether ``pinocchio.computeMinverse`` returns the whole symmetric matrix (versions differ)."""
-    model, data = robot.model, robot.model.createData()
-    rng = np.random.default_rng(0)
-    for _ in range(3):
-        q = (
-            pin.randomConfiguration(model, np.full(model.nq, -1.0), np.full(model.nq, 1.0))
-            if robot.has_continuous
-            else robot.configuration(rng.uniform(-1.0, 1.0, robot.nv))
-        )
-        inverse = np.array(pin.computeMinverse(model, data, q))
-        if not np.array_equal(inverse, inverse.T):
-            return False
-    return True
 
 
 def _solve_spd(matrix: np.ndarray, rhs: np.ndarray) -> np.ndarray:
@@ -154,46 +137,45 @@ class ImplicitSlidingMode(SlidingModeController):
         self._parts: tuple | None = None
         period = self.control_period
         self._c = self.k1 * period + self.k2
-        self._lower = np.tril_indices(robot.nv, -1)
         self._damping_matrix = np.diag(self.boundary_layer / (self.switching_gain * self._c))
-        self._full_inverse = _fills_full_inverse(robot)
 
-    def reset(self) -> None:
-        """Forget sigma, the last torque, and the torques still in the delay line."""
-        super().reset()
+    def reset(self, batch: int | None = None) -> None:
+        """Forget sigma, the last torque, and the torques still in the delay line (``batch``: see base)."""
+        super().reset(batch)
         self._pending = []
         self._parts = None
 
     def _predict_through_delay(self, q, v):
         """The state when this tick's torque starts to act: the model driven by the torques in flight."""
-        model, data, period = self.robot.model, self.data, self.control_period
+        dynamics, period = self._dynamics, self.control_period
         for torque in self._pending:
-            acceleration = pin.aba(model, data, q, v, torque)
+            acceleration = dynamics.aba(q, v, torque)
             v = v + period * acceleration
-            q = self.robot.integrate(q, v, period)
+            q = q + v * period if self._plain_error else dynamics.integrate(q, v * period)
         return q, v
 
     def _control(self, t, q, v, ref: Reference):
-        robot, model, data = self.robot, self.robot.model, self.data
+        robot, dynamics = self.robot, self._dynamics
         period = self.control_period
         if self.delay_ticks:
             q, v = self._predict_through_delay(q, v)
             shift = self.delay_ticks * period
             ref = Reference(ref.q + shift * ref.v, ref.v + shift * ref.a, ref.a)
         error = q - ref.q if self._plain_error else robot.position_error(q, ref.q)
-        inverse = pin.computeMinverse(model, data, q)
-        if not self._full_inverse:  # only the upper triangle is filled: complete it
-            inverse = inverse.copy()
-            inverse[self._lower] = inverse.T[self._lower]
-        gravity = pin.computeGeneralizedGravity(model, data, q)
-        coriolis = pin.nonLinearEffects(model, data, q, v) - gravity
-        free_velocity_error = v - ref.v - period * (inverse @ coriolis + ref.a)
+        inverse = dynamics.inverse_inertia(q)
+        gravity = dynamics.gravity(q)
+        coriolis = dynamics.nonlinear_effects(q, v) - gravity
+        free_velocity_error = v - ref.v - period * (matrix_times(inverse, coriolis) + ref.a)
         sigma_free = self.k1 * error + self._c * free_velocity_error
         u0 = self.switching_gain
         if self.coupled:
-            switched = solve_box_qp(period * inverse + self._damping_matrix, sigma_free / self._c, u0)
+            matrix, linear = period * inverse + self._damping_matrix, sigma_free / self._c
+            if matrix.ndim == 2:
+                switched = solve_box_qp(matrix, linear, u0)
+            else:
+                switched = np.array([solve_box_qp(a, b, u0) for a, b in zip(matrix, linear, strict=True)])
         else:
-            denominator = self.boundary_layer + self._c * period * np.diag(inverse) * u0
+            denominator = self.boundary_layer + self._c * period * np.diagonal(inverse, axis1=-2, axis2=-1) * u0
             switched = -u0 * np.clip(sigma_free / denominator, -1.0, 1.0)
         # sigma and the predicted sigma+ are kept as their parts; the properties assemble them.
         self._parts = (error, v - ref.v, sigma_free, inverse, switched)
@@ -206,7 +188,7 @@ class ImplicitSlidingMode(SlidingModeController):
     def sigma(self) -> np.ndarray:
         """``sigma = k1 e + k2 e'`` at the last call."""
         if self._parts is None:
-            return np.zeros(self.robot.nv)
+            return self._zeros()
         error, velocity_error = self._parts[:2]
         return self.k1 * error + self.k2 * velocity_error
 
@@ -214,6 +196,6 @@ class ImplicitSlidingMode(SlidingModeController):
     def predicted_sigma(self) -> np.ndarray:
         """``sigma+`` the last call's torque leads to, by the model."""
         if self._parts is None:
-            return np.zeros(self.robot.nv)
+            return self._zeros()
         _, _, sigma_free, inverse, switched = self._parts
-        return sigma_free + self._c * self.control_period * (inverse @ switched)
+        return sigma_free + self._c * self.control_period * matrix_times(inverse, switched)

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import pinocchio as pin
-
 from ..robot import Robot
 from ..trajectories import Reference
 from .base import Controller, Gain
@@ -42,4 +40,4 @@ class PDGravityController(PDController):
     name = "pdg"
 
     def _control(self, t, q, v, ref: Reference):
-        return super()._control(t, q, v, ref) + pin.computeGeneralizedGravity(self.robot.model, self.data, q)
+        return super()._control(t, q, v, ref) + self._dynamics.gravity(q)

@@ -39,10 +39,10 @@ class PIDController(Controller):
         self._integral_bound = np.where(self.ki > 0, self._limit / safe_ki, 0.0)
         self.reset()
 
-    def reset(self) -> None:
-        """Zero the integrator, forget the previous time, torque and saturation."""
-        super().reset()
-        self._integral = np.zeros(self.robot.nv)
+    def reset(self, batch: int | None = None) -> None:
+        """Zero the integrator, forget the previous time, torque and saturation (``batch``: see base)."""
+        super().reset(batch)
+        self._integral = self._zeros()
         self._last_t: float | None = None
 
     @property

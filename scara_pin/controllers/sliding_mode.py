@@ -5,7 +5,6 @@ from __future__ import annotations
 from typing import ClassVar
 
 import numpy as np
-import pinocchio as pin
 
 from ..robot import Robot
 from ..trajectories import Reference
@@ -55,7 +54,6 @@ class SlidingModeController(Controller):
         gravity_compensation: bool = True,
     ) -> None:
         super().__init__(robot)
-        nv = robot.nv
         self.k1 = self._gain("k1", k1)
         self.k2 = self._gain("k2", k2)
         self.switching_gain = self._gain("switching_gain", switching_gain)
@@ -70,12 +68,12 @@ class SlidingModeController(Controller):
         self._scaled_k2 = self.k2 * inverse_eps
         self._negative_u0 = -self.switching_gain
         self._sigma_scale = np.where(ideal, 1e-12, self.boundary_layer)
-        self._scaled_sigma = np.zeros(nv)
+        self._scaled_sigma = self._zeros()
 
-    def reset(self) -> None:
-        """Forget the last sigma, torque and saturation."""
-        super().reset()
-        self._scaled_sigma = np.zeros(self.robot.nv)
+    def reset(self, batch: int | None = None) -> None:
+        """Forget the last sigma, torque and saturation (``batch``: see the base class)."""
+        super().reset(batch)
+        self._scaled_sigma = self._zeros()
 
     def _switched(self, q, v, ref: Reference) -> np.ndarray:
         """``-u0 sat(sigma / eps)``; records sigma."""
@@ -91,7 +89,7 @@ class SlidingModeController(Controller):
     def _control(self, t, q, v, ref: Reference):
         switch = self._switched(q, v, ref)
         if self.gravity_compensation:
-            switch += pin.computeGeneralizedGravity(self.robot.model, self.data, q)
+            switch += self._dynamics.gravity(q)
         return switch
 
     @property
@@ -128,5 +126,5 @@ class EquivalentControlSlidingMode(SlidingModeController):
     def _control(self, t, q, v, ref: Reference):
         switched = self._switched(q, v, ref)
         velocity_error = v - ref.v
-        tau = pin.rnea(self.robot.model, self.data, q, v, ref.a - self._lambda * velocity_error)
+        tau = self._dynamics.rnea(q, v, ref.a - self._lambda * velocity_error)
         return tau + switched

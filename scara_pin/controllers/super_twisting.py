@@ -28,11 +28,10 @@ joint's torque is at its limit.
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 
 from ..robot import Robot
 from ..trajectories import Reference
-from .base import Controller, Gain
+from .base import Controller, Gain, matrix_times
 
 __all__ = ["SuperTwistingController"]
 
@@ -94,11 +93,11 @@ class SuperTwistingController(Controller):
         self._step = self.control_period * self.beta
         self.reset()
 
-    def reset(self) -> None:
-        """Zero the integral state ``z``; forget sigma, torque and saturation."""
-        super().reset()
-        self._z = np.zeros(self.robot.nv)
-        self._sigma = np.zeros(self.robot.nv)
+    def reset(self, batch: int | None = None) -> None:
+        """Zero the integral state ``z``; forget sigma, torque and saturation (``batch``: see base)."""
+        super().reset(batch)
+        self._z = self._zeros()
+        self._sigma = self._zeros()
 
     @property
     def sigma(self) -> np.ndarray:
@@ -111,20 +110,19 @@ class SuperTwistingController(Controller):
         return self._z.copy()
 
     def _control(self, t, q, v, ref: Reference):
-        model, data, period = self.robot.model, self.data, self.control_period
+        dynamics, period = self._dynamics, self.control_period
         error = q - ref.q if self._plain_error else self.robot.position_error(q, ref.q)
         self._sigma = self.k1 * error + self.k2 * (v - ref.v)
-        model_gravity = pin.computeGeneralizedGravity(model, data, q)
-        drift = -pin.aba(model, data, q, v, model_gravity)  # H^-1 C v: ABA with G applied cancels gravity
-        inertia = pin.crba(model, data, q)
-        inertia = np.triu(inertia) + np.triu(inertia, 1).T
+        model_gravity = dynamics.gravity(q)
+        drift = -dynamics.aba(q, v, model_gravity)  # H^-1 C v: ABA with G applied cancels gravity
+        inertia = dynamics.mass_matrix(q)
         sigma_free = self.k1 * error + self._c * (v - ref.v - period * (drift + ref.a))
         z = self._z
         nu, z_next = _scalar_step(sigma_free, self._g, self._alpha, self._step, z)
-        gravity = model_gravity if self.gravity_compensation else np.zeros(v.size)
-        torque = inertia @ nu + gravity
+        gravity = model_gravity if self.gravity_compensation else np.zeros_like(v)
+        torque = matrix_times(inertia, nu) + gravity
         # Anti-windup: z inside each joint's effort room over its inertia, frozen into a saturated side.
-        room = np.maximum(self._limit - np.abs(gravity), 0.0) / np.diag(inertia)
+        room = np.maximum(self._limit - np.abs(gravity), 0.0) / np.diagonal(inertia, axis1=-2, axis2=-1)
         saturated = np.abs(torque) >= self._limit
         pushing_out = saturated & (np.sign(z_next - z) == np.sign(torque - gravity))
         self._z = np.clip(np.where(pushing_out, z, z_next), -room, room)

@@ -24,7 +24,9 @@ sticks from rest stays exactly where it was.
 
 from __future__ import annotations
 
+import copy
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -131,6 +133,16 @@ class JointFriction:
         self.coupled = bool(coupled)
 
     @classmethod
+    def stack(cls, members: Sequence[JointFriction]) -> JointFriction:
+        """One friction for a batch: each member's parameters as a row of ``(batch, nv)`` arrays."""
+        if len({member.coupled for member in members}) != 1:
+            raise InvalidArgument("a batch's friction must be coupled on every member or on none")
+        out = copy.copy(members[0])
+        for name in ("viscous", "coulomb", "static", "stribeck_velocity"):
+            setattr(out, name, np.array([getattr(member, name) for member in members]))
+        return out
+
+    @classmethod
     def from_urdf(cls, robot: Robot, **overrides) -> JointFriction:
         """Friction from the URDF's ``<dynamics damping friction>`` (viscous, Coulomb), then ``overrides``."""
         values = {"viscous": robot.joint_damping, "coulomb": robot.joint_friction, **overrides}
@@ -156,10 +168,12 @@ class JointFriction:
         joint at rest meets its full breakaway level ``Fs``.
         """
         threshold = h * self.level(velocity)
-        damping = h * self.viscous
+        damping = h * np.broadcast_to(self.viscous, threshold.shape)
         if self.coupled:
-            return project_box_velocity(inertia, free_velocity, threshold, damping)
-        mass = 1.0 / np.diag(np.linalg.inv(inertia))
+            if free_velocity.ndim == 1:
+                return project_box_velocity(inertia, free_velocity, threshold, damping)
+            return np.array(list(map(project_box_velocity, inertia, free_velocity, threshold, damping)))
+        mass = 1.0 / np.diagonal(np.linalg.inv(inertia), axis1=-2, axis2=-1)
         return shrink(free_velocity, threshold / mass) / (1.0 + damping / mass)
 
 
@@ -178,6 +192,14 @@ class ActuatorLag:
     def __init__(self, robot: Robot, time_constant) -> None:
         self.time_constant = _per_joint("actuator time_constant", time_constant, robot.nv)
         self.torque = np.zeros(robot.nv)
+
+    @classmethod
+    def stack(cls, members: Sequence[ActuatorLag]) -> ActuatorLag:
+        """One lag for a batch: each member's time constants as a row."""
+        out = copy.copy(members[0])
+        out.time_constant = np.array([member.time_constant for member in members])
+        out.reset()
+        return out
 
     def reset(self, torque=None) -> None:
         """Start from ``torque`` (default zero)."""
@@ -229,11 +251,27 @@ class Encoder:
             raise InvalidArgument(f"sensor velocity_cutoff must be a number > 0 [Hz] or None, got {velocity_cutoff!r}")
         self.velocity_cutoff = None if velocity_cutoff is None else float(velocity_cutoff)
         self.seed = int(seed)
+        self._seeds = [self.seed]
+        self._cutoffs: list[float] | None = None  # a batch's, per member
         self.reset()
+
+    @classmethod
+    def stack(cls, members: Sequence[Encoder]) -> Encoder:
+        """One encoder for a batch: each member's resolution, noise and cutoff as a row, each its own noise stream."""
+        cutoffs = [member.velocity_cutoff for member in members]
+        if len({cutoff is None for cutoff in cutoffs}) != 1:
+            raise InvalidArgument("a batch's encoders must all filter the velocity or none of them")
+        out = copy.copy(members[0])
+        out.resolution = np.array([member.resolution for member in members])
+        out.noise = np.array([member.noise for member in members])
+        out._cutoffs = None if cutoffs[0] is None else [float(c) for c in cutoffs if c is not None]
+        out._seeds = [member.seed for member in members]
+        out.reset()
+        return out
 
     def reset(self, position=None) -> None:
         """Restart the noise generator and the velocity estimate (at rest at ``position``)."""
-        self._rng = np.random.default_rng(self.seed)
+        self._rngs = [np.random.default_rng(seed) for seed in self._seeds]
         self._last: np.ndarray | None = None if position is None else self.quantise(np.asarray(position, float))
         self._velocity = np.zeros_like(self.noise)  # the filter starts at rest
 
@@ -245,13 +283,19 @@ class Encoder:
         """``(measured position, estimated velocity)`` from the true joint coordinates."""
         measured = self.quantise(position)
         if np.any(self.noise > 0):
-            measured = measured + self.noise * self._rng.standard_normal(measured.shape)
+            if measured.ndim == 1:
+                draw = self._rngs[0].standard_normal(measured.shape)
+            else:  # each member's own stream, drawn as its run alone draws it
+                draw = np.array([rng.standard_normal(measured.shape[1]) for rng in self._rngs])
+            measured = measured + self.noise * draw
         if self._last is None:
             velocity = np.zeros_like(measured)
         else:
             velocity = (measured - self._last) / period
             if self.velocity_cutoff is not None:
-                a = math.exp(-2.0 * math.pi * self.velocity_cutoff * period)
+                a: float | np.ndarray = math.exp(-2.0 * math.pi * self.velocity_cutoff * period)
+                if measured.ndim == 2:  # each member's own filter
+                    a = np.array([[math.exp(-2.0 * math.pi * cutoff * period)] for cutoff in self._cutoffs or ()])
                 velocity = a * self._velocity + (1.0 - a) * velocity
         self._last = measured
         self._velocity = velocity
@@ -259,9 +303,12 @@ class Encoder:
 
 
 class ComputationDelay:
-    """The torque computed at tick k acts from tick k + ticks (a ring buffer; zeros before)."""
+    """The torque computed at tick k acts from tick k + ticks (a ring buffer; zeros before).
 
-    def __init__(self, ticks: int, nv: int) -> None:
+    ``nv``: the torque's size, or its shape (``(batch, nv)`` for a batch).
+    """
+
+    def __init__(self, ticks: int, nv: int | tuple[int, ...]) -> None:
         if isinstance(ticks, bool) or not isinstance(ticks, (int, np.integer)) or ticks < 0:
             raise InvalidArgument(f"delay must be a whole number of ticks >= 0, got {ticks!r}")
         self.ticks = int(ticks)

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -159,11 +159,59 @@ class Plant:
     ) -> None:
         self.robot = robot
         self.rigid_body = RigidBodyPlant(robot, integrator)
+        self.batch: int | None = None
+        self.members: list[Plant] = [self]
         self.friction = friction
         self.actuator = actuator
         self.encoder = encoder
         self.delay_line = delay
         self.ideal = friction is None and actuator is None and encoder is None and delay is None
+
+    @classmethod
+    def stack(cls, plants: Sequence[Plant]) -> Plant:
+        """One plant for a batch: the members' rigid bodies in lockstep, their effects as rows.
+
+        The members must be one arm (masses, payloads and effect values may differ) with the same
+        integrator and the same effects switched on.
+
+        Raises:
+            InvalidArgument: no plants, other arms, another integrator or other effects switched on.
+        """
+        plants = list(plants)
+        if not plants:
+            raise InvalidArgument("a batch needs at least one plant")
+        first = plants[0]
+        for index, plant in enumerate(plants):
+            if plant.batch is not None:
+                raise InvalidArgument(f"batch member {index} is a batch itself")
+            if plant.rigid_body.integrator is not first.rigid_body.integrator:
+                raise InvalidArgument(f"batch member {index} has another integrator than member 0")
+            if plant._effects_on() != first._effects_on():
+                raise InvalidArgument(
+                    f"batch member {index} has effects {plant._effects_on()}, member 0 {first._effects_on()}: "
+                    "a batch's plants must switch on the same effects"
+                )
+        out = cls.__new__(cls)
+        out.robot = first.robot
+        out.rigid_body = RigidBodyPlant([plant.robot for plant in plants], first.rigid_body.integrator)
+        out.batch = len(plants)
+        out.members = plants
+        out.friction = None if first.friction is None else JointFriction.stack([p.friction for p in plants])  # type: ignore[misc]
+        out.actuator = None if first.actuator is None else ActuatorLag.stack([p.actuator for p in plants])  # type: ignore[misc]
+        out.encoder = None if first.encoder is None else Encoder.stack([p.encoder for p in plants])  # type: ignore[misc]
+        out.delay_line = (
+            None if first.delay_line is None else ComputationDelay(first.delay_line.ticks, (out.batch, first.robot.nv))
+        )
+        out.ideal = first.ideal
+        return out
+
+    def _effects_on(self) -> tuple:
+        return (
+            self.friction is not None and (self.friction.coupled,),
+            self.actuator is not None,
+            self.encoder is not None,
+            None if self.delay_line is None else self.delay_line.ticks,
+        )
 
     def reset(self, q: np.ndarray) -> None:
         """Forget the effects' state (lagged torque, velocity estimate, noise, delay line)."""
@@ -195,9 +243,11 @@ class Plant:
             applied = torque if self.actuator is None else self.actuator.step(torque, decay, mean)
             q_next, v_free = step(q, v, applied, h)
             if self.friction is not None:
-                v_next = self.friction.project(self.robot.mass_matrix(q_next), v_free, h, v)
+                dynamics = self.rigid_body.dynamics
+                v_next = self.friction.project(dynamics.mass_matrix(q_next), v_free, h, v)
                 # The friction impulse as a constant force over the step: positions move h/2 of it.
-                q_next = self.robot.integrate(q_next, v_next - v_free, 0.5 * h)
+                change = (v_next - v_free) * (0.5 * h)
+                q_next = dynamics.integrate(q_next, change) if self.robot.has_continuous else q_next + change
                 v_free = v_next
             q, v = q_next, v_free
         return q, v

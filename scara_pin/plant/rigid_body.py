@@ -13,10 +13,11 @@ Two integrators:
 from __future__ import annotations
 
 import enum
+from collections.abc import Sequence
 
 import numpy as np
-import pinocchio as pin
 
+from ..dynamics import Dynamics
 from ..errors import InvalidArgument
 from ..robot import Requirement, Robot
 
@@ -43,54 +44,65 @@ class Integrator(enum.Enum):
 
 
 class RigidBodyPlant:
-    """One robot's rigid-body dynamics, stepped with a fixed-step integrator.
+    """One robot's rigid-body dynamics, or a batch's in lockstep, stepped with a fixed-step integrator.
+
+    The step's arithmetic is elementwise numpy on ``(nq,)``/``(nv,)`` states or on ``(batch, nq)``/
+    ``(batch, nv)`` ones alike; only the model calls differ (:class:`~scara_pin.dynamics.Dynamics`),
+    so a batch member is stepped by exactly the operations of its run alone.
 
     Args:
-        robot: the simulated arm (its own Pinocchio data is created here).
+        robot: the simulated arm, or a sequence of arms of one kinematic structure (a batch).
         integrator: :class:`Integrator` or its name.
     """
 
-    def __init__(self, robot: Robot, integrator: Integrator | str = Integrator.RK4) -> None:
-        robot.check_complete((Requirement.DYNAMICS,))
-        self.robot = robot
+    def __init__(self, robot: Robot | Sequence[Robot], integrator: Integrator | str = Integrator.RK4) -> None:
+        robots = [robot] if isinstance(robot, Robot) else list(robot)
+        for member in robots:
+            member.check_complete((Requirement.DYNAMICS,))
+        self.robot = robots[0]
+        self.robots = robots
         self.integrator = Integrator.parse(integrator)
-        self.model = robot.model
-        self.data = robot.model.createData()
+        self.model = self.robot.model
+        self.dynamics = Dynamics(self.model) if isinstance(robot, Robot) else Dynamics([r.model for r in robots])
+        self.batch = self.dynamics.batch
+        self._acceleration = self.dynamics.aba
+        self._continuous = self.robot.has_continuous
+        self._integrate = self.dynamics.integrate
         self.step = self._rk4 if self.integrator is Integrator.RK4 else self._euler
 
     def acceleration(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Joint acceleration under ``tau``, by ABA."""
-        return pin.aba(self.model, self.data, q, v, tau)
+        return self._acceleration(q, v, tau)
 
     def _advance(self, q: np.ndarray, velocity: np.ndarray, h: float) -> np.ndarray:
-        if self.robot.has_continuous:
-            return pin.integrate(self.model, q, velocity * h)
+        if self._continuous:
+            return self._integrate(q, velocity * h)
         return q + h * velocity
 
     def _rk4(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
         """One classical RK4 step of length ``h`` [s] under the held torque ``tau``."""
-        model, data, aba = self.model, self.data, pin.aba
+        aba = self._acceleration
         half = 0.5 * h
-        a1 = aba(model, data, q, v, tau)
+        a1 = aba(q, v, tau)
         v2 = v + half * a1
-        if self.robot.has_continuous:
-            integrate = pin.integrate
-            a2 = aba(model, data, integrate(model, q, v * half), v2, tau)
+        if self._continuous:
+            integrate = self._integrate
+            a2 = aba(integrate(q, v * half), v2, tau)
             v3 = v + half * a2
-            a3 = aba(model, data, integrate(model, q, v2 * half), v3, tau)
+            a3 = aba(integrate(q, v2 * half), v3, tau)
             v4 = v + h * a3
-            a4 = aba(model, data, integrate(model, q, v3 * h), v4, tau)
-            q_next = integrate(model, q, (v + 2.0 * (v2 + v3) + v4) * (h / 6.0))
+            a4 = aba(integrate(q, v3 * h), v4, tau)
+            q_next = integrate(q, (v + 2.0 * (v2 + v3) + v4) * (h / 6.0))
         else:
-            a2 = aba(model, data, q + half * v, v2, tau)
+            a2 = aba(q + half * v, v2, tau)
             v3 = v + half * a2
-            a3 = aba(model, data, q + half * v2, v3, tau)
+            a3 = aba(q + half * v2, v3, tau)
             v4 = v + h * a3
-            a4 = aba(model, data, q + h * v3, v4, tau)
+            a4 = aba(q + h * v3, v4, tau)
             q_next = q + (v + 2.0 * (v2 + v3) + v4) * (h / 6.0)
         return q_next, v + (a1 + 2.0 * (a2 + a3) + a4) * (h / 6.0)
 
     def _euler(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
         """One semi-implicit Euler step of length ``h`` [s]."""
-        v_next = v + h * pin.aba(self.model, self.data, q, v, tau)
+        v_next = v + h * self._acceleration(q, v, tau)
         return self._advance(q, v_next, h), v_next
