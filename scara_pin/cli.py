@@ -407,7 +407,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         _check_outputs(argparse.Namespace(plot=args.plot))
     base = _scenario_from_args(args)
     controllers = args.controllers or list(CONTROLLERS)
-    rows = compare(base, controllers, args.mass_scales)
+    rows = compare(base, controllers, args.mass_scales, batch=args.batch)
     if args.plot:
         from .viz import plot_comparison
 
@@ -537,6 +537,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
             population=args.population,
             executor=executor,
             progress=report,
+            batch=args.batch,
         )
     finally:
         if executor is not None:
@@ -620,6 +621,8 @@ class _OneLineParser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``scara-pin`` (all subcommands)."""
+    from .studies.runner import DEFAULT_BATCH
+
     parser = _OneLineParser(
         prog="scara-pin", description="Sliding-mode control of robot arms on Pinocchio (Mendes et al. 2002)."
     )
@@ -639,6 +642,13 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="S,S,...",
         help="plant mass scales [default: 1.0]",
     )
+    compare.add_argument(
+        "--batch",
+        type=int,
+        default=DEFAULT_BATCH,
+        metavar="B",
+        help=f"cells per lockstep batch [default: {DEFAULT_BATCH}]",
+    )
     compare.add_argument("--json", action="store_true", help="print a JSON list of rows")
     compare.add_argument("--plot", metavar="FIG.png", help="the controllers side by side (PNG, SVG or PDF)")
     compare.set_defaults(func=_cmd_compare)
@@ -648,7 +658,13 @@ def build_parser() -> argparse.ArgumentParser:
     study.add_argument("--seed", type=int, default=0, metavar="S", help="the study's seed [default: 0]")
     study.add_argument("--workers", type=int, default=None, metavar="K", help="local processes [default: all cores]")
     study.add_argument("--scheduler", metavar="ADDRESS", help="run on this Dask scheduler (tcp://host:8786)")
-    study.add_argument("--batch", type=int, default=4, metavar="B", help="runs per task [default: 4]")
+    study.add_argument(
+        "--batch",
+        type=int,
+        default=DEFAULT_BATCH,
+        metavar="B",
+        help=f"runs per lockstep batch [default: {DEFAULT_BATCH}]",
+    )
     study.add_argument("--json", action="store_true", help="print runs, seed, rows and summary as JSON")
     study.add_argument("--out", metavar="ROWS.csv", help="write the rows (.csv or .parquet) with the settings")
     study.add_argument("--plot", metavar="FIG.png", help="the distributions per controller")
@@ -663,6 +679,13 @@ def build_parser() -> argparse.ArgumentParser:
     tuner.add_argument("--population", type=int, default=8, metavar="N", help="candidates per generation [default: 8]")
     tuner.add_argument("--workers", type=int, default=None, metavar="K", help="local processes [default: all cores]")
     tuner.add_argument("--scheduler", metavar="ADDRESS", help="run on this Dask scheduler")
+    tuner.add_argument(
+        "--batch",
+        type=int,
+        default=DEFAULT_BATCH,
+        metavar="B",
+        help=f"plants per lockstep batch [default: {DEFAULT_BATCH}]",
+    )
     tuner.add_argument("--json", action="store_true", help="print the result as JSON")
     tuner.add_argument("--out", metavar="TUNED.toml", help="write the tuned gains as a scenario")
     _add_gain_options(

@@ -14,7 +14,7 @@ import dataclasses
 import inspect
 import itertools
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -26,7 +26,7 @@ from .errors import InvalidArgument, InvalidScenario
 from .feasibility import EFFORT_SHARE, effort_demand, time_scale_to_fit
 from .plant import PLANT_PRESETS, Integrator, PlantSpec, plant_preset
 from .robot import JointKind, Requirement, Robot, is_real_number, load_robot
-from .simulation import Simulation
+from .simulation import BatchSimulation, Simulation
 from .trajectories import LSPB, Piecewise, Quintic, Trajectory
 from .tuning import MODEL_ERROR, default_gains, is_paper_scara, switching_coverage
 
@@ -34,6 +34,7 @@ __all__ = [
     "ReferencePlan",
     "ReferenceSpec",
     "Scenario",
+    "build_batch",
     "default_reference",
     "load_scenario",
     "scenario_from_dict",
@@ -305,13 +306,18 @@ class Scenario:
             plant,
             controller,
             reference,
-            duration=reference.duration + self.hold if self.duration is None else self.duration,
-            control_period=self.control_period,
-            plant_substeps=self.plant_substeps,
-            integrator=self.integrator,
             metadata={"scenario": self.as_dict(), "reference_time_scale": plan.time_scale, "plant": spec.as_dict()},
             warnings=warnings,
+            **self._simulation_options(reference),
         )
+
+    def _simulation_options(self, reference: Trajectory) -> dict[str, Any]:
+        return {
+            "duration": reference.duration + self.hold if self.duration is None else self.duration,
+            "control_period": self.control_period,
+            "plant_substeps": self.plant_substeps,
+            "integrator": self.integrator,
+        }
 
     def as_dict(self) -> dict[str, Any]:
         """Plain data (lists, numbers, strings) that :func:`scenario_from_dict` reads back."""
@@ -446,6 +452,39 @@ def default_reference(robot: Robot) -> dict[str, Any]:
         "max_velocity": (DEFAULT_SPEED_FRACTION * velocity).tolist(),
         "acceleration": (DEFAULT_ACCELERATION_RATE * velocity).tolist(),
     }
+
+
+def build_batch(cells: Sequence[Scenario], robot: Robot | None = None) -> BatchSimulation:
+    """One lockstep batch of scenarios that differ only in their plant (``plant``, ``mass_scale``).
+
+    Each member's result is the one ``cell.build(robot).run()`` gives, bit for bit: the controller,
+    the reference and the options are the first cell's, which are every cell's.
+
+    Raises:
+        InvalidArgument: no cells, or cells that differ in more than the plant.
+    """
+    cells = list(cells)
+    if not cells:
+        raise InvalidArgument("a batch needs at least one scenario")
+    first = cells[0]
+    for index, cell in enumerate(cells):
+        if dataclasses.replace(cell, plant=first.plant, mass_scale=first.mass_scale) != first:
+            raise InvalidArgument(f"batch scenario {index} differs from scenario 0 in more than its plant")
+    robot = first.load_robot() if robot is None else robot
+    simulation = first.build(robot)  # checks, the reference, the controller and the findings, once
+    members, metadata = [simulation.effects], [simulation.metadata]
+    for cell in cells[1:]:
+        spec = cell.plant_spec(robot)
+        members.append(spec.build(robot, integrator=cell.integrator))
+        metadata.append({**simulation.metadata, "scenario": cell.as_dict(), "plant": spec.as_dict()})
+    return BatchSimulation(
+        members,
+        simulation.controller,
+        simulation.reference,
+        metadata=metadata,
+        warnings=simulation.warnings,
+        **first._simulation_options(simulation.reference),
+    )
 
 
 def scenario_from_dict(data: Mapping[str, Any], *, origin: str = "scenario") -> Scenario:

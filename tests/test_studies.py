@@ -200,3 +200,22 @@ def test_grid_keeps_the_base_gains_only_for_the_base_controller():
     cells = grid(base, ["vs", "ct"], [1.0, 1.3])
     assert [dict(c.gains) for c in cells] == [{"boundary_layer": (0.1, 0.3)}] * 2 + [{}] * 2
     assert [c.mass_scale for c in cells] == [1.0, 1.3, 1.0, 1.3]
+
+
+def test_a_batched_study_row_is_the_run_alone(serial_rows):
+    """The lockstep batch against plain single runs (Simulation), not only against other batches."""
+    from scara_pin.studies import run_scenario
+
+    robot = SHORT.load_robot()
+    for row in serial_rows[:4]:
+        cell = SHORT.with_controller(row["controller"], plant=draw_plant(SHORT, row["run_seed"], robot))
+        alone = run_scenario(cell.as_dict(), robot)
+        assert numbers([alone]) == numbers([{k: v for k, v in row.items() if k not in ("run", "run_seed")}])
+
+
+def test_compare_rows_do_not_depend_on_the_batch():
+    base = Scenario(hold=0.05, plant={"preset": "realistic"})
+    one = compare(base, ["vs", "pid"], [0.9, 1.2, 1.0], batch=1)
+    grouped = compare(base, ["vs", "pid"], [0.9, 1.2, 1.0], batch=2)
+    assert numbers(one) == numbers(grouped)
+    assert [row["mass_scale"] for row in grouped] == [0.9, 1.2, 1.0] * 2

@@ -3,7 +3,8 @@
 Every cell is the same scenario but for the controller (with its default gains, or the base
 scenario's gains for the base scenario's own controller) and the plant's mass scale; the model in
 the controller stays nominal. Rows carry ``controller``, ``mass_scale``, ``plant`` and the metric
-keys of ``simulate --json``.
+keys of ``simulate --json``. A controller's cells differ only in their plant, so they run in
+lockstep batches of up to ``batch`` cells (the rows are those of the cells run alone).
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from ..controllers import CONTROLLERS
 from ..errors import InvalidArgument
 from ..robot import is_real_number
 from ..scenario import Scenario
-from .runner import map_tasks, run_scenario
+from .runner import DEFAULT_BATCH, batches, map_tasks, run_batch
 
 __all__ = ["compare", "grid"]
 
@@ -45,10 +46,17 @@ def compare(
     controllers: Sequence[str],
     mass_scales: Sequence[float],
     executor: concurrent.futures.Executor | None = None,
+    batch: int = DEFAULT_BATCH,
 ) -> list[dict[str, Any]]:
-    """Run the grid; one row per cell, in the grid's order."""
+    """Run the grid; one row per cell, in the grid's order (a controller's cells in batches of ``batch``)."""
     cells = grid(base, controllers, mass_scales)
-    rows = map_tasks(run_scenario, [cell.as_dict() for cell in cells], executor)
+    per_controller = len(mass_scales)
+    tasks = [
+        group
+        for start in range(0, len(cells), per_controller)
+        for group in batches([cell.as_dict() for cell in cells[start : start + per_controller]], batch)
+    ]
+    rows = [row for chunk in map_tasks(run_batch, tasks, executor) for row in chunk]
     plant = base.plant.get("preset", "ideal") + (" (changed)" if set(base.plant) - {"preset"} else "")
     return [
         {"controller": cell.controller, "mass_scale": cell.mass_scale, "plant": plant, **row}

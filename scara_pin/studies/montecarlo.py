@@ -10,8 +10,10 @@ inertia times 0.8-1.2 (model error of +-20 %, inside the +-30 % the gains cover)
 the tool of 0-10 % of the arm's moving mass; and the friction of the base plant (the preset's,
 e.g. ``realistic``) times 0.5-1.5, or, on an ideal base, no friction.
 
-Runs are grouped into tasks of ``batch`` runs so that a cluster's per-task overhead does not
-dominate; results come back in run order.
+Runs are grouped into tasks of ``batch`` runs (default :data:`~scara_pin.studies.runner.DEFAULT_BATCH`);
+a task runs each controller on its runs' plants as one lockstep batch
+(:class:`~scara_pin.simulation.BatchSimulation`), whose members are bit for bit the runs alone, so
+the rows do not depend on the batch size or the workers. Results come back in run order.
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ from ..controllers import CONTROLLERS
 from ..errors import InvalidArgument, MissingDependency
 from ..files import atomic_write
 from ..scenario import Scenario
-from .runner import map_tasks, run_scenario
+from .runner import DEFAULT_BATCH, batches, map_tasks, run_batch
 
 __all__ = ["DEFAULT_BATCH", "RANGES", "draw_plant", "montecarlo", "summarise", "write_rows"]
 
@@ -42,9 +44,6 @@ RANGES = {
     "friction_scale": (0.5, 1.5),
 }
 """Uniform ranges of the drawn plant parameters (see the module docstring)."""
-
-DEFAULT_BATCH = 4
-"""Runs per task: enough to amortise a Dask task's overhead (a few ms) over runs of ~0.1-1 s."""
 
 METRICS = (
     "max_abs_position_error",
@@ -92,20 +91,22 @@ def _scaled(key: str, value, scale: float, nv: int):
 
 
 def _run_batch(task: tuple[dict[str, Any], list[str], list[tuple[int, int]]]) -> list[dict[str, Any]]:
-    """One task: every controller on each of a few runs' plants (a top-level function: it is pickled)."""
+    """One task: every controller on a batch of runs' plants, in lockstep (a top-level function: it is pickled)."""
     from ..scenario import scenario_from_dict
 
     data, controllers, runs = task
     base = scenario_from_dict(data, origin="study scenario")
     robot = base.load_robot()  # once per task: every cell has the same robot and locks
-    rows = []
-    for run, run_seed in runs:
-        plant = draw_plant(base, run_seed, robot)
-        for controller in controllers:
-            cell = base.with_controller(controller, plant=plant)
-            row = run_scenario(cell.as_dict(), robot)
-            rows.append({"controller": controller, "run": run, "run_seed": run_seed, **row})
-    return rows
+    plants = [draw_plant(base, run_seed, robot) for _, run_seed in runs]
+    by_controller = {
+        controller: run_batch([base.with_controller(controller, plant=plant).as_dict() for plant in plants], robot)
+        for controller in controllers
+    }
+    return [
+        {"controller": controller, "run": run, "run_seed": run_seed, **by_controller[controller][index]}
+        for index, (run, run_seed) in enumerate(runs)
+        for controller in controllers
+    ]
 
 
 def montecarlo(
@@ -126,14 +127,13 @@ def montecarlo(
     unknown = [name for name in controllers if name not in CONTROLLERS]
     if unknown or not controllers:
         raise InvalidArgument(f"unknown controllers {unknown}; known: {', '.join(CONTROLLERS)}")
-    for name, value in (("runs", runs), ("batch", batch)):
-        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-            raise InvalidArgument(f"{name} must be a whole number >= 1, got {value!r}")
+    if isinstance(runs, bool) or not isinstance(runs, int) or runs < 1:
+        raise InvalidArgument(f"runs must be a whole number >= 1, got {runs!r}")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise InvalidArgument(f"seed must be a whole number >= 0, got {seed!r}")
     seeds = list(enumerate(run_seeds(seed, runs)))
     data = base.as_dict()
-    tasks = [(data, list(controllers), seeds[start : start + batch]) for start in range(0, runs, batch)]
+    tasks = [(data, list(controllers), group) for group in batches(seeds, batch)]
 
     def finished(index: int) -> None:
         if progress is not None:

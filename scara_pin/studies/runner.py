@@ -2,7 +2,10 @@
 
 A study's unit of work is :func:`run_scenario`: scenario data in, a row of metrics out (plain
 lists and numbers), so it can be shipped to a process or a Dask worker and reproduced from its
-inputs. :func:`map_tasks` runs tasks on a :class:`concurrent.futures.Executor` (a local process
+inputs. :func:`run_batch` does the same for scenarios that differ only in their plant, in one
+lockstep batch (:class:`~scara_pin.simulation.BatchSimulation`): the same rows, bit for bit, but
+for ``wall_time_s``, which is the batch's time per member.
+:func:`map_tasks` runs tasks on a :class:`concurrent.futures.Executor` (a local process
 pool by default, ``distributed.Client(address).get_executor()`` for a cluster) and returns the
 results in the tasks' order, whatever order they finish in.
 """
@@ -17,7 +20,21 @@ from typing import Any
 
 from ..errors import InvalidArgument, MissingDependency
 
-__all__ = ["close_executor", "executor_for", "map_tasks", "run_scenario", "summary_row"]
+__all__ = [
+    "DEFAULT_BATCH",
+    "batches",
+    "close_executor",
+    "executor_for",
+    "map_tasks",
+    "run_batch",
+    "run_scenario",
+    "summary_row",
+]
+
+DEFAULT_BATCH = 32
+"""Plants per lockstep batch in the studies: past ~32 members the per-tick numpy work is
+amortised (the model calls are then most of a member's cost), and 256 runs still make 8 tasks
+per controller to spread over workers."""
 
 
 def summary_row(result, metrics) -> dict[str, Any]:
@@ -47,6 +64,29 @@ def run_scenario(data: dict[str, Any], robot=None) -> dict[str, Any]:
 
     result = scenario_from_dict(data, origin="study scenario").build(robot).run()
     return summary_row(result, tracking_metrics(result))
+
+
+def run_batch(datas: Sequence[dict[str, Any]], robot=None) -> list[dict[str, Any]]:
+    """Scenarios that differ only in their plant, run in one lockstep batch; a row each, in order.
+
+    ``robot``: the scenarios' model, already loaded.
+    """
+    from ..metrics import tracking_metrics
+    from ..scenario import build_batch, scenario_from_dict
+
+    cells = [scenario_from_dict(data, origin="study scenario") for data in datas]
+    return [summary_row(result, tracking_metrics(result)) for result in build_batch(cells, robot).run()]
+
+
+def batches(items: Sequence[Any], size: int) -> list[list[Any]]:
+    """``items`` in consecutive groups of ``size`` (the last may be shorter).
+
+    Raises:
+        InvalidArgument: ``size`` is not a whole number >= 1.
+    """
+    if isinstance(size, bool) or not isinstance(size, int) or size < 1:
+        raise InvalidArgument(f"batch must be a whole number >= 1, got {size!r}")
+    return [list(items[start : start + size]) for start in range(0, len(items), size)]
 
 
 def executor_for(workers: int | None = None, scheduler: str | None = None) -> concurrent.futures.Executor:

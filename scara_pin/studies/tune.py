@@ -33,7 +33,7 @@ from ..files import atomic_write
 from ..scenario import Scenario
 from ..tuning import dynamics_envelope
 from .montecarlo import draw_plant
-from .runner import map_tasks, run_scenario
+from .runner import DEFAULT_BATCH, batches, map_tasks, run_batch
 
 __all__ = ["TuneResult", "scenario_toml", "tune"]
 
@@ -65,21 +65,25 @@ def _plant_seeds(seed: int, train: int, test: int) -> tuple[list[int], list[int]
     )
 
 
-def _run_on_plant(task: tuple[dict[str, Any], dict[str, Any], int]) -> dict[str, Any]:
-    """One candidate on one random plant (top-level: it is pickled)."""
+def _run_on_plants(task: tuple[dict[str, Any], dict[str, Any], list[int]]) -> list[dict[str, Any]]:
+    """One candidate on a batch of random plants, in lockstep (top-level: it is pickled)."""
     from ..scenario import scenario_from_dict
 
-    data, gains, run_seed = task
+    data, gains, run_seeds = task
     base = scenario_from_dict(data, origin="tuning scenario")
     robot = base.load_robot()
-    cell = dataclasses.replace(base, gains=gains, plant=draw_plant(base, run_seed, robot))
-    return run_scenario(cell.as_dict(), robot)
+    cells = [dataclasses.replace(base, gains=gains, plant=draw_plant(base, seed, robot)) for seed in run_seeds]
+    return run_batch([cell.as_dict() for cell in cells], robot)
 
 
-def _evaluate(base: Scenario, candidates: Sequence[dict], seeds: Sequence[int], executor) -> list[list[dict]]:
+def _evaluate(
+    base: Scenario, candidates: Sequence[dict], seeds: Sequence[int], executor, batch: int = DEFAULT_BATCH
+) -> list[list[dict]]:
+    """Each candidate's rows on the plants of ``seeds`` (a candidate's plants in batches of ``batch``)."""
     data = base.as_dict()
-    tasks = [(data, gains, seed) for gains in candidates for seed in seeds]
-    rows = map_tasks(_run_on_plant, tasks, executor)
+    groups = batches(list(seeds), batch)
+    tasks = [(data, gains, group) for gains in candidates for group in groups]
+    rows = [row for chunk in map_tasks(_run_on_plants, tasks, executor) for row in chunk]
     return [rows[i * len(seeds) : (i + 1) * len(seeds)] for i in range(len(candidates))]
 
 
@@ -108,8 +112,11 @@ def tune(
     population: int = 8,
     executor: concurrent.futures.Executor | None = None,
     progress: Callable[[int, float], None] | None = None,
+    batch: int = DEFAULT_BATCH,
 ) -> TuneResult:
     """Tune ``base.controller``'s gains, starting from ``base``'s (defaults plus overrides).
+
+    A candidate's plants run in lockstep batches of up to ``batch``.
 
     Raises:
         MissingDependency: the ``cma`` package is not installed.
@@ -152,7 +159,7 @@ def tune(
         return out
 
     train, test = _plant_seeds(seed, train_plants, test_plants)
-    (start_rows,) = _evaluate(base, [start], train, executor)
+    (start_rows,) = _evaluate(base, [start], train, executor, batch)
     error_scale = np.maximum(np.median([r["max_abs_position_error"] for r in start_rows], axis=0), 1e-12)
     variation_scale = np.maximum(np.median([r["torque_total_variation"] for r in start_rows], axis=0), 1e-9)
     start_cost = _cost(start_rows, error_scale, variation_scale)
@@ -163,7 +170,9 @@ def tune(
     for iteration in range(iterations):
         thetas = strategy.ask()
         candidates = [gains_of(np.asarray(theta)) for theta in thetas]
-        costs = [_cost(rows, error_scale, variation_scale) for rows in _evaluate(base, candidates, train, executor)]
+        costs = [
+            _cost(rows, error_scale, variation_scale) for rows in _evaluate(base, candidates, train, executor, batch)
+        ]
         evaluations += len(costs)
         strategy.tell(thetas, costs)
         k = int(np.argmin(costs))
@@ -172,7 +181,7 @@ def tune(
         if progress is not None:
             progress(iteration, best_cost)
     tuned = gains_of(best_theta)
-    held_start, held_tuned = _evaluate(base, [start, tuned], test, executor)
+    held_start, held_tuned = _evaluate(base, [start, tuned], test, executor, batch)
     held_out = {"start": _summary(held_start), "tuned": _summary(held_tuned)}
     return TuneResult(start, tuned, start_cost, best_cost, held_out, evaluations)
 
