@@ -27,7 +27,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from .controllers import Controller
-from .errors import DivergenceError, InvalidArgument
+from .errors import DivergenceError, InvalidArgument, InvalidState
 from .plant import Integrator, Plant
 from .results import SimulationResult, limit_violations
 from .robot import Requirement, Robot, is_real_number
@@ -144,7 +144,12 @@ class Simulation:
         return self._result(self.plant, logs, self.metadata)
 
     def _loop(self, initial_q: np.ndarray, initial_v: np.ndarray) -> _Logs:
-        """The closed loop on one arm's state, (nq,) and (nv,), or a batch's, (batch, nq) and (batch, nv)."""
+        """The closed loop on one arm's state, (nq,) and (nv,), or a batch's, (batch, nq) and (batch, nv).
+
+        The state's health is checked on the logged rows every :data:`_CHECK_TICKS` ticks (one
+        vectorised look), and at once when the controller refuses a non-finite state: a
+        diverging plant is reported at the first tick it was non-finite or far past a limit.
+        """
         controller, effects = self.controller, self.effects
         controller.reset(self._batch)
         wall_start = time.perf_counter()
@@ -153,51 +158,62 @@ class Simulation:
         ref = self.reference.sample_many(times)
         references = list(map(Reference, ref.q, ref.v, ref.a))
         q, v = initial_q.copy(), initial_v.copy()
-        logs = _Logs(n, q.shape, v.shape, controller.sigma is not None, times, ref)
-        q_log, v_log, tau_log, sigma_log = logs.q, logs.v, logs.tau, logs.sigma
+        has_sigma = controller.sigma is not None
+        rows = _Rows(has_sigma)
+        log_q, log_v, log_tau, log_sigma = rows.q.append, rows.v.append, rows.tau.append, rows.sigma.append
         h, substeps, period = self.plant_step, self.plant_substeps, self.control_period
         step, compute = effects.rigid_body.step, controller.compute
         effects.reset(q)
         ideal = effects.ideal
-        checked = 0  # ticks whose positions are checked against the joints' far range
+        checked = 0  # ticks whose logged state is checked
         for k in range(n):
-            q_log[k] = q
-            v_log[k] = v
-            if ideal:
-                tau = compute(times[k], q, v, references[k])
-            else:
-                measured_q, measured_v = effects.measure(q, v, period)
-                tau = compute(times[k], measured_q, measured_v, references[k])
-            tau_log[k] = tau
-            if sigma_log is not None:
-                sigma_log[k] = controller.sigma
+            log_q(q)
+            log_v(v)
+            try:
+                if ideal:
+                    tau = compute(times[k], q, v, references[k])
+                else:
+                    measured_q, measured_v = effects.measure(q, v, period)
+                    tau = compute(times[k], measured_q, measured_v, references[k])
+            except InvalidState:
+                self._check_rows(rows, checked, k + 1, times)  # a diverged plant is reported as such
+                raise
+            log_tau(tau)
+            if has_sigma:
+                log_sigma(controller.sigma)  # type: ignore[arg-type]  # not None: has_sigma
             if k == n - 1:
                 break
-            if ideal:
+            if ideal and substeps == 1:
+                q, v = step(q, v, tau, h)
+            elif ideal:
                 for _ in range(substeps):
                     q, v = step(q, v, tau, h)
             else:
                 q, v = effects.advance(q, v, effects.delay(tau), period, substeps)
-            if not math.isfinite(np.vdot(q, q) + np.vdot(v, v)):
-                q_log[k + 1], v_log[k + 1] = q, v
-                self._check_range(q_log, checked, k + 2, times)
-                self._diverged(times[k + 1], q, v, "the state is not finite")
-            if k - checked >= _RANGE_CHECK_TICKS:
-                self._check_range(q_log, checked, k + 1, times)
+            if k - checked >= _CHECK_TICKS:
+                self._check_rows(rows, checked, k + 1, times)
                 checked = k + 1
-        self._check_range(q_log, checked, n, times)
+        self._check_rows(rows, checked, n, times)
+        logs = _Logs(rows, times, ref)
         logs.wall_time = time.perf_counter() - wall_start
         return logs
 
-    def _check_range(self, q_log: np.ndarray, start: int, stop: int, times: np.ndarray) -> None:
-        """Raise at the first logged tick in [start, stop) where a joint is a whole range past a limit."""
-        if not self._bounded_q.size or start >= stop:
+    def _check_rows(self, rows: _Rows, start: int, stop: int, times: np.ndarray) -> None:
+        """Raise at the first logged tick in [start, stop) whose state is non-finite or far past a limit."""
+        if start >= stop:
             return
-        position = q_log[start:stop][..., self._bounded_q]
-        far = (position < self._far_lower) | (position > self._far_upper)
-        if far.any():
-            tick = start + int(np.flatnonzero(far.reshape(stop - start, -1).any(axis=1))[0])
-            self._diverged(times[tick], q_log[tick], None, "a joint is a whole joint range past its limit")
+        q, v = np.array(rows.q[start:stop]), np.array(rows.v[start:stop])
+        count = stop - start
+        with np.errstate(invalid="ignore"):
+            finite = np.isfinite(q).reshape(count, -1).all(axis=1) & np.isfinite(v).reshape(count, -1).all(axis=1)
+            bad = ~finite
+            if self._bounded_q.size:
+                position = q[..., self._bounded_q]
+                bad |= ((position < self._far_lower) | (position > self._far_upper)).reshape(count, -1).any(axis=1)
+        if bad.any():
+            tick = int(np.flatnonzero(bad)[0])
+            why = "a joint is a whole joint range past its limit" if finite[tick] else "the state is not finite"
+            self._diverged(times[start + tick], q[tick], v[tick], why)
 
     def _result(self, plant: Robot, logs: _Logs, metadata: dict, member=...) -> SimulationResult:
         """One arm's result from the logs (``member``: its row in a batch's)."""
@@ -352,18 +368,29 @@ class BatchSimulation(Simulation):
         ]
 
 
-_RANGE_CHECK_TICKS = 64
-"""Ticks between the checks of the joints' far range (a vectorised look at the logged positions)."""
+_CHECK_TICKS = 64
+"""Ticks between the checks of the logged state (finite, within a joint range of its limits)."""
+
+
+class _Rows:
+    """A run's per-tick rows as the loop appends them (an append costs less than writing a row)."""
+
+    def __init__(self, has_sigma: bool) -> None:
+        self.q: list[np.ndarray] = []
+        self.v: list[np.ndarray] = []
+        self.tau: list[np.ndarray] = []
+        self.sigma: list[np.ndarray] = []
+        self.has_sigma = has_sigma
 
 
 class _Logs:
     """The per-tick logs of one run or a batch: (ticks, [batch,] n) arrays."""
 
-    def __init__(self, n: int, q_shape, v_shape, has_sigma: bool, times: np.ndarray, reference: Reference) -> None:
-        self.q = np.empty((n, *q_shape))
-        self.v = np.empty((n, *v_shape))
-        self.tau = np.empty((n, *v_shape))
-        self.sigma = np.empty((n, *v_shape)) if has_sigma else None
+    def __init__(self, rows: _Rows, times: np.ndarray, reference: Reference) -> None:
+        self.q = np.array(rows.q)
+        self.v = np.array(rows.v)
+        self.tau = np.array(rows.tau)
+        self.sigma = np.array(rows.sigma) if rows.has_sigma else None
         self.times = times
         self.reference = reference
         self.wall_time = 0.0

@@ -51,6 +51,29 @@ class Gain(NamedTuple):
     flag: bool = False
 
 
+class _ReadOnlyGain:
+    """A declared gain: set once (in the constructor), read-only afterwards."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+
+    def __get__(self, controller, owner=None):
+        if controller is None:
+            return self
+        try:
+            return controller.__dict__[self.name]
+        except KeyError:
+            raise AttributeError(f"gain {self.name} is not set yet") from None
+
+    def __set__(self, controller, value) -> None:
+        if self.name in controller.__dict__:
+            raise AttributeError(
+                f"gain {self.name} of {type(controller).__name__} is read-only after construction; "
+                "build a new controller"
+            )
+        controller.__dict__[self.name] = value
+
+
 def matrix_times(matrix: np.ndarray, vector: np.ndarray) -> np.ndarray:
     """``matrix @ vector`` for one arm, or member by member for a batch ((B, n, n) and (B, n)).
 
@@ -121,12 +144,11 @@ class Controller(abc.ABC):
         self._batches: dict[int, Dynamics] = {}
         Controller.reset(self)
 
-    def __setattr__(self, name: str, value: Any) -> None:
-        if name[0] != "_" and name in self.__dict__ and any(gain.name == name for gain in type(self).gains):
-            raise AttributeError(
-                f"gain {name} of {type(self).__name__} is read-only after construction; build a new controller"
-            )
-        super().__setattr__(name, value)
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        for gain in cls.gains:  # a descriptor per gain: the other attributes keep plain assignment
+            if not isinstance(getattr(cls, gain.name, None), _ReadOnlyGain):
+                setattr(cls, gain.name, _ReadOnlyGain(gain.name))
 
     def _gain(self, name: str, value) -> np.ndarray:
         """Validate the declared gain ``name`` as a per-joint array."""

@@ -67,6 +67,7 @@ class SlidingModeController(Controller):
         self._scaled_k1 = self.k1 * inverse_eps
         self._scaled_k2 = self.k2 * inverse_eps
         self._negative_u0 = -self.switching_gain
+        self._ones, self._negative_ones = np.ones(robot.nv), -np.ones(robot.nv)  # arrays: faster than floats
         self._sigma_scale = np.where(ideal, 1e-12, self.boundary_layer)
         self._scaled_sigma = self._zeros()
 
@@ -81,8 +82,8 @@ class SlidingModeController(Controller):
         scaled_sigma = self._scaled_k1 * error
         scaled_sigma += self._scaled_k2 * (v - ref.v)
         self._scaled_sigma = scaled_sigma
-        switch = np.maximum(scaled_sigma, -1.0)
-        np.minimum(switch, 1.0, out=switch)
+        switch = np.maximum(scaled_sigma, self._negative_ones)
+        np.minimum(switch, self._ones, out=switch)
         switch *= self._negative_u0
         return switch
 
