@@ -11,6 +11,9 @@ These machines are shared and noisy: compare ratios, not absolute times.
   SCARA from our URDF (joints 3-4 fixed), MuJoCo's RK4 at 1 ms, the same ``vs`` controller in
   Python, the reference sampled every tick or before the loop; the ratio of our run's time to
   MuJoCo's, and how far the two final states are apart.
+* Lockstep batches: the paper's case for a batch of drawn plants (ideal and realistic), per
+  member, beside the same plant's single run; and ``scara-pin montecarlo --runs N --workers 1``
+  (batched, every controller) beside the N x controllers single runs it stands for.
 * Monte Carlo throughput (runs per second, warm workers): in-process, 1 and 2 local processes,
   and a Dask cluster of two local workers on the same study.
 * What the 1 ms step buys, separately: the same plain loop at 0.1 ms (ten times the work), and
@@ -162,7 +165,7 @@ def mujoco_paper_case(repeat: int) -> dict | None:
 
     per_tick = min(run(True) for _ in range(repeat))
     before = min(run(False) for _ in range(repeat))
-    ours = min(simulation.run().wall_time_s for _ in range(repeat))
+    ours = min(_timed(simulation.run) for _ in range(repeat))  # the whole call: loop, logs and result
     result = simulation.run()
     data, trajectory = mujoco.MjData(model), []  # once more, untimed, to compare the states tick by tick
     controller.reset()
@@ -177,6 +180,54 @@ def mujoco_paper_case(repeat: int) -> dict | None:
         "scara_pin_s": ours,
         "max_q_difference_rad": float(np.abs(np.array(trajectory) - result.q[:ticks]).max()),
     }
+
+
+def _timed(function) -> float:
+    start = time.perf_counter()
+    function()
+    return time.perf_counter() - start
+
+
+def batch_speed(size: int, repeat: int) -> dict:
+    """Per member, a lockstep batch of ``size`` drawn plants against one plant's run alone (paper case)."""
+    from scara_pin.scenario import build_batch
+    from scara_pin.studies.montecarlo import draw_plant, run_seeds
+
+    out: dict = {"batch_size": size}
+    for preset in ("ideal", "realistic"):
+        base = Scenario(plant={"preset": preset})
+        robot = base.load_robot()
+        cells = [base.with_controller("vs", plant=draw_plant(base, seed, robot)) for seed in run_seeds(0, size)]
+        single = cells[0].build(robot)
+        alone = min(_timed(single.run) for _ in range(repeat))
+        batch = build_batch(cells, robot)
+        together = min(_timed(batch.run) for _ in range(max(1, repeat // 2)))
+        out[preset] = {"single_s": alone, "batch_per_member_s": together / size}
+    return out
+
+
+def montecarlo_cli(runs: int) -> dict:
+    """``scara-pin montecarlo --runs N --workers 1`` against the same N x controllers runs one by one."""
+    import contextlib
+    import io
+
+    from scara_pin.cli import main
+    from scara_pin.studies import run_scenario
+    from scara_pin.studies.montecarlo import draw_plant, run_seeds
+
+    with contextlib.redirect_stdout(io.StringIO()):
+        batched = _timed(lambda: main(["montecarlo", "--runs", str(runs), "--workers", "1", "--json"]))
+    base = Scenario()
+    controllers = list(CONTROLLERS)
+
+    def one_by_one() -> None:
+        robot = base.load_robot()
+        for seed in run_seeds(0, runs):
+            plant = draw_plant(base, seed, robot)
+            for controller in controllers:
+                run_scenario(base.with_controller(controller, plant=plant).as_dict(), robot)
+
+    return {"runs": runs, "controllers": len(controllers), "cli_s": batched, "single_runs_s": _timed(one_by_one)}
 
 
 def _warm(executor, count: int) -> None:
@@ -236,10 +287,14 @@ def main() -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--study-runs", type=int, default=32, help="Monte Carlo runs per throughput figure")
     parser.add_argument("--no-study", action="store_true", help="skip the Monte Carlo throughput figures")
+    parser.add_argument("--batch-size", type=int, default=64, help="members of the timed lockstep batch")
+    parser.add_argument("--cli-runs", type=int, default=256, help="runs of the timed montecarlo command")
     args = parser.parse_args()
     report = {robot: controller_ticks(robot, args.repeat) for robot in ("scara", "panda")}
     report["simulation"] = real_time_factor(args.repeat)
     report["mujoco"] = mujoco_paper_case(args.repeat)
+    report["batch"] = batch_speed(args.batch_size, args.repeat)
+    report["montecarlo_cli"] = montecarlo_cli(args.cli_runs)
     if not args.no_study:
         report["study"] = study_throughput(args.study_runs)
     if args.json:
@@ -271,6 +326,20 @@ def main() -> None:
             f"every tick, {mj['scara_pin_s'] / mj['mujoco_sampled_before_s']:.2f}x with it sampled before the loop "
             f"(the two trajectories at most {mj['max_q_difference_rad']:.1e} rad apart)"
         )
+    batch = report["batch"]
+    for preset in ("ideal", "realistic"):
+        cell = batch[preset]
+        print(
+            f"Lockstep batch of {batch['batch_size']} drawn {preset} plants (paper case, vs): "
+            f"{cell['batch_per_member_s'] * 1e3:.1f} ms per member against {cell['single_s'] * 1e3:.1f} ms alone "
+            f"({cell['batch_per_member_s'] / cell['single_s']:.2f}x)"
+        )
+    cli = report["montecarlo_cli"]
+    print(
+        f"scara-pin montecarlo --runs {cli['runs']} --workers 1 ({cli['controllers']} controllers): "
+        f"{cli['cli_s']:.1f} s against {cli['single_runs_s']:.1f} s for the same runs one by one "
+        f"({cli['cli_s'] / cli['single_runs_s']:.2f}x)"
+    )
     study = report.get("study")
     if study:
         one, two = study["pool_1_runs_per_s"], study["pool_2_runs_per_s"]

@@ -22,8 +22,24 @@ def test_reproduce_paper_quick():
 
 
 def test_benchmark_reports_ratios_and_accuracy():
-    report = json.loads(run(SCRIPTS / "benchmark.py", "--repeat", "1", "--json", "--study-runs", "4"))
+    report = json.loads(
+        run(
+            SCRIPTS / "benchmark.py",
+            "--repeat",
+            "1",
+            "--json",
+            "--study-runs",
+            "4",
+            "--batch-size",
+            "3",
+            "--cli-runs",
+            "2",
+        )
+    )
     assert report["study"]["pool_2_runs_per_s"] > 0
+    assert report["batch"]["batch_size"] == 3
+    assert all(report["batch"][p]["batch_per_member_s"] > 0 for p in ("ideal", "realistic"))
+    assert report["montecarlo_cli"]["runs"] == 2 and report["montecarlo_cli"]["single_runs_s"] > 0
     mujoco = report["mujoco"]  # None without the bench extra (CI); else the same job agrees to round-off
     assert mujoco is None or mujoco["max_q_difference_rad"] < 1e-12
     assert set(report["scara"]) >= {"rnea_us", "vs_us", "ct_us"}

@@ -13,8 +13,8 @@ velocity; instead, as time-stepping simulators do, the rigid body is stepped wit
 a free velocity ``v_free``, and the velocity after the step solves
 ``H (v - v_free) = -h (b v + lambda)``, ``lambda_i`` in ``F_i(v) [-1, 1]``, ``lambda_i = F_i sgn(v_i)``
 where ``v_i != 0``. Per joint that is a soft-thresholding (:func:`shrink`); coupled through
-``H`` it is a small box problem, solved by projected Gauss-Seidel to 1e-13 (``H`` is symmetric
-positive definite, so the iteration converges). Sticking is then exact at any step: a joint
+``H`` it is a small box problem in the friction impulse, solved exactly by an active set
+(:func:`project_box_velocity`). Sticking is then exact at any step: a joint
 whose free velocity the friction can cancel within the step stops exactly. The Stribeck level
 ``F_i`` is taken at the step's starting velocity (semi-implicit), so a joint at rest meets its
 full breakaway level. The velocity change is applied as a
@@ -30,6 +30,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ..boxqp import solve_box_qp, solve_spd
 from ..errors import InvalidArgument
 from ..robot import Robot, is_real_number
 
@@ -78,23 +79,22 @@ def project_box_velocity(
         damping: ``D = h b`` per joint, the implicit viscous term (>= 0).
 
     Returns:
-        ``v``, by projected Gauss-Seidel (exact in one sweep where ``H`` is diagonal).
+        ``v``. With ``M = H + D``, ``v = M^-1 (H v_free - lambda)``, and the conditions on
+        ``lambda`` are the optimality conditions of the box QP
+        ``min 1/2 lambda' M^-1 lambda - lambda' M^-1 H v_free`` over ``|lambda_i| <= c_i``
+        (its gradient is ``-v``), solved exactly by :func:`~scara_pin.boxqp.solve_box_qp`. The
+        joints whose impulse is inside its bound stick: their velocity is set to exactly zero,
+        and the sliding joints' velocities solve their rows of ``M v = H v_free - lambda``.
     """
     system = inertia + np.diag(damping)
     rhs = inertia @ free_velocity
-    diagonal = np.diag(system).copy()
-    v = free_velocity / (1.0 + damping / diagonal)
-    off = system - np.diag(diagonal)
-    scale = max(float(np.abs(free_velocity).max(initial=0.0)), 1e-300)
-    for _ in range(200):
-        change = 0.0
-        for i in range(v.size):
-            residual = rhs[i] - off[i] @ v
-            updated = shrink(np.array(residual), threshold[i]) / diagonal[i]
-            change = max(change, abs(float(updated) - v[i]))
-            v[i] = float(updated)
-        if change <= 1e-13 * scale:
-            break
+    inverse = np.linalg.inv(system)
+    inverse = 0.5 * (inverse + inverse.T)
+    impulse = solve_box_qp(inverse, -(inverse @ rhs), threshold)
+    sliding = np.abs(impulse) >= threshold  # at its bound (a joint without friction slides freely)
+    v = np.zeros_like(free_velocity)
+    if sliding.any():
+        v[sliding] = solve_spd(system[np.ix_(sliding, sliding)], (rhs - impulse)[sliding])
     return v
 
 
@@ -168,7 +168,7 @@ class JointFriction:
         joint at rest meets its full breakaway level ``Fs``.
         """
         threshold = h * self.level(velocity)
-        damping = h * np.broadcast_to(self.viscous, threshold.shape)
+        damping = h * self.viscous
         if self.coupled:
             if free_velocity.ndim == 1:
                 return project_box_velocity(inertia, free_velocity, threshold, damping)
@@ -192,12 +192,14 @@ class ActuatorLag:
     def __init__(self, robot: Robot, time_constant) -> None:
         self.time_constant = _per_joint("actuator time_constant", time_constant, robot.nv)
         self.torque = np.zeros(robot.nv)
+        self._coefficients: dict[float, tuple[np.ndarray, np.ndarray]] = {}
 
     @classmethod
     def stack(cls, members: Sequence[ActuatorLag]) -> ActuatorLag:
         """One lag for a batch: each member's time constants as a row."""
         out = copy.copy(members[0])
         out.time_constant = np.array([member.time_constant for member in members])
+        out._coefficients = {}
         out.reset()
         return out
 
@@ -206,7 +208,13 @@ class ActuatorLag:
         self.torque = np.zeros_like(self.time_constant) if torque is None else np.array(torque, dtype=float)
 
     def coefficients(self, h: float) -> tuple[np.ndarray, np.ndarray]:
-        """``(decay, mean_weight)`` for a step of ``h``: ``e^(-h/T)`` and ``(T/h)(1 - e^(-h/T))``."""
+        """``(decay, mean_weight)`` for a step of ``h``: ``e^(-h/T)`` and ``(T/h)(1 - e^(-h/T))`` (kept per ``h``)."""
+        known = self._coefficients.get(h)
+        if known is None:
+            known = self._coefficients[h] = self._compute_coefficients(h)
+        return known
+
+    def _compute_coefficients(self, h: float) -> tuple[np.ndarray, np.ndarray]:
         lag = self.time_constant
         with np.errstate(divide="ignore", invalid="ignore"):
             decay = np.where(lag > 0, np.exp(-h / np.where(lag > 0, lag, 1.0)), 0.0)
