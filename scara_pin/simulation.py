@@ -157,10 +157,12 @@ class Simulation:
         times = np.arange(n) * self.control_period
         ref = self.reference.sample_many(times)
         references = list(map(Reference, ref.q, ref.v, ref.a))
+        clock = times.tolist()
         q, v = initial_q.copy(), initial_v.copy()
         has_sigma = controller.sigma is not None
         rows = _Rows(has_sigma)
         log_q, log_v, log_tau, log_sigma = rows.q.append, rows.v.append, rows.tau.append, rows.sigma.append
+        sigma_record = controller.sigma_record
         h, substeps, period = self.plant_step, self.plant_substeps, self.control_period
         step, compute = effects.rigid_body.step, controller.compute
         effects.reset(q)
@@ -171,16 +173,16 @@ class Simulation:
             log_v(v)
             try:
                 if ideal:
-                    tau = compute(times[k], q, v, references[k])
+                    tau = compute(clock[k], q, v, references[k])
                 else:
                     measured_q, measured_v = effects.measure(q, v, period)
-                    tau = compute(times[k], measured_q, measured_v, references[k])
+                    tau = compute(clock[k], measured_q, measured_v, references[k])
             except InvalidState:
                 self._check_rows(rows, checked, k + 1, times)  # a diverged plant is reported as such
                 raise
             log_tau(tau)
             if has_sigma:
-                log_sigma(controller.sigma)  # type: ignore[arg-type]  # not None: has_sigma
+                log_sigma(sigma_record())
             if k == n - 1:
                 break
             if ideal and substeps == 1:
@@ -194,7 +196,7 @@ class Simulation:
                 self._check_rows(rows, checked, k + 1, times)
                 checked = k + 1
         self._check_rows(rows, checked, n, times)
-        logs = _Logs(rows, times, ref)
+        logs = _Logs(rows, times, ref, controller)
         logs.wall_time = time.perf_counter() - wall_start
         return logs
 
@@ -368,7 +370,7 @@ class BatchSimulation(Simulation):
         ]
 
 
-_CHECK_TICKS = 64
+_CHECK_TICKS = 256
 """Ticks between the checks of the logged state (finite, within a joint range of its limits)."""
 
 
@@ -386,11 +388,11 @@ class _Rows:
 class _Logs:
     """The per-tick logs of one run or a batch: (ticks, [batch,] n) arrays."""
 
-    def __init__(self, rows: _Rows, times: np.ndarray, reference: Reference) -> None:
+    def __init__(self, rows: _Rows, times: np.ndarray, reference: Reference, controller: Controller) -> None:
         self.q = np.array(rows.q)
         self.v = np.array(rows.v)
         self.tau = np.array(rows.tau)
-        self.sigma = np.array(rows.sigma) if rows.has_sigma else None
+        self.sigma = controller.sigma_history(rows.sigma) if rows.has_sigma else None
         self.times = times
         self.reference = reference
         self.wall_time = 0.0

@@ -266,6 +266,18 @@ class Controller(abc.ABC):
         """The sliding variable of the last call, for sliding-mode controllers; else ``None``."""
         return None
 
+    def sigma_record(self) -> Any:
+        """What a loop keeps of this tick's sigma, cheaply (:meth:`sigma_history` turns records into sigma).
+
+        The default is :attr:`sigma` itself; a law may return a cheaper record it never changes
+        afterwards.
+        """
+        return self.sigma
+
+    def sigma_history(self, records: list) -> np.ndarray:
+        """The sigma of each tick from the records :meth:`sigma_record` gave, as one (ticks, ...) array."""
+        return np.array(records)
+
     @classmethod
     def gain_names(cls) -> tuple[str, ...]:
         """Names of the declared gains, in declaration order."""

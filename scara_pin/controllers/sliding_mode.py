@@ -98,6 +98,14 @@ class SlidingModeController(Controller):
         """``sigma = k1 e + k2 e'`` at the last call, eq. (14) (a copy)."""
         return self._scaled_sigma * self._sigma_scale
 
+    def sigma_record(self) -> np.ndarray:
+        """The scaled sigma of the last call (a fresh array each call, never changed afterwards)."""
+        return self._scaled_sigma
+
+    def sigma_history(self, records: list) -> np.ndarray:
+        """Sigma per tick: the scaled records times eps, each product the one :attr:`sigma` gives."""
+        return np.array(records) * self._sigma_scale
+
 
 class EquivalentControlSlidingMode(SlidingModeController):
     """Sliding mode with a model-based equivalent control (beyond the paper).
