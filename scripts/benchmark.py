@@ -253,14 +253,14 @@ def study_throughput(runs: int) -> dict:
     controllers = ["vs", "vs-eq"]
     out = {}
     start = time.perf_counter()
-    montecarlo(base, controllers, runs, 1)
+    montecarlo(base, controllers, runs, 1, batch=max(1, runs // 2))
     out["in_process_runs_per_s"] = runs / (time.perf_counter() - start)
     for workers in (1, 2):
         executor = executor_for(workers)
         try:
             _warm(executor, workers)
             start = time.perf_counter()
-            montecarlo(base, controllers, runs, 1, executor=executor, batch=max(1, runs // (4 * workers)))
+            montecarlo(base, controllers, runs, 1, executor=executor, batch=max(1, runs // (2 * workers)))
             out[f"pool_{workers}_runs_per_s"] = runs / (time.perf_counter() - start)
         finally:
             close_executor(executor)
@@ -274,7 +274,7 @@ def study_throughput(runs: int) -> dict:
         try:
             _warm(executor, 2)
             start = time.perf_counter()
-            montecarlo(base, controllers, runs, 1, executor=executor, batch=max(1, runs // 8))
+            montecarlo(base, controllers, runs, 1, executor=executor, batch=max(1, runs // 4))
             out["dask_2_runs_per_s"] = runs / (time.perf_counter() - start)
         finally:
             close_executor(executor)
@@ -285,7 +285,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=5, help="batches per timing; the best is kept")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
-    parser.add_argument("--study-runs", type=int, default=32, help="Monte Carlo runs per throughput figure")
+    parser.add_argument("--study-runs", type=int, default=128, help="Monte Carlo runs per throughput figure")
     parser.add_argument("--no-study", action="store_true", help="skip the Monte Carlo throughput figures")
     parser.add_argument("--batch-size", type=int, default=64, help="members of the timed lockstep batch")
     parser.add_argument("--cli-runs", type=int, default=256, help="runs of the timed montecarlo command")
