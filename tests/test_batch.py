@@ -16,6 +16,10 @@ from scara_pin.studies.montecarlo import draw_plant, run_seeds
 CASES = [
     pytest.param(Scenario(duration=0.4), id="paper-vs-ideal"),
     pytest.param(Scenario(duration=0.3, plant={"preset": "realistic"}), id="paper-vs-realistic"),
+    pytest.param(
+        Scenario(duration=0.2, plant={"preset": "realistic", "encoder_counts": 400000, "sensor_noise": 2e-5}),
+        id="paper-vs-noisy-encoders",
+    ),
     pytest.param(Scenario(robot="kinova", controller="sta", duration=0.15), id="kinova-sta-continuous"),
     pytest.param(
         Scenario(robot="ur5", controller="vs-implicit", duration=0.1, plant={"preset": "realistic"}),
@@ -140,3 +144,78 @@ def test_a_diverging_member_is_named():
     with pytest.raises(DivergenceError) as alone:
         Simulation(plants[1], simulation.controller, simulation.reference, duration=0.5).run()
     assert "t=" in str(alone.value)
+
+
+def test_logged_sigma_is_the_surface_of_the_logged_state():
+    """sigma = k1 e + k2 e' per tick, alone and in a batch (gains not 1, different per joint)."""
+    from scara_pin.controllers import SlidingModeController
+
+    robot = load_robot("scara")
+    reference = Scenario().trajectory(robot)
+    k1, k2 = np.array([7.0, 11.0]), np.array([0.9, 1.3])
+    controller = SlidingModeController(robot, k1=k1, k2=k2, switching_gain=[60.0, 40.0], boundary_layer=[0.05, 0.1])
+    alone = Simulation(robot, controller, reference, duration=0.3).run()
+    together = BatchSimulation([robot, robot.with_mass_scale(1.2)], controller, reference, duration=0.3).run()
+    for result in (alone, *together):
+        expected = k1 * (result.q - result.reference.q) + k2 * (result.v - result.reference.v)
+        np.testing.assert_allclose(result.sigma, expected, rtol=1e-12, atol=1e-15)
+    assert np.array_equal(alone.sigma, together[0].sigma)
+
+
+def test_members_keep_their_own_effect_values():
+    """Lag, encoder resolution, noise, velocity filter and friction differ per member; each is its run alone."""
+    robot = load_robot("scara")
+    simulation = Scenario(duration=0.25).build(robot)
+    specs = [
+        PlantSpec(
+            actuator_lag=(1.1e-3, 1.4e-3),
+            encoder_counts=400000,
+            sensor_noise=1e-5,
+            velocity_cutoff=100.0,
+            friction={"coulomb": (9.0, 4.0), "viscous": (6.0, 3.0)},
+            seed=3,
+        ),
+        PlantSpec(
+            actuator_lag=(3e-3, 0.5e-3),
+            encoder_counts=50000,
+            sensor_noise=4e-5,
+            velocity_cutoff=40.0,
+            friction={"coulomb": (2.0, 8.0), "viscous": (1.0, 0.5)},
+            seed=4,
+        ),
+    ]
+    options = {"duration": 0.25}
+    alone = [Simulation(s.build(robot), simulation.controller, simulation.reference, **options).run() for s in specs]
+    members = [s.build(robot) for s in specs]
+    together = BatchSimulation(members, simulation.controller, simulation.reference, **options).run()
+    for a, b in zip(alone, together, strict=True):
+        assert np.array_equal(a.q, b.q) and np.array_equal(a.tau, b.tau)
+    assert not np.array_equal(together[0].tau, together[1].tau)
+
+
+def test_build_batch_takes_cells_that_differ_only_in_their_plant():
+    from scara_pin.scenario import build_batch
+
+    base = Scenario(duration=0.1)
+    cells = [base.with_controller("vs", mass_scale=1.1), base.with_controller("vs", plant={"preset": "realistic"})]
+    with pytest.raises(InvalidArgument, match="same effects"):  # realistic vs ideal: other effects on
+        build_batch(cells)
+    with pytest.raises(InvalidArgument, match="more than its plant"):
+        build_batch([base, base.with_controller("pd")])
+    with pytest.raises(InvalidArgument, match="at least one"):
+        build_batch([])
+    results = build_batch([base, base.with_controller("vs", mass_scale=1.2)]).run()
+    assert [r.metadata["scenario"]["mass_scale"] for r in results] == [1.0, 1.2]
+
+
+def test_a_members_wall_time_is_its_share_of_the_batch():
+    import time
+
+    simulation = Scenario(duration=0.2).build()
+    robot = simulation.plant
+    batch = BatchSimulation([robot] * 4, simulation.controller, simulation.reference, duration=0.2)
+    start = time.perf_counter()
+    results = batch.run()
+    elapsed = time.perf_counter() - start
+    shares = [r.wall_time_s for r in results]
+    assert len(set(shares)) == 1 and 0 < 4 * shares[0] <= elapsed
