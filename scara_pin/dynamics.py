@@ -118,21 +118,19 @@ class Dynamics:
         """``H(q)``, symmetric: (nv, nv), or (batch, nv, nv) by CRBA per member."""
         if self.batch is None:
             return _symmetric(pin.crba(self.models[0], self.datas[0], q))
-        return np.array([_symmetric(pin.crba(m, d, row)) for m, d, row in zip(self.models, self.datas, q, strict=True)])
+        return _symmetric(np.array(list(map(pin.crba, self.models, self.datas, q))))
 
     def inverse_inertia(self, q: np.ndarray) -> np.ndarray:
         """``H(q)^-1``, symmetric: (nv, nv), or (batch, nv, nv) per member."""
         if self.batch is None:
             return _symmetric(pin.computeMinverse(self.models[0], self.datas[0], q))
-        return np.array(
-            [_symmetric(pin.computeMinverse(m, d, row)) for m, d, row in zip(self.models, self.datas, q, strict=True)]
-        )
+        return _symmetric(np.array(list(map(pin.computeMinverse, self.models, self.datas, q))))
 
 
 def _symmetric(matrix: np.ndarray) -> np.ndarray:
-    """The symmetric matrix whose upper triangle Pinocchio filled (versions differ on the lower)."""
+    """The symmetric matrix whose upper triangle Pinocchio filled (versions differ on the lower); stacks too."""
     upper = np.triu(matrix)
-    return upper + np.triu(upper, 1).T
+    return upper + np.swapaxes(np.triu(upper, 1), -1, -2)
 
 
 def _check_same_structure(models: Sequence[pin.Model]) -> None:

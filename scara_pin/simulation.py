@@ -81,9 +81,7 @@ class Simulation:
             plant.check_complete((Requirement.DYNAMICS,))
             effects = Plant(plant, integrator=self.integrator)
         self._configure(effects, controller, reference, duration, control_period, plant_substeps)
-        start = reference.start if initial_position is None else initial_position
-        velocity = np.zeros(plant.nv) if initial_velocity is None else initial_velocity
-        self.initial_q, self.initial_v = plant.check_state(plant.configuration(start), velocity)
+        self.initial_q, self.initial_v = _initial_state(plant, reference, initial_position, initial_velocity)
         self.metadata = _with_robot(metadata, plant)
         self.warnings = list(warnings or [])
 
@@ -329,18 +327,9 @@ class BatchSimulation(Simulation):
         for index, member in enumerate(members):
             if member.robot.joint_names != self.plant.joint_names:
                 raise InvalidArgument(f"batch member {index} has joints {list(member.robot.joint_names)}")
-        single = Simulation(
-            members[0],
-            controller,
-            reference,
-            duration=duration,
-            control_period=control_period,
-            plant_substeps=plant_substeps,
-            initial_position=initial_position,
-            initial_velocity=initial_velocity,
-        )
-        self.initial_q = np.repeat(single.initial_q[None], len(members), axis=0)
-        self.initial_v = np.repeat(single.initial_v[None], len(members), axis=0)
+        q, v = _initial_state(self.plant, reference, initial_position, initial_velocity)
+        self.initial_q = np.repeat(q[None], len(members), axis=0)
+        self.initial_v = np.repeat(v[None], len(members), axis=0)
         self.members = members
         if metadata is None or isinstance(metadata, dict):
             self.member_metadata = [_with_robot(metadata, member.robot) for member in members]
@@ -396,6 +385,12 @@ class _Logs:
         self.times = times
         self.reference = reference
         self.wall_time = 0.0
+
+
+def _initial_state(plant: Robot, reference: Trajectory, position, velocity) -> tuple[np.ndarray, np.ndarray]:
+    """The checked start ``(q, v)``: ``reference.start`` at rest unless given."""
+    start = reference.start if position is None else position
+    return plant.check_state(plant.configuration(start), np.zeros(plant.nv) if velocity is None else velocity)
 
 
 def _with_robot(metadata: dict | None, plant: Robot) -> dict:
