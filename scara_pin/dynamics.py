@@ -135,7 +135,7 @@ def _symmetric(matrix: np.ndarray) -> np.ndarray:
     return np.where(_upper_mask(matrix.shape[-1]), matrix, matrix.swapaxes(-1, -2))
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _upper_mask(n: int) -> np.ndarray:
     mask = np.triu(np.ones((n, n), dtype=bool))
     mask.flags.writeable = False
