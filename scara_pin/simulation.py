@@ -144,9 +144,10 @@ class Simulation:
     def _loop(self, initial_q: np.ndarray, initial_v: np.ndarray) -> _Logs:
         """The closed loop on one arm's state, (nq,) and (nv,), or a batch's, (batch, nq) and (batch, nv).
 
-        The state's health is checked on the logged rows every :data:`_CHECK_TICKS` ticks (one
-        vectorised look), and at once when the controller refuses a non-finite state: a
-        diverging plant is reported at the first tick it was non-finite or far past a limit.
+        The state's health (finite, within a joint range of the limits) is looked at every
+        :data:`_CHECK_TICKS` ticks and when the controller refuses a non-finite state, to stop a
+        diverging run early, and on the whole log at the end: a diverging plant is reported at
+        the first tick it was non-finite or far past a limit.
         """
         controller, effects = self.controller, self.effects
         controller.reset(self._batch)
@@ -165,18 +166,19 @@ class Simulation:
         step, compute = effects.rigid_body.step, controller.compute
         effects.reset(q)
         ideal = effects.ideal
-        checked = 0  # ticks whose logged state is checked
         for k in range(n):
             log_q(q)
             log_v(v)
+            if k % _CHECK_TICKS == 0 and self._first_bad(q[None], v[None]) is not None:
+                self._check(np.array(rows.q), np.array(rows.v), times)
             try:
                 if ideal:
                     tau = compute(clock[k], q, v, references[k])
                 else:
                     measured_q, measured_v = effects.measure(q, v, period)
                     tau = compute(clock[k], measured_q, measured_v, references[k])
-            except InvalidState:
-                self._check_rows(rows, checked, k + 1, times)  # a diverged plant is reported as such
+            except InvalidState:  # a diverged plant is reported as such
+                self._check(np.array(rows.q), np.array(rows.v), times)
                 raise
             log_tau(tau)
             if has_sigma:
@@ -190,30 +192,31 @@ class Simulation:
                     q, v = step(q, v, tau, h)
             else:
                 q, v = effects.advance(q, v, effects.delay(tau), period, substeps)
-            if k - checked >= _CHECK_TICKS:
-                self._check_rows(rows, checked, k + 1, times)
-                checked = k + 1
-        self._check_rows(rows, checked, n, times)
         logs = _Logs(rows, times, ref, controller)
+        self._check(logs.q, logs.v, times)
         logs.wall_time = time.perf_counter() - wall_start
         return logs
 
-    def _check_rows(self, rows: _Rows, start: int, stop: int, times: np.ndarray) -> None:
-        """Raise at the first logged tick in [start, stop) whose state is non-finite or far past a limit."""
-        if start >= stop:
-            return
-        q, v = np.array(rows.q[start:stop]), np.array(rows.v[start:stop])
-        count = stop - start
+    def _first_bad(self, q: np.ndarray, v: np.ndarray) -> tuple[int, str] | None:
+        """The first row of (ticks, [batch,] n) logs whose state is non-finite or far past a limit, and why."""
+        count = q.shape[0]
         with np.errstate(invalid="ignore"):
             finite = np.isfinite(q).reshape(count, -1).all(axis=1) & np.isfinite(v).reshape(count, -1).all(axis=1)
             bad = ~finite
             if self._bounded_q.size:
                 position = q[..., self._bounded_q]
                 bad |= ((position < self._far_lower) | (position > self._far_upper)).reshape(count, -1).any(axis=1)
-        if bad.any():
-            tick = int(np.flatnonzero(bad)[0])
-            why = "a joint is a whole joint range past its limit" if finite[tick] else "the state is not finite"
-            self._diverged(times[start + tick], q[tick], v[tick], why)
+        if not bad.any():
+            return None
+        tick = int(np.flatnonzero(bad)[0])
+        return tick, "a joint is a whole joint range past its limit" if finite[tick] else "the state is not finite"
+
+    def _check(self, q: np.ndarray, v: np.ndarray, times: np.ndarray) -> None:
+        """Raise DivergenceError at the first logged tick whose state is non-finite or far past a limit."""
+        first = self._first_bad(q, v)
+        if first is not None:
+            tick, why = first
+            self._diverged(times[tick], q[tick], v[tick], why)
 
     def _result(self, plant: Robot, logs: _Logs, metadata: dict, member=...) -> SimulationResult:
         """One arm's result from the logs (``member``: its row in a batch's)."""
@@ -360,7 +363,7 @@ class BatchSimulation(Simulation):
 
 
 _CHECK_TICKS = 256
-"""Ticks between the checks of the logged state (finite, within a joint range of its limits)."""
+"""Ticks between the looks at the state (finite, within a joint range of its limits)."""
 
 
 class _Rows:

@@ -382,3 +382,16 @@ def test_bad_state_is_rejected(scara):
         controller.compute(0.0, np.array([np.nan, 0.0]), np.zeros(2), reference([0.0, 0.0]))
     with pytest.raises(InvalidState, match="time must be finite"):
         PIDController(scara, kp=1.0, ki=1.0, kd=1.0).compute(np.nan, np.zeros(2), np.zeros(2), reference([0.0, 0.0]))
+
+
+def test_a_large_finite_torque_is_not_called_non_finite():
+    """tau' tau overflows past 1e154: the check must still see a finite torque (then clamp it)."""
+    from scara_pin import load_robot
+    from scara_pin.controllers import PDController
+    from scara_pin.trajectories import Reference
+
+    robot = load_robot("scara")
+    controller = PDController(robot, kp=[1e300, 2e300], kd=[0.0, 0.0])
+    zero = np.zeros(2)
+    tau = controller.compute(0.0, robot.configuration([1e-100, 1e-100]), zero, Reference(zero, zero, zero))
+    np.testing.assert_array_equal(tau, -robot.effort_limit)

@@ -174,3 +174,46 @@ def test_a_violation_is_a_warning_and_a_json_entry(tmp_path, capsys):
     rows = json.loads(captured.out)["joint_limit_violations"]
     assert [row["joint"] for row in rows] == ["joint1"] and rows[0]["largest_excursion"] > 0
     assert "scara-pin: warning: joint joint1 left its position limits at t = " in captured.err
+
+
+class _FullCounting(FullTorque):
+    def __init__(self, robot):
+        super().__init__(robot)
+        self.calls = 0
+
+    def _control(self, t, q, v, ref):
+        self.calls += 1
+        return super()._control(t, q, v, ref)
+
+
+def test_a_run_past_its_limits_stops_early_and_says_so(scara):
+    """Full torque from rest leaves the limits for good: the run ends within a check interval of it."""
+    from scara_pin.simulation import _CHECK_TICKS
+
+    hold = LSPB([0.0, 0.0], [0.0, 0.0], 1.0, 1.0)
+    counting = _FullCounting(scara)
+    with pytest.raises(DivergenceError, match="whole joint range past its limit") as error:
+        Simulation(scara, counting, hold, duration=20.0).run()
+    tick = round(float(str(error.value).split("t=")[1].split(" s")[0]) / 1e-3)
+    assert tick < counting.calls <= tick + _CHECK_TICKS + 1 < 20000
+    # A run that ends two ticks after the crossing, before the next look: the log's check finds it.
+    assert all(k % _CHECK_TICKS for k in range(tick, tick + 3))
+    with pytest.raises(DivergenceError, match=f"t={tick * 1e-3:.4f} s"):
+        Simulation(scara, FullTorque(scara), hold, duration=(tick + 2) * 1e-3).run()
+
+
+def test_a_state_that_is_no_longer_finite_is_a_divergence(tmp_path):
+    """The largest torque a double holds on a light joint: the acceleration overflows to inf, then NaN."""
+    from scara_pin import load_robot
+
+    path = tmp_path / "disc.urdf"
+    path.write_text(
+        """<robot name="disc"><link name="base"/><link name="disc"><inertial><mass value="0.1"/>
+        <inertia ixx="1e-6" iyy="1e-6" izz="1e-6" ixy="0" ixz="0" iyz="0"/></inertial></link>
+        <joint name="spin" type="continuous"><parent link="base"/><child link="disc"/><axis xyz="0 0 1"/>
+        <limit effort="1e308" velocity="50"/></joint></robot>"""
+    )
+    disc = load_robot(path)
+    hold = LSPB([0.0], [0.0], 1.0, 1.0)
+    with pytest.raises(DivergenceError, match=r"at t=0\.0010 s on joint\(s\) \['spin'\]: the state is not finite"):
+        Simulation(disc, FullTorque(disc), hold, duration=1.0).run()

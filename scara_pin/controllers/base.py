@@ -207,7 +207,9 @@ class Controller(abc.ABC):
                 f"{shapes[0]}, {shapes[1]}, {shapes[2]}"
             )
         tau = self._control(t, q, v, ref)
-        if not math.isfinite(np.vdot(tau, tau)):
+        # The sum of squares is the fast test; it overflows past 1e154, so a large finite torque is
+        # looked at element by element before it is called non-finite.
+        if not math.isfinite(np.vdot(tau, tau)) and not np.isfinite(tau).all():
             raise InvalidState(f"non-finite torque at t={t}: check q, v and the reference for NaN or inf")
         np.maximum(tau, self._negative_limit, out=tau)
         np.minimum(tau, self._limit, out=tau)
