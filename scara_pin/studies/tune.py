@@ -131,6 +131,7 @@ def tune(
         ("test_plants", test_plants),
         ("iterations", iterations),
         ("population", population),
+        ("batch", batch),
     ):
         if isinstance(value, bool) or not isinstance(value, int) or value < 1:
             raise InvalidArgument(f"{name} must be a whole number >= 1, got {value!r}")
