@@ -305,3 +305,43 @@ def test_realistic_scara_preset_is_the_documented_one(scara):
     assert (REALISTIC_SCARA.encoder_counts, REALISTIC_SCARA.velocity_cutoff) == (400000, 100.0)
     assert (REALISTIC_SCARA.delay_ticks, REALISTIC_SCARA.mass_scale) == (1, 1.1)
     assert plant_preset("realistic", scara) == REALISTIC_SCARA
+
+
+def _projection_by_enumeration(inertia, free, threshold, damping):
+    """The one consistent (stick, slide +, slide -) pattern per joint, found by trying all 3^n (n = 2)."""
+    import itertools
+
+    system = inertia + np.diag(damping)
+    rhs = inertia @ free
+    found = []
+    for pattern in itertools.product((0, 1, -1), repeat=free.size):
+        pattern = np.array(pattern)
+        moving = pattern != 0
+        v = np.zeros(free.size)
+        impulse = np.zeros(free.size)
+        impulse[moving] = threshold[moving] * pattern[moving]
+        if moving.any():
+            sub = system[np.ix_(moving, moving)]
+            v[moving] = np.linalg.solve(sub, (rhs - impulse)[moving] - system[np.ix_(moving, ~moving)] @ v[~moving])
+        impulse[~moving] = (rhs - system @ v)[~moving]
+        if np.all(np.sign(v[moving]) == pattern[moving]) and np.all(np.abs(impulse[~moving]) <= threshold[~moving]):
+            found.append(v)
+    assert len(found) == 1  # M is positive definite: the solution is unique
+    return found[0]
+
+
+def test_coupled_projection_is_the_unique_solution(scara, rng):
+    """Against an independent enumeration, over sticking, sliding, and joints dragged backwards."""
+    cases = 0
+    for _ in range(300):
+        q = scara.configuration(rng.uniform(-2, 2, 2))
+        inertia = scara.mass_matrix(q)
+        free = rng.normal(0, 1, 2) * 10.0 ** rng.uniform(-4, -1, 2)
+        threshold = 10.0 ** rng.uniform(-6, -2, 2)
+        damping = rng.uniform(0, 2e-3, 2)
+        v = project_box_velocity(inertia, free, threshold, damping)
+        np.testing.assert_allclose(
+            v, _projection_by_enumeration(inertia, free, threshold, damping), atol=1e-14, rtol=1e-10
+        )
+        cases += bool(np.any(np.sign(v) * np.sign(free) < 0))  # a joint dragged against its free motion
+    assert cases > 5

@@ -84,14 +84,22 @@ def project_box_velocity(
         ``min 1/2 lambda' M^-1 lambda - lambda' M^-1 H v_free`` over ``|lambda_i| <= c_i``
         (its gradient is ``-v``), solved exactly by :func:`~scara_pin.boxqp.solve_box_qp`. The
         joints whose impulse is inside its bound stick: their velocity is set to exactly zero,
-        and the sliding joints' velocities solve their rows of ``M v = H v_free - lambda``.
+        and the sliding joints' velocities solve their rows of ``M v = H v_free - lambda``. The
+        usual case while the arm moves is tried first: every joint slides on the way it was
+        going, ``lambda = c sgn(v_free)``; where the solved ``v`` keeps those signs that is the
+        (unique: ``M`` is positive definite) solution.
     """
     system = inertia + np.diag(damping)
     rhs = inertia @ free_velocity
-    inverse = np.linalg.inv(system)
-    inverse = 0.5 * (inverse + inverse.T)
+    direction = np.sign(free_velocity)
+    v = solve_spd(system, rhs - threshold * direction)
+    if (np.sign(v) == direction).all():  # consistent (a joint at zero with zero impulse included)
+        return v
+    inverse = solve_spd(system, np.eye(free_velocity.size))  # symmetric to round-off; the QP reads one triangle
     impulse = solve_box_qp(inverse, -(inverse @ rhs), threshold)
     sliding = np.abs(impulse) >= threshold  # at its bound (a joint without friction slides freely)
+    if sliding.all():
+        return solve_spd(system, rhs - impulse)
     v = np.zeros_like(free_velocity)
     if sliding.any():
         v[sliding] = solve_spd(system[np.ix_(sliding, sliding)], (rhs - impulse)[sliding])
