@@ -30,7 +30,7 @@ from .controllers import Controller
 from .errors import DivergenceError, InvalidArgument, InvalidState
 from .plant import Integrator, Plant
 from .results import SimulationResult, limit_violations
-from .robot import Requirement, Robot, is_real_number
+from .robot import Robot, is_real_number
 from .trajectories import Reference, Trajectory
 
 __all__ = ["BatchSimulation", "Integrator", "Simulation", "simulate"]  # Integrator re-exported from .plant
@@ -71,24 +71,17 @@ class Simulation:
         metadata: dict | None = None,
         warnings: list[str] | None = None,
     ) -> None:
-        self.integrator = Integrator.parse(integrator)
-        if isinstance(plant, Plant):
-            effects = plant
-            plant = plant.robot
-        else:
-            if not isinstance(plant, Robot):
-                raise InvalidArgument(f"plant must be a scara_pin Robot or Plant, got {type(plant).__name__}")
-            plant.check_complete((Requirement.DYNAMICS,))
-            effects = Plant(plant, integrator=self.integrator)
+        Integrator.parse(integrator)  # checked even where a given Plant brings its own
+        effects = _as_plant(plant, integrator, "plant")
+        plant = effects.robot
         self._configure(effects, controller, reference, duration, control_period, plant_substeps)
         self.initial_q, self.initial_v = _initial_state(plant, reference, initial_position, initial_velocity)
         self.metadata = _with_robot(metadata, plant)
         self.warnings = list(warnings or [])
 
     def _configure(self, effects: Plant, controller, reference, duration, control_period, plant_substeps) -> None:
-        """Check and keep what a single run and a batch have alike."""
+        """Check and keep what a single run and a batch have alike (the plant's rigid body checked its robot)."""
         plant = effects.robot
-        plant.check_complete((Requirement.DYNAMICS,))
         if not isinstance(controller, Controller):
             raise InvalidArgument(f"controller must be a scara_pin Controller, got {type(controller).__name__}")
         if controller.robot.nv != plant.nv or controller.robot.joint_names != plant.joint_names:
@@ -316,14 +309,7 @@ class BatchSimulation(Simulation):
     ) -> None:
         if isinstance(plants, (Robot, Plant)) or not isinstance(plants, Sequence) or not plants:
             raise InvalidArgument("plants must be a non-empty sequence of Robot or Plant objects")
-        members = []
-        for index, plant in enumerate(plants):
-            if isinstance(plant, Robot):
-                plant.check_complete((Requirement.DYNAMICS,))
-                plant = Plant(plant, integrator=integrator)
-            elif not isinstance(plant, Plant):
-                raise InvalidArgument(f"batch member {index} must be a Robot or Plant, got {type(plant).__name__}")
-            members.append(plant)
+        members = [_as_plant(plant, integrator, f"batch member {index}") for index, plant in enumerate(plants)]
         effects = Plant.stack(members)
         self._batch = effects.batch
         self._configure(effects, controller, reference, duration, control_period, plant_substeps)
@@ -334,12 +320,10 @@ class BatchSimulation(Simulation):
         self.initial_q = np.repeat(q[None], len(members), axis=0)
         self.initial_v = np.repeat(v[None], len(members), axis=0)
         self.members = members
-        if metadata is None or isinstance(metadata, dict):
-            self.member_metadata = [_with_robot(metadata, member.robot) for member in members]
-        else:
-            if len(metadata) != len(members):
-                raise InvalidArgument(f"metadata: {len(metadata)} dicts for {len(members)} plants")
-            self.member_metadata = [_with_robot(m, member.robot) for m, member in zip(metadata, members, strict=True)]
+        dicts = [metadata] * len(members) if metadata is None or isinstance(metadata, dict) else list(metadata)
+        if len(dicts) != len(members):
+            raise InvalidArgument(f"metadata: {len(dicts)} dicts for {len(members)} plants")
+        self.member_metadata = [_with_robot(m, member.robot) for m, member in zip(dicts, members, strict=True)]
         self.metadata = self.member_metadata[0]
         self.warnings = list(warnings or [])
 
@@ -388,6 +372,15 @@ class _Logs:
         self.times = times
         self.reference = reference
         self.wall_time = 0.0
+
+
+def _as_plant(plant, integrator: Integrator | str, what: str) -> Plant:
+    """``plant`` as a :class:`Plant`: a robot becomes its ideal plant with ``integrator``."""
+    if isinstance(plant, Plant):
+        return plant
+    if not isinstance(plant, Robot):
+        raise InvalidArgument(f"{what} must be a scara_pin Robot or Plant, got {type(plant).__name__}")
+    return Plant(plant, integrator=integrator)
 
 
 def _initial_state(plant: Robot, reference: Trajectory, position, velocity) -> tuple[np.ndarray, np.ndarray]:

@@ -217,3 +217,22 @@ def test_a_state_that_is_no_longer_finite_is_a_divergence(tmp_path):
     hold = LSPB([0.0], [0.0], 1.0, 1.0)
     with pytest.raises(DivergenceError, match=r"at t=0\.0010 s on joint\(s\) \['spin'\]: the state is not finite"):
         Simulation(disc, FullTorque(disc), hold, duration=1.0).run()
+
+
+@pytest.mark.parametrize("batched", [False, True])
+def test_a_robot_given_as_the_plant_takes_the_chosen_integrator(scara, batched):
+    """integrator="euler" on a bare robot: v1 = v0 + h a(q0, v0), q1 = q0 + h v1 (semi-implicit Euler)."""
+    from scara_pin.simulation import BatchSimulation
+
+    hold = LSPB([0.3, -0.2], [0.3, -0.2], 1.0, 1.0)
+    controller = PDController(scara, kp=[40.0, 25.0], kd=[3.0, 2.0])
+    options = {"duration": 0.003, "integrator": "euler", "initial_velocity": [0.5, -0.7]}
+    if batched:
+        (result,) = BatchSimulation([scara], controller, hold, **options).run()
+    else:
+        result = Simulation(scara, controller, hold, **options).run()
+    h = 1e-3
+    v1 = result.v[0] + h * scara.forward_dynamics(result.q[0], result.v[0], result.tau[0])
+    assert result.integrator == "euler"
+    np.testing.assert_allclose(result.v[1], v1, rtol=1e-13, atol=1e-15)
+    np.testing.assert_allclose(result.q[1], result.q[0] + h * v1, rtol=1e-13, atol=1e-15)

@@ -269,6 +269,7 @@ class Encoder:
         self.seed = int(seed)
         self._seeds = [self.seed]
         self._cutoffs: list[float] | None = None  # a batch's, per member
+        self._weights: dict[float, float | np.ndarray] = {}
         self.reset()
 
     @classmethod
@@ -282,6 +283,7 @@ class Encoder:
         out.noise = np.array([member.noise for member in members])
         out._cutoffs = None if cutoffs[0] is None else [float(c) for c in cutoffs if c is not None]
         out._seeds = [member.seed for member in members]
+        out._weights = {}
         out.reset()
         return out
 
@@ -294,6 +296,17 @@ class Encoder:
     def quantise(self, position: np.ndarray) -> np.ndarray:
         """Positions rounded to the encoder's counts."""
         return np.round(position / self.resolution) * self.resolution
+
+    def _filter_weight(self, period: float) -> float | np.ndarray:
+        """The low-pass weight ``exp(-2 pi fc T)`` (a column of them, one per member, for a batch), kept per period."""
+        weight = self._weights.get(period)
+        if weight is None:
+            if self._cutoffs is None:
+                weight = math.exp(-2.0 * math.pi * float(self.velocity_cutoff or 0.0) * period)
+            else:
+                weight = np.array([[math.exp(-2.0 * math.pi * cutoff * period)] for cutoff in self._cutoffs])
+            self._weights[period] = weight
+        return weight
 
     def measure(self, position: np.ndarray, period: float) -> tuple[np.ndarray, np.ndarray]:
         """``(measured position, estimated velocity)`` from the true joint coordinates."""
@@ -309,9 +322,7 @@ class Encoder:
         else:
             velocity = (measured - self._last) / period
             if self.velocity_cutoff is not None:
-                a: float | np.ndarray = math.exp(-2.0 * math.pi * self.velocity_cutoff * period)
-                if measured.ndim == 2:  # each member's own filter
-                    a = np.array([[math.exp(-2.0 * math.pi * cutoff * period)] for cutoff in self._cutoffs or ()])
+                a = self._filter_weight(period)
                 velocity = a * self._velocity + (1.0 - a) * velocity
         self._last = measured
         self._velocity = velocity

@@ -160,7 +160,6 @@ class Plant:
         self.robot = robot
         self.rigid_body = RigidBodyPlant(robot, integrator)
         self.batch: int | None = None
-        self.members: list[Plant] = [self]
         self.friction = friction
         self.actuator = actuator
         self.encoder = encoder
@@ -195,7 +194,6 @@ class Plant:
         out.robot = first.robot
         out.rigid_body = RigidBodyPlant([plant.robot for plant in plants], first.rigid_body.integrator)
         out.batch = len(plants)
-        out.members = plants
         out.friction = None if first.friction is None else JointFriction.stack([p.friction for p in plants])  # type: ignore[misc]
         out.actuator = None if first.actuator is None else ActuatorLag.stack([p.actuator for p in plants])  # type: ignore[misc]
         out.encoder = None if first.encoder is None else Encoder.stack([p.encoder for p in plants])  # type: ignore[misc]
@@ -243,11 +241,9 @@ class Plant:
             applied = torque if self.actuator is None else self.actuator.step(torque, decay, mean)
             q_next, v_free = step(q, v, applied, h)
             if self.friction is not None:
-                dynamics = self.rigid_body.dynamics
-                v_next = self.friction.project(dynamics.mass_matrix(q_next), v_free, h, v)
+                v_next = self.friction.project(self.rigid_body.dynamics.mass_matrix(q_next), v_free, h, v)
                 # The friction impulse as a constant force over the step: positions move h/2 of it.
-                change = (v_next - v_free) * (0.5 * h)
-                q_next = dynamics.integrate(q_next, change) if self.robot.has_continuous else q_next + change
+                q_next = self.rigid_body.integrate(q_next, v_next - v_free, 0.5 * h)
                 v_free = v_next
             q, v = q_next, v_free
         return q, v

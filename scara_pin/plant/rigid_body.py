@@ -60,11 +60,9 @@ class RigidBodyPlant:
         for member in robots:
             member.check_complete((Requirement.DYNAMICS,))
         self.robot = robots[0]
-        self.robots = robots
         self.integrator = Integrator.parse(integrator)
         self.model = self.robot.model
         self.dynamics = Dynamics(self.model) if isinstance(robot, Robot) else Dynamics([r.model for r in robots])
-        self.batch = self.dynamics.batch
         self._acceleration = self.dynamics.aba
         self._continuous = self.robot.has_continuous
         self._integrate = self.dynamics.integrate
@@ -75,7 +73,8 @@ class RigidBodyPlant:
         """Joint acceleration under ``tau``, by ABA."""
         return self._acceleration(q, v, tau)
 
-    def _advance(self, q: np.ndarray, velocity: np.ndarray, h: float) -> np.ndarray:
+    def integrate(self, q: np.ndarray, velocity: np.ndarray, h: float) -> np.ndarray:
+        """The configuration reached from ``q`` at ``velocity`` over ``h`` [s] (continuous joints on their circle)."""
         if self._continuous:
             return self._integrate(q, velocity * h)
         return q + h * velocity
@@ -118,4 +117,4 @@ class RigidBodyPlant:
     def _euler(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
         """One semi-implicit Euler step of length ``h`` [s]."""
         v_next = v + h * self._acceleration(q, v, tau)
-        return self._advance(q, v_next, h), v_next
+        return self.integrate(q, v_next, h), v_next
