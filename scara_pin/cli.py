@@ -152,6 +152,7 @@ _PLANT_OPTIONS = {
     "encoder-counts": ("encoder_counts", None, "plant: encoder counts per revolution (per metre if prismatic)"),
     "sensor-noise": ("sensor_noise", None, "plant: position noise standard deviation [rad or m]"),
     "velocity-cutoff": ("velocity_cutoff", None, "plant: low-pass cutoff of the velocity estimate [Hz]"),
+    "velocity-estimator": ("velocity_estimator", None, "plant: velocity from the encoder's positions by"),
     "delay": ("delay_ticks", None, "plant: computation delay [whole control ticks]"),
     "payload-mass": ("payload", "mass", "plant: payload at the tool [kg]"),
     "sensor-seed": ("seed", None, "plant: seed of the sensor noise"),
@@ -181,6 +182,12 @@ def _add_plant_options(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--plant", choices=["ideal", "realistic"], help="a plant preset [default: ideal]")
     for option, (field, _, text) in _PLANT_OPTIONS.items():
         kind = int if field in ("delay_ticks", "seed") else float if field in ("velocity_cutoff",) else _numbers
+        if field == "velocity_estimator":
+            from .estimation import ESTIMATORS
+
+            text = f"{text} one of {', '.join(ESTIMATORS)} (its defaults) [default: difference]"
+            group.add_argument(f"--{option}", dest="plant_velocity_estimator", choices=list(ESTIMATORS), help=text)
+            continue
         group.add_argument(f"--{option}", dest="plant_" + option.replace("-", "_"), type=kind, help=text)
 
 

@@ -32,7 +32,8 @@ import numpy as np
 
 from ..boxqp import solve_box_qp, solve_spd
 from ..errors import InvalidArgument
-from ..robot import Robot, is_real_number
+from ..estimation import FilteredDifference, VelocityEstimator
+from ..robot import Robot
 
 __all__ = [
     "ActuatorLag",
@@ -242,71 +243,79 @@ class Encoder:
 
     Position: rounded to the encoder's resolution ``2 pi / counts`` [rad] (revolute) or
     ``1 / counts`` [m] (prismatic, counts per metre), plus Gaussian noise of ``noise`` [rad or m]
-    from a seeded generator. Velocity: as a drive computes it from the measured positions, the
-    backward difference over the control period, low-pass filtered (first order, cutoff
-    ``velocity_cutoff`` [Hz]: ``v <- a v + (1 - a) dq / T`` with ``a = exp(-2 pi fc T)``); with
-    ``velocity_cutoff=None`` the difference is used as it is.
+    from a seeded generator. Velocity: as a drive computes it from the measured positions, by a
+    :mod:`scara_pin.estimation` estimator, the one a control loop would use on the robot. The
+    default is the backward difference over the control period, low-pass filtered (first order,
+    cutoff ``velocity_cutoff`` [Hz]: ``v <- a v + (1 - a) dq / T`` with ``a = exp(-2 pi fc T)``;
+    :class:`~scara_pin.estimation.FilteredDifference`); with ``velocity_cutoff=None`` the
+    difference is used as it is.
 
     Args:
         robot: the plant (joint kinds choose rad or m).
         counts: counts per revolution (revolute, continuous) or per metre (prismatic), > 0.
         noise: position noise standard deviation per joint [rad or m], >= 0.
-        velocity_cutoff: [Hz], > 0, or None.
+        velocity_cutoff: [Hz], > 0, or None: the default estimator's low-pass.
         seed: seed of the noise generator.
+        velocity_estimator: the estimator for ``robot``'s joints; default the filtered difference.
+
+    Raises:
+        InvalidArgument: both ``velocity_cutoff`` and ``velocity_estimator`` (the cutoff belongs
+            to the default estimator), or an estimator for another joint count.
     """
 
-    def __init__(self, robot: Robot, *, counts, noise=0.0, velocity_cutoff: float | None = None, seed: int = 0) -> None:
+    def __init__(
+        self,
+        robot: Robot,
+        *,
+        counts,
+        noise=0.0,
+        velocity_cutoff: float | None = None,
+        seed: int = 0,
+        velocity_estimator: VelocityEstimator | None = None,
+    ) -> None:
         nv = robot.nv
         counts = _per_joint("sensor counts", counts, nv, positive=True)
         prismatic = np.array([kind.value == "prismatic" for kind in robot.joint_kinds])
         self.resolution = np.where(prismatic, 1.0 / counts, 2.0 * math.pi / counts)
         self.noise = _per_joint("sensor noise", noise, nv)
-        if velocity_cutoff is not None and not (
-            is_real_number(velocity_cutoff) and math.isfinite(velocity_cutoff) and velocity_cutoff > 0
-        ):
-            raise InvalidArgument(f"sensor velocity_cutoff must be a number > 0 [Hz] or None, got {velocity_cutoff!r}")
+        if velocity_estimator is None:
+            try:
+                velocity_estimator = FilteredDifference.for_robot(robot, cutoff=velocity_cutoff)
+            except InvalidArgument:
+                raise InvalidArgument(
+                    f"sensor velocity_cutoff must be a number > 0 [Hz] or None, got {velocity_cutoff!r}"
+                ) from None
+        elif velocity_cutoff is not None:
+            raise InvalidArgument("give the encoder a velocity_cutoff or a velocity_estimator, not both")
+        elif not isinstance(velocity_estimator, VelocityEstimator) or velocity_estimator.nv != nv:
+            raise InvalidArgument(f"the encoder's velocity_estimator must be a VelocityEstimator for {nv} joints")
+        self.velocity_estimator = velocity_estimator
         self.velocity_cutoff = None if velocity_cutoff is None else float(velocity_cutoff)
         self.seed = int(seed)
         self._seeds = [self.seed]
-        self._cutoffs: list[float] | None = None  # a batch's, per member
-        self._weights: dict[float, float | np.ndarray] = {}
         self.reset()
 
     @classmethod
     def stack(cls, members: Sequence[Encoder]) -> Encoder:
-        """One encoder for a batch: each member's resolution, noise and cutoff as a row, each its own noise stream."""
-        cutoffs = [member.velocity_cutoff for member in members]
-        if len({cutoff is None for cutoff in cutoffs}) != 1:
-            raise InvalidArgument("a batch's encoders must all filter the velocity or none of them")
+        """One encoder for a batch: each member's resolution, noise and estimator as a row, each its own noise."""
         out = copy.copy(members[0])
         out.resolution = np.array([member.resolution for member in members])
         out.noise = np.array([member.noise for member in members])
-        out._cutoffs = None if cutoffs[0] is None else [float(c) for c in cutoffs if c is not None]
+        out.velocity_estimator = type(members[0].velocity_estimator).stack(
+            [member.velocity_estimator for member in members]
+        )
         out._seeds = [member.seed for member in members]
-        out._weights = {}
         out.reset()
         return out
 
     def reset(self, position=None) -> None:
         """Restart the noise generator and the velocity estimate (at rest at ``position``)."""
         self._rngs = [np.random.default_rng(seed) for seed in self._seeds]
-        self._last: np.ndarray | None = None if position is None else self.quantise(np.asarray(position, float))
-        self._velocity = np.zeros_like(self.noise)  # the filter starts at rest
+        self.velocity_estimator.reset(None if position is None else self.quantise(np.asarray(position, float)))
 
     def quantise(self, position: np.ndarray) -> np.ndarray:
         """Positions rounded to the encoder's counts."""
         return np.round(position / self.resolution) * self.resolution
-
-    def _filter_weight(self, period: float) -> float | np.ndarray:
-        """The low-pass weight ``exp(-2 pi fc T)`` (a column of them, one per member, for a batch), kept per period."""
-        weight = self._weights.get(period)
-        if weight is None:
-            if self._cutoffs is None:
-                weight = math.exp(-2.0 * math.pi * float(self.velocity_cutoff or 0.0) * period)
-            else:
-                weight = np.array([[math.exp(-2.0 * math.pi * cutoff * period)] for cutoff in self._cutoffs])
-            self._weights[period] = weight
-        return weight
 
     def measure(self, position: np.ndarray, period: float) -> tuple[np.ndarray, np.ndarray]:
         """``(measured position, estimated velocity)`` from the true joint coordinates."""
@@ -317,16 +326,7 @@ class Encoder:
             else:  # each member's own stream, drawn as its run alone draws it
                 draw = np.array([rng.standard_normal(measured.shape[1]) for rng in self._rngs])
             measured = measured + self.noise * draw
-        if self._last is None:
-            velocity = np.zeros_like(measured)
-        else:
-            velocity = (measured - self._last) / period
-            if self.velocity_cutoff is not None:
-                a = self._filter_weight(period)
-                velocity = a * self._velocity + (1.0 - a) * velocity
-        self._last = measured
-        self._velocity = velocity
-        return measured, velocity
+        return measured, self.velocity_estimator.update(measured, period)
 
 
 class ComputationDelay:

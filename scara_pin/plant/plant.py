@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InvalidArgument
+from ..estimation import ESTIMATORS, estimator_for
 from ..robot import Robot, is_real_number
 from .effects import ActuatorLag, ComputationDelay, Encoder, JointFriction
 from .rigid_body import Integrator, RigidBodyPlant
@@ -45,6 +46,9 @@ class PlantSpec:
         sensor_noise: position noise standard deviation [rad or m].
         velocity_cutoff: low-pass cutoff of the velocity estimate [Hz]; ``None``: exact velocity
             when the encoder is exact, raw difference otherwise.
+        velocity_estimator: how the velocity is estimated from the encoder's positions: a name of
+            :data:`~scara_pin.estimation.ESTIMATORS` or a table ``{"name": ..., parameter: value}``;
+            ``None``: the difference low-passed at ``velocity_cutoff`` (which only that one reads).
         delay_ticks: whole control ticks between measuring and the torque acting.
         seed: the sensor noise seed.
     """
@@ -59,6 +63,7 @@ class PlantSpec:
     encoder_counts: Any = None
     sensor_noise: Any = None
     velocity_cutoff: float | None = None
+    velocity_estimator: str | Mapping[str, Any] | None = None
     delay_ticks: int = 0
     seed: int = 0
 
@@ -75,6 +80,8 @@ class PlantSpec:
             raise InvalidArgument(f"plant payload must be a table with a mass, got {self.payload!r}")
         if self.sensor_noise is not None and self.encoder_counts is None:
             raise InvalidArgument("plant sensor_noise needs encoder_counts (the encoder that is noisy)")
+        if self.velocity_estimator is not None:
+            _estimator_choice(self.velocity_estimator)
 
     @property
     def ideal(self) -> bool:
@@ -128,11 +135,25 @@ class PlantSpec:
         if friction is not None and not friction.active:
             friction = None
         lag = None if self.actuator_lag is None else ActuatorLag(body, self.actuator_lag)
+        if self.velocity_estimator is not None and self.encoder_counts is None:
+            raise InvalidArgument("plant velocity_estimator needs encoder_counts (the encoder it reads)")
         encoder = None
         if self.encoder_counts is not None:
             noise = 0.0 if self.sensor_noise is None else self.sensor_noise
+            if self.velocity_estimator is None:
+                cutoff, estimator = self.velocity_cutoff, None
+            else:
+                name, parameters = _estimator_choice(self.velocity_estimator)
+                if name == "difference":
+                    parameters.setdefault("cutoff", self.velocity_cutoff)
+                cutoff, estimator = None, estimator_for(body, name, **parameters)
             encoder = Encoder(
-                body, counts=self.encoder_counts, noise=noise, velocity_cutoff=self.velocity_cutoff, seed=self.seed
+                body,
+                counts=self.encoder_counts,
+                noise=noise,
+                velocity_cutoff=cutoff,
+                seed=self.seed,
+                velocity_estimator=estimator,
             )
         delay = ComputationDelay(self.delay_ticks, body.nv) if self.delay_ticks else None
         return Plant(body, integrator=integrator, friction=friction, actuator=lag, encoder=encoder, delay=delay)
@@ -247,6 +268,21 @@ class Plant:
                 v_free = v_next
             q, v = q_next, v_free
         return q, v
+
+
+def _estimator_choice(choice) -> tuple[str, dict[str, Any]]:
+    """``(name, parameters)`` of a plant's ``velocity_estimator`` (a name or a table with one)."""
+    if isinstance(choice, Mapping):
+        parameters = dict(choice)
+        name = parameters.pop("name", None)
+    else:
+        name, parameters = choice, {}
+    if not isinstance(name, str) or name not in ESTIMATORS:
+        raise InvalidArgument(
+            f"plant velocity_estimator must be one of {', '.join(ESTIMATORS)} or a table with such a name, "
+            f"got {choice!r}"
+        )
+    return name, parameters
 
 
 def plant_preset(name: str, robot: Robot) -> PlantSpec:
