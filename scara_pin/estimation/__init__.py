@@ -11,9 +11,13 @@ from ..errors import InvalidArgument
 from ..robot import Robot
 from .base import VelocityEstimator, per_joint
 from .difference import FilteredDifference
+from .kalman import ConstantAccelerationKalman
 from .levant import LEVANT_GAINS, LevantDifferentiator, acceleration_bound
+from .quality import EstimateQuality, estimate_quality
 
-ESTIMATORS: dict[str, type[VelocityEstimator]] = {cls.name: cls for cls in (FilteredDifference, LevantDifferentiator)}
+ESTIMATORS: dict[str, type[VelocityEstimator]] = {
+    cls.name: cls for cls in (FilteredDifference, LevantDifferentiator, ConstantAccelerationKalman)
+}
 """The registry: estimator classes by the name scenario files and the CLI use."""
 
 
@@ -36,10 +40,13 @@ def estimator_for(robot: Robot, name: str, **parameters: Any) -> VelocityEstimat
 __all__ = [
     "ESTIMATORS",
     "LEVANT_GAINS",
+    "ConstantAccelerationKalman",
+    "EstimateQuality",
     "FilteredDifference",
     "LevantDifferentiator",
     "VelocityEstimator",
     "acceleration_bound",
+    "estimate_quality",
     "estimator_for",
     "per_joint",
 ]

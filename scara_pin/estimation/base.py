@@ -117,22 +117,54 @@ class VelocityEstimator(abc.ABC):
     def _stacked(cls: type[Self], members: list[Self]) -> Self:
         """The batch of checked ``members`` (same kind and joints): their parameters as rows."""
 
-    @abc.abstractmethod
     def reset(self, position: np.ndarray | None = None) -> None:
-        """Start again at rest at ``position`` (nv, or (batch, nv)); None: at the next sample."""
+        """Start again at rest at ``position`` (nv, or (batch, nv)); None: at the next sample.
 
-    @abc.abstractmethod
+        Raises:
+            InvalidState: a position of the wrong shape or not finite.
+        """
+        self._skipped = 0.0
+        self._reset(None if position is None else self._position(position, finite=True))
+
     def update(self, position: np.ndarray, dt: float) -> np.ndarray:
-        """The velocity (nv, or (batch, nv)) [rad/s or m/s] at the sample ``position``, ``dt`` [s] after the last."""
+        """The velocity (nv, or (batch, nv)) [rad/s or m/s] at the sample ``position``, ``dt`` [s] after the last.
 
-    def _checked(self, position, dt: float) -> np.ndarray:
-        """``position`` as a float copy of the right shape; ``dt`` finite and > 0."""
+        A sample with a non-finite entry (a corrupt frame) gives NaN and is left out: the next
+        sample is taken as ``dt`` after the last one taken in plus the skipped samples' ``dt``.
+
+        Raises:
+            InvalidArgument: ``dt`` not a finite number > 0.
+            InvalidState: a position of the wrong shape.
+        """
         if not (isinstance(dt, (float, int, np.floating, np.integer)) and 0.0 < dt < math.inf):
             raise InvalidArgument(f"an estimator's dt must be a finite number of seconds > 0, got {dt!r}")
-        out = np.array(position, dtype=float)
+        position = self._position(position)
+        if not np.isfinite(position).all():
+            self._skipped += dt
+            return np.full_like(position, math.nan)
+        if self._skipped:
+            dt, self._skipped = dt + self._skipped, 0.0
+        return self._update(position, dt)
+
+    @abc.abstractmethod
+    def _reset(self, position: np.ndarray | None) -> None:
+        """Start at rest at ``position`` (a checked copy), or at the next sample (None)."""
+
+    @abc.abstractmethod
+    def _update(self, position: np.ndarray, dt: float) -> np.ndarray:
+        """The estimate at ``position`` (a checked, finite copy), ``dt`` [s] after the last sample taken in."""
+
+    def _position(self, position, *, finite: bool = False) -> np.ndarray:
+        """``position`` as a float copy of the estimator's shape (finite, if asked)."""
+        try:
+            out = np.array(position, dtype=float)
+        except (TypeError, ValueError):
+            raise InvalidState(f"an estimator's position must be numbers, got {position!r}") from None
         expected = (self.nv,) if self.batch is None else (self.batch, self.nv)
         if out.shape != expected:
             raise InvalidState(f"an estimator's position must have shape {expected}, got {out.shape}")
+        if finite and not np.isfinite(out).all():
+            raise InvalidState(f"an estimator's starting position must be finite, got {out.tolist()}")
         return out
 
     def _difference(self, position: np.ndarray, previous: np.ndarray) -> np.ndarray:

@@ -57,10 +57,9 @@ class FilteredDifference(VelocityEstimator):
         out._weights = {}
         return out
 
-    def reset(self, position: np.ndarray | None = None) -> None:
-        """Start at rest at ``position`` (None: at the next sample)."""
-        self._last: np.ndarray | None = None if position is None else np.array(position, dtype=float)
-        self._velocity = None if position is None else np.zeros_like(self._last)
+    def _reset(self, position: np.ndarray | None) -> None:
+        self._last = position
+        self._velocity = None if position is None else np.zeros_like(position)
 
     def filter_weight(self, dt: float) -> float | np.ndarray:
         """``a = exp(-2 pi fc dt)`` (a column of them, one per member, for a batch), kept per ``dt``."""
@@ -74,14 +73,7 @@ class FilteredDifference(VelocityEstimator):
                 self._weights[dt] = weight
         return weight
 
-    def update(self, position: np.ndarray, dt: float) -> np.ndarray:
-        """The filtered difference at ``position``, ``dt`` [s] after the last sample.
-
-        A sample with a non-finite entry gives NaN and is not taken into the estimate.
-        """
-        position = self._checked(position, dt)
-        if not np.isfinite(position).all():
-            return np.full_like(position, math.nan)
+    def _update(self, position: np.ndarray, dt: float) -> np.ndarray:
         if self._last is None or self._velocity is None:
             velocity = np.zeros_like(position)
         else:

@@ -100,28 +100,19 @@ class LevantDifferentiator(VelocityEstimator):
         out._coefficients()
         return out
 
-    def reset(self, position: np.ndarray | None = None) -> None:
-        """Start at rest at ``position`` (None: at the next sample)."""
+    def _reset(self, position: np.ndarray | None) -> None:
         self._state: list[np.ndarray] | None = None
         if position is not None:
-            start = np.array(position, dtype=float)
-            self._state = [start] + [np.zeros_like(start) for _ in range(self.order)]
+            self._state = [position] + [np.zeros_like(position) for _ in range(self.order)]
 
     @property
     def state(self) -> tuple[np.ndarray, ...]:
         """``(z_0, ..., z_n)``: the estimates of the position and its derivatives (copies; empty before a sample)."""
         return () if self._state is None else tuple(z.copy() for z in self._state)
 
-    def update(self, position: np.ndarray, dt: float) -> np.ndarray:
-        """The velocity ``z_1`` at ``position``, ``dt`` [s] after the last sample.
-
-        A sample with a non-finite entry gives NaN and is not taken into the estimate.
-        """
-        position = self._checked(position, dt)
-        if not np.isfinite(position).all():
-            return np.full_like(position, math.nan)
+    def _update(self, position: np.ndarray, dt: float) -> np.ndarray:
         if self._state is None:
-            self.reset(position)
+            self._reset(position.copy())
             return np.zeros_like(position)
         z = self._state
         n = self.order
