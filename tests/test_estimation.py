@@ -504,3 +504,38 @@ def test_a_scenario_file_and_the_cli_choose_the_estimator(tmp_path, capsys):
     assert len(err) == 1 and "velocity_estimator needs encoder_counts" in err[0]
     assert main(["simulate", "--duration", "0.2", "--plant", "realistic", "--velocity-estimator", "kalman"]) == 2
     assert "needs jerk_density" in capsys.readouterr().err
+
+
+def test_the_acceleration_bound_at_a_state_is_the_largest_acceleration_over_the_effort_box(scara4):
+    """|H^-1| tau_max + |H^-1 n| is reached at a corner of the torque box: Pinocchio's ABA at all 2^nv corners."""
+    import itertools
+
+    import pinocchio as pin
+
+    from scara_pin.estimation.levant import _acceleration_bound_at
+
+    rng = np.random.default_rng(3)
+    effort = np.asarray(scara4.effort_limit, dtype=float)
+    data = scara4.model.createData()
+    for _ in range(5):
+        position = rng.uniform(np.maximum(scara4.position_lower, -3), np.minimum(scara4.position_upper, 3))
+        q, v = scara4.configuration(position), rng.uniform(-2.0, 2.0, scara4.nv)
+        corners = [
+            np.abs(pin.aba(scara4.model, data, q, v, effort * np.array(signs)))
+            for signs in itertools.product((-1.0, 1.0), repeat=scara4.nv)
+        ]
+        expected = np.max(corners, axis=0)
+        np.testing.assert_allclose(_acceleration_bound_at(scara4, data, q, v, effort), expected, rtol=1e-9)
+
+
+def test_the_encoders_estimator_reads_the_noisy_measured_positions(scara):
+    from scara_pin.plant import Encoder
+
+    encoder = Encoder(scara, counts=400000, noise=[2e-5, 5e-5], seed=11)
+    rng = np.random.default_rng(2)
+    truth = np.cumsum(rng.normal(0, 1e-3, (50, 2)), axis=0)
+    encoder.reset(truth[0])
+    measured, velocity = zip(*(encoder.measure(row, 1e-3) for row in truth[1:]), strict=True)
+    measured, velocity = np.array(measured), np.array(velocity)
+    np.testing.assert_allclose(velocity[1:], np.diff(measured, axis=0) / 1e-3, rtol=1e-12)
+    assert np.abs(measured - encoder.quantise(truth[1:])).max() > 1e-5  # the noise is there

@@ -157,9 +157,14 @@ def acceleration_bound(robot: Robot, *, samples: int = 256, seed: int = 0) -> np
     for _ in range(samples):
         q = robot.configuration(rng.uniform(lower, upper))
         v = speed * rng.choice((-1.0, 1.0), robot.nv)
-        inverse = pin.computeMinverse(robot.model, data, q)
-        inverse = np.triu(inverse) + np.triu(inverse, 1).T
-        bias = pin.nonLinearEffects(robot.model, data, q, v)
-        bound = np.maximum(bound, np.abs(inverse) @ effort + np.abs(inverse @ bias))
+        bound = np.maximum(bound, _acceleration_bound_at(robot, data, q, v, effort))
     bound.flags.writeable = False
     return bound
+
+
+def _acceleration_bound_at(robot: Robot, data: pin.Data, q: np.ndarray, v: np.ndarray, effort: np.ndarray):
+    """``max |H^-1 (tau - n(q, v))|`` over ``|tau| <= effort``: ``|H^-1| effort + |H^-1 n|``, reached at a corner."""
+    inverse = pin.computeMinverse(robot.model, data, q)
+    inverse = np.triu(inverse) + np.triu(inverse, 1).T  # Pinocchio fills the upper triangle
+    bias = pin.nonLinearEffects(robot.model, data, q, v)
+    return np.abs(inverse) @ effort + np.abs(inverse @ bias)
