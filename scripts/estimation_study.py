@@ -21,11 +21,15 @@ import argparse
 
 import numpy as np
 
+from scara_pin.errors import DivergenceError
 from scara_pin.estimation import acceleration_bound, estimate_quality
 from scara_pin.metrics import tracking_metrics
 from scara_pin.plant import REALISTIC_SCARA
 from scara_pin.robot import load_robot
 from scara_pin.scenario import Scenario
+
+SIGMA = 2 * np.pi / REALISTIC_SCARA.encoder_counts / np.sqrt(12)  # [rad] the quantisation's standard deviation
+MAX_LAG = 0.02  # [s] the lag search's range; a lag at its edge is printed as ">"
 
 # The estimators compared, as changes of the realistic preset's [plant] table.
 ESTIMATORS = {
@@ -34,7 +38,13 @@ ESTIMATORS = {
     "difference, 100 Hz (the preset)": {},
     "levant 1, L = arm's bound": {"velocity_estimator": "levant"},
     "levant 1, L = 40 rad/s^2": {"velocity_estimator": {"name": "levant", "lipschitz": 40.0}},
-    "levant 2, L = 4000 rad/s^3": {"velocity_estimator": {"name": "levant", "order": 2, "lipschitz": 4000.0}},
+    "levant 2, L = 1e4 rad/s^3": {"velocity_estimator": {"name": "levant", "order": 2, "lipschitz": 1e4}},
+    "kalman, S = 1e5 rad^2/s^5": {
+        "velocity_estimator": {"name": "kalman", "jerk_density": 1e5, "position_noise": SIGMA}
+    },
+    "kalman, S = 1e7 rad^2/s^5": {
+        "velocity_estimator": {"name": "kalman", "jerk_density": 1e7, "position_noise": SIGMA}
+    },
 }
 CONTROLLERS = ("vs", "vs-implicit", "vs-eq", "sta", "pd", "ct")
 
@@ -55,15 +65,18 @@ def fmt(values, spec=".2g") -> str:
     return " / ".join(format(x, spec) for x in values)
 
 
+def fmt_lag(lag) -> str:
+    return " / ".join(f">{MAX_LAG * 1e3:g}" if abs(x) >= MAX_LAG * 0.999 else f"{x * 1e3:.2f}" for x in lag)
+
+
 def open_loop(noise: float) -> None:
-    """The estimators on the paper's move itself (no loop): positions of the reference, quantised."""
+    """The estimators on the paper's move itself (no loop): the reference's positions through the encoder."""
     base = Scenario(plant={"preset": "realistic", "sensor_noise": noise or None, "encoder_counts": 400000})
     robot = load_robot(base.robot)
     period = base.control_period
     reference = Scenario().build(robot).run().reference  # the move at the run's ticks
     print(
-        "| estimator (the move's positions, 400 000 counts/rev, 1 ms) | lag [ms] | rms(v_est - v) [rad/s] "
-        "| noise (high-passed) [rad/s] |"
+        "| estimator (the move's positions through the encoder) | lag [ms] | rms(v_est - v) [rad/s] | noise [rad/s] |"
     )
     print("|---|---|---|---|")
     for label, changes in ESTIMATORS.items():
@@ -74,30 +87,50 @@ def open_loop(noise: float) -> None:
         assert encoder is not None
         encoder.reset(reference.q[0])
         estimate = np.array([encoder.measure(row, period)[1] for row in reference.q])
-        quality = estimate_quality(estimate, reference.v, period)
-        print(f"| {label} | {fmt(quality.lag * 1e3, '.2f')} | {fmt(quality.rms_error)} | {fmt(quality.noise)} |")
+        quality = estimate_quality(estimate, reference.v, period, max_lag=MAX_LAG)
+        print(f"| {label} | {fmt_lag(quality.lag)} | {fmt(quality.rms_error)} | {fmt(quality.noise)} |")
 
 
-def closed_loop(controllers, noise: float) -> None:
-    print("| controller | estimator | lag [ms] | noise [rad/s] | max abs e [rad] | TV(u) [N m] |")
+def closed_loop(controllers, noise: float) -> dict:
+    """Each controller with each estimator on the realistic plant; returns max |e| by (estimator, controller)."""
+    print("| controller | estimator | max abs e [mrad] | TV(u) [kN m] | lag [ms] | noise [rad/s] |")
     print("|---|---|---|---|---|---|")
+    worst: dict = {}
     for controller in controllers:
         for label, changes in ESTIMATORS.items():
             plant = {"preset": "realistic", **changes}
             if noise and plant.get("encoder_counts", 1) is not None:
                 plant.update(sensor_noise=noise, encoder_counts=400000)
             scenario = Scenario(plant=plant).with_controller(controller)
-            result = scenario.build().run()
+            try:
+                result = scenario.build().run()
+            except DivergenceError as exc:
+                print(f"| {controller} | {label} | diverged: {exc} | | | |")
+                worst[label, controller] = None
+                continue
             metrics = tracking_metrics(result)
             if "encoder_counts" in changes:
-                lag = noise_text = "-"
+                lag = noise_text = "(exact)"
             else:
-                quality = estimate_quality(replayed_estimate(scenario, result), result.v, result.control_period)
-                lag, noise_text = fmt(quality.lag * 1e3, ".2f"), fmt(quality.noise)
+                quality = estimate_quality(
+                    replayed_estimate(scenario, result), result.v, result.control_period, max_lag=MAX_LAG
+                )
+                lag, noise_text = fmt_lag(quality.lag), fmt(quality.noise)
+            worst[label, controller] = metrics.max_abs_position_error.max()
             print(
-                f"| {controller} | {label} | {lag} | {noise_text} | {fmt(metrics.max_abs_position_error)} "
-                f"| {fmt(metrics.torque_total_variation, '.0f')} |"
+                f"| {controller} | {label} | {fmt(metrics.max_abs_position_error * 1e3, '.3g')} "
+                f"| {metrics.torque_total_variation.sum() / 1e3:.1f} | {lag} | {noise_text} |"
             )
+    return worst
+
+
+def summary(worst: dict, controllers) -> None:
+    """The worse joint's max |e| [mrad]: estimators by controllers."""
+    print("| max abs e [mrad], worse joint | " + " | ".join(controllers) + " |")
+    print("|---|" + "---|" * len(controllers))
+    for label in ESTIMATORS:
+        cells = ["diverged" if worst[label, c] is None else f"{worst[label, c] * 1e3:.3g}" for c in controllers]
+        print(f"| {label} | " + " | ".join(cells) + " |")
 
 
 def main() -> None:
@@ -112,7 +145,10 @@ def main() -> None:
     )
     open_loop(args.noise)
     print()
-    closed_loop(CONTROLLERS[:1] if args.quick else CONTROLLERS, args.noise)
+    controllers = CONTROLLERS[:1] if args.quick else CONTROLLERS
+    worst = closed_loop(controllers, args.noise)
+    print()
+    summary(worst, controllers)
 
 
 if __name__ == "__main__":

@@ -144,6 +144,16 @@ class VelocityEstimator(abc.ABC):
             return np.full_like(position, math.nan)
         if self._skipped:
             dt, self._skipped = dt + self._skipped, 0.0
+        return self._update(position, dt).copy()
+
+    def update_unchecked(self, position: np.ndarray, dt: float) -> np.ndarray:
+        """:meth:`update` without its checks, for a caller that owns its samples (the simulated encoder).
+
+        ``position`` must be a finite float array of the estimator's shape that the caller does not
+        change afterwards, and ``dt`` a float > 0: nothing here checks it (a tick's checks cost as
+        much as the difference itself). The array returned may be the estimator's own state: read
+        it, do not change it.
+        """
         return self._update(position, dt)
 
     @abc.abstractmethod
@@ -152,7 +162,10 @@ class VelocityEstimator(abc.ABC):
 
     @abc.abstractmethod
     def _update(self, position: np.ndarray, dt: float) -> np.ndarray:
-        """The estimate at ``position`` (a checked, finite copy), ``dt`` [s] after the last sample taken in."""
+        """The estimate at ``position`` (a checked, finite copy), ``dt`` [s] after the last sample taken in.
+
+        May return an array of the estimator's state (:meth:`update` copies it).
+        """
 
     def _position(self, position, *, finite: bool = False) -> np.ndarray:
         """``position`` as a float copy of the estimator's shape (finite, if asked)."""

@@ -79,8 +79,10 @@ class FilteredDifference(VelocityEstimator):
         else:
             velocity = self._difference(position, self._last) / dt
             if self.cutoff is not None:
-                a = self.filter_weight(dt)
+                a = self._weights.get(dt)
+                if a is None:
+                    a = self.filter_weight(dt)
                 velocity = a * self._velocity + (1.0 - a) * velocity
         self._last = position
         self._velocity = velocity
-        return velocity.copy()  # the estimate's state stays the estimator's
+        return velocity

@@ -103,4 +103,4 @@ class ConstantAccelerationKalman(VelocityEstimator):
         covariance = keep @ covariance @ np.swapaxes(keep, -1, -2)
         covariance = covariance + (self.position_noise**2)[..., None, None] * gain[..., :, None] * gain[..., None, :]
         self._mean, self._covariance = mean, covariance
-        return mean[..., 1].copy()
+        return mean[..., 1]

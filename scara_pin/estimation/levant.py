@@ -127,7 +127,7 @@ class LevantDifferentiator(VelocityEstimator):
             predicted[i] - dt * self._gain[i] * (size ** self._power[i] if self._power[i] else 1.0) * sign
             for i in range(n + 1)
         ]
-        return self._state[1].copy()
+        return self._state[1]
 
 
 def acceleration_bound(robot: Robot, *, samples: int = 256, seed: int = 0) -> np.ndarray:

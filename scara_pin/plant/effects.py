@@ -326,7 +326,8 @@ class Encoder:
             else:  # each member's own stream, drawn as its run alone draws it
                 draw = np.array([rng.standard_normal(measured.shape[1]) for rng in self._rngs])
             measured = measured + self.noise * draw
-        return measured, self.velocity_estimator.update(measured, period)
+        # measured is this call's own array; a plant gone non-finite is the simulation's to report
+        return measured, self.velocity_estimator.update_unchecked(measured, period)
 
 
 class ComputationDelay:
