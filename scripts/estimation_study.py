@@ -93,7 +93,7 @@ def open_loop(noise: float) -> None:
 
 def closed_loop(controllers, noise: float) -> dict:
     """Each controller with each estimator on the realistic plant; returns max |e| by (estimator, controller)."""
-    print("| controller | estimator | max abs e [mrad] | TV(u) [kN m] | lag [ms] | noise [rad/s] |")
+    print("| controller | estimator | max abs e [mrad] | TV(u), joints summed [kN m] | lag [ms] | noise [rad/s] |")
     print("|---|---|---|---|---|---|")
     worst: dict = {}
     for controller in controllers:
@@ -135,9 +135,13 @@ def summary(worst: dict, controllers) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="one controller (CI)")
+    parser.add_argument("--quick", action="store_true", help="one controller, three estimators (CI)")
     parser.add_argument("--noise", type=float, default=0.0, help="encoder position noise [rad] (default none)")
     args = parser.parse_args()
+    if args.quick:
+        for label in list(ESTIMATORS)[3:]:
+            if not label.startswith("levant 1, L = arm"):
+                del ESTIMATORS[label]
     robot = REALISTIC_SCARA.rigid_body(load_robot("scara"))
     print(
         f"the realistic SCARA's acceleration bound (Levant's L, order 1): {fmt(acceleration_bound(robot), '.0f')} "

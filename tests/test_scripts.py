@@ -61,3 +61,10 @@ def test_arm_table_rows():
 def test_reproduce_experiment_quick():
     out = run(SCRIPTS / "reproduce_experiment.py", "--quick")
     assert "| ideal (the simulation's plant) |" in out and "| all: realistic preset |" in out
+
+
+def test_estimation_study_quick():
+    out = run(SCRIPTS / "estimation_study.py", "--quick")
+    assert "acceleration bound (Levant's L, order 1):" in out
+    assert "| difference, 100 Hz (the preset) | 1.65 / 1.65 |" in out  # T/2 + a T / (1 - a) = 1.64 ms
+    assert "| vs | exact velocity (no encoder) |" in out and "| levant 1, L = arm's bound |" in out
