@@ -17,7 +17,15 @@ from .files import atomic_write
 from .robot import wrap_angle
 from .trajectories import Reference
 
-__all__ = ["LimitViolation", "SimulationResult", "limit_violations", "load_result", "save_csv", "save_npz"]
+__all__ = [
+    "LimitViolation",
+    "SimulationResult",
+    "limit_violations",
+    "load_result",
+    "logged_positions",
+    "save_csv",
+    "save_npz",
+]
 
 FORMAT_VERSION = 1
 
@@ -46,6 +54,18 @@ def limit_violations(joint_names, position: np.ndarray, t: np.ndarray, lower, up
         outside = np.flatnonzero(excursion[:, j] > 0)
         out.append(LimitViolation(joint_names[j], float(t[outside[0]]), float(excursion[:, j].max())))
     return tuple(out)
+
+
+def logged_positions(robot, q_log: np.ndarray, desired_start: np.ndarray) -> np.ndarray:
+    """Joint coordinates of logged configurations (ticks x nq): continuous joints unwrapped, on the reference's turn."""
+    if not robot.has_continuous:
+        return q_log
+    position = robot.coordinates(q_log)
+    for j in robot.continuous_joints:
+        angle = np.unwrap(position[:, j])
+        turns = np.round((desired_start[j] - angle[0]) / (2 * np.pi))
+        position[:, j] = angle + 2 * np.pi * turns
+    return position
 
 
 @dataclasses.dataclass(frozen=True)

@@ -29,7 +29,7 @@ import numpy as np
 from .controllers import Controller
 from .errors import DivergenceError, InvalidArgument, InvalidState
 from .plant import Integrator, Plant
-from .results import SimulationResult, limit_violations
+from .results import SimulationResult, limit_violations, logged_positions
 from .robot import Robot, is_real_number
 from .trajectories import Reference, Trajectory
 
@@ -220,7 +220,7 @@ class Simulation:
             q_log, v_log, tau_log = q_log.copy(), v_log.copy(), tau_log.copy()
             sigma_log = None if sigma_log is None else sigma_log.copy()
         times, ref = logs.times, logs.reference
-        position = q_log if not plant.has_continuous else self._unwrapped_coordinates(plant, q_log, ref.q[0])
+        position = logged_positions(plant, q_log, ref.q[0])
         return SimulationResult(
             robot=plant.name,
             controller=controller.name,
@@ -245,16 +245,6 @@ class Simulation:
                 plant.joint_names, position, times, plant.position_lower, plant.position_upper
             ),
         )
-
-    @staticmethod
-    def _unwrapped_coordinates(plant: Robot, q_log: np.ndarray, desired_start: np.ndarray) -> np.ndarray:
-        """Joint coordinates over time, continuous joints unwrapped and on the reference's turn."""
-        position = plant.coordinates(q_log)
-        for j in plant.continuous_joints:
-            angle = np.unwrap(position[:, j])
-            turns = np.round((desired_start[j] - angle[0]) / (2 * np.pi))
-            position[:, j] = angle + 2 * np.pi * turns
-        return position
 
     def _diverged(self, t: float, q: np.ndarray, v: np.ndarray | None, why: str) -> None:
         """Raise DivergenceError naming the time, the joints (and, in a batch, the members)."""

@@ -108,7 +108,7 @@ def test_online_sample_matches_batch_sampling(profile):
     for k, t in enumerate(times):
         one = trajectory.sample(t)
         for a, b in zip(one, batch, strict=True):
-            np.testing.assert_allclose(a, b[k], atol=1e-12)
+            np.testing.assert_array_equal(a, b[k])  # bit for bit: a loop sampling online equals a run sampling ahead
 
 
 def test_piecewise_online_sample_matches_batch():
@@ -117,7 +117,7 @@ def test_piecewise_online_sample_matches_batch():
     batch = path.sample_many(times)
     for k, t in enumerate(times):
         for a, b in zip(path.sample(t), batch, strict=True):
-            np.testing.assert_allclose(a, b[k], atol=1e-12)
+            np.testing.assert_array_equal(a, b[k])
 
 
 # ------------------------------------------------------------ closed forms written out by hand

@@ -217,8 +217,9 @@ class PointToPoint(Trajectory):
         s, ds, dds = self._path(tau)
         moving = ((times >= 0.0) & (times < self.duration))[:, None]
         delta = self._goal - self._start
+        before, after = (times < 0.0)[:, None], (times >= self.duration)[:, None]
         return Reference(
-            q=self._start + s * delta,
+            q=np.where(after, self._goal, np.where(before, self._start, self._start + s * delta)),
             v=np.where(moving, ds * delta, 0.0),
             a=np.where(moving, dds * delta, 0.0),
         )

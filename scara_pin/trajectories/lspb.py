@@ -37,24 +37,26 @@ class LSPB(PointToPoint):
         self.blend_time = self.cruise_velocity / a
         self._a, self._vc = self.acceleration.tolist(), self.cruise_velocity.tolist()
         self._tb, self._d = self.blend_time.tolist(), distance.tolist()
+        self._scale = [1.0 / d if d > 0 else 0.0 for d in self._d]
 
     def _joint_durations(self, distance):
         v, a = self.max_velocity, self.acceleration
         return np.where(distance >= v**2 / a, distance / v + v / a, 2.0 * np.sqrt(distance / a))
 
     def _path_at(self, t):
+        # The operations of _path, in its order, on Python floats: sample() gives sample_many()'s bits.
         T = self._duration
         s, ds, dds = [], [], []
-        for a, vc, tb, d in zip(self._a, self._vc, self._tb, self._d, strict=True):
+        for a, vc, tb, d, scale in zip(self._a, self._vc, self._tb, self._d, self._scale, strict=True):
             if d == 0.0:
                 values = (0.0, 0.0, 0.0)
             elif t < tb:
-                values = (0.5 * a * t * t / d, a * t / d, a / d)
+                values = (0.5 * a * (t * t) * scale, a * t * scale, a * scale)
             elif t > T - tb:
                 r = T - t
-                values = (1.0 - 0.5 * a * r * r / d, a * r / d, -a / d)
+                values = ((d - 0.5 * a * (r * r)) * scale, a * r * scale, -a * scale)
             else:
-                values = ((0.5 * a * tb * tb + vc * (t - tb)) / d, vc / d, 0.0)
+                values = ((0.5 * a * (tb * tb) + vc * (t - tb)) * scale, vc * scale, 0.0)
             s.append(values[0])
             ds.append(values[1])
             dds.append(values[2])
@@ -69,8 +71,8 @@ class LSPB(PointToPoint):
         decelerating = t > T - tb
         distance = np.where(
             accelerating,
-            0.5 * a * t**2,
-            np.where(decelerating, self._distance - 0.5 * a * (T - t) ** 2, 0.5 * a * tb**2 + vc * (t - tb)),
+            0.5 * a * (t * t),
+            np.where(decelerating, self._distance - 0.5 * a * ((T - t) * (T - t)), 0.5 * a * (tb * tb) + vc * (t - tb)),
         )
         velocity = np.where(accelerating, a * t, np.where(decelerating, a * (T - t), vc))
         acceleration = np.where(accelerating, a, np.where(decelerating, -a, 0.0))

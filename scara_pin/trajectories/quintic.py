@@ -25,19 +25,23 @@ class Quintic(PointToPoint):
             _PEAK_VELOCITY * distance / self.max_velocity, np.sqrt(_PEAK_ACCELERATION * distance / self.acceleration)
         )
 
+    # Both paths make the same operations in the same order (products, no pow): sample() gives
+    # sample_many()'s bits.
     def _path_at(self, t):
         T = self._duration
         u = t / T
-        s = u**3 * (10 - 15 * u + 6 * u * u)
-        ds = 30 * u * u * (1 - u) ** 2 / T
-        dds = 60 * u * (1 - u) * (1 - 2 * u) / (T * T)
+        w = 1.0 - u
+        s = u * u * u * (10.0 - 15.0 * u + 6.0 * (u * u))
+        ds = 30.0 * (u * u) * (w * w) / T
+        dds = 60.0 * u * w * (1.0 - 2.0 * u) / (T * T)
         n = self.nv
         return [s] * n, [ds] * n, [dds] * n
 
     def _path(self, tau):
         T = self._duration
         u = (tau / T)[:, None] * np.ones(self.nv)
-        s = u**3 * (10 - 15 * u + 6 * u**2)
-        ds = 30 * u**2 * (1 - u) ** 2 / T
-        dds = 60 * u * (1 - u) * (1 - 2 * u) / T**2
+        w = 1.0 - u
+        s = u * u * u * (10.0 - 15.0 * u + 6.0 * (u * u))
+        ds = 30.0 * (u * u) * (w * w) / T
+        dds = 60.0 * u * w * (1.0 - 2.0 * u) / (T * T)
         return s, ds, dds
