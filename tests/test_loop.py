@@ -217,7 +217,7 @@ def test_a_driver_of_other_joints_is_refused(scara):
     ur5 = scara_pin.load_robot("ur5")
     reference = LSPB([0.0, 0.0], [0.3, -0.2], 1.0, 4.0)
     controller = PDController(scara, kp=[900.0, 300.0], kd=[60.0, 25.0])
-    with pytest.raises(InvalidArgument, match="driver joints .* differ from the controller's"):
+    with pytest.raises(InvalidArgument, match=r"driver joints .* differ from the controller's"):
         ControlLoop(controller, reference, _Stamped(ur5, [0.0]), check=False)
     with pytest.raises(InvalidArgument, match="duration must be a finite number"):
         ControlLoop(controller, reference, _Stamped(scara, [0.0]), check=False).run(math.inf)
@@ -247,7 +247,7 @@ def test_preflight_refuses_a_law_told_another_period_and_names_a_gain_above_the_
         boundary_layer=[0.1, 0.2],
         control_period=1e-3,
     )
-    with pytest.raises(InvalidArgument, match="vs-implicit predicts over a control period of 0.001 s but the loop"):
+    with pytest.raises(InvalidArgument, match=r"vs-implicit predicts over a control period of 0\.001 s but the loop"):
         preflight(implicit, reference, 2e-3)
     findings = preflight(implicit, reference, 2e-3, allow_period_mismatch=True)
     assert any("runs at 0.002 s" in f for f in findings)
