@@ -1,0 +1,222 @@
+import math
+
+import numpy as np
+import pytest
+
+import scara_pin
+from scara_pin.controllers import PDController, SlidingModeController
+from scara_pin.errors import InvalidArgument, InvalidGain
+from scara_pin.loop import ControlLoop, SimulatedDriver
+from scara_pin.safety import (
+    PositionGuard,
+    SafeCommand,
+    StaleStateGuard,
+    TickView,
+    TorqueRateLimit,
+    TrackingGuard,
+    VelocityGuard,
+    default_guards,
+    tracking_tolerance,
+)
+from scara_pin.trajectories import LSPB, Reference
+
+
+@pytest.fixture(scope="module")
+def scara():
+    return scara_pin.load_robot("scara")
+
+
+def _run(robot, controller, reference, guards, duration, plant=None, **options):
+    driver = SimulatedDriver(plant or robot, initial_position=reference.start)
+    loop = ControlLoop(controller, reference, driver, guards=guards, check=False, **options)
+    return loop, driver, loop.run(duration)
+
+
+def test_position_guard_stops_a_joint_driven_at_its_limit_before_it_gets_there(scara):
+    # A stiff PD told to go past joint 1's limit (2.25 rad) at 2.5 rad/s: without the guard it
+    # would cross the limit; with it the arm trips while it can still brake and stops short.
+    reference = LSPB([0.0, 0.0], [3.0, 0.3], [2.5, 2.5], [8.0, 8.0])
+    controller = PDController(scara, kp=[4000.0, 1500.0], kd=[400.0, 90.0])
+    guard = PositionGuard(scara, control_period=1e-3)
+    _, driver, run = _run(scara, controller, reference, [guard], 2.0)
+    assert [(trip.guard, trip.joint) for trip in run.trips] == [("position", "joint1")]
+    trip = run.trips[0]
+    true = driver.true_result(run.result)
+    assert true.position[:, 0].max() < scara.position_upper[0]  # never reached the limit
+    # It tripped no earlier than its braking distance asked: at the trip the distance left was
+    # within the margin the formula gives for that state.
+    k = int(np.searchsorted(true.t, trip.t))
+    needed = guard.braking_distance(true.q[k], true.v[k])[0]
+    assert scara.position_upper[0] - true.position[k, 0] <= needed
+    # ... and the margin is not a blanket one: the arm used most of the room it had.
+    room = scara.position_upper[0] - true.position[k, 0]
+    assert scara.position_upper[0] - true.position[:, 0].max() < 0.8 * room
+    without = _run(scara, PDController(scara, kp=[4000.0, 1500.0], kd=[400.0, 90.0]), reference, [], 2.0)[2]
+    assert without.result.position[:, 0].max() > scara.position_upper[0]  # the same move unguarded crosses it
+
+
+@pytest.mark.parametrize(
+    ("name", "coordinates", "velocity"),
+    [("scara", [0.3, 0.7], [2.0, -1.5]), ("ur5", [0.1, -1.2, 0.8, -0.4, 0.3, 0.2], [0.5, -1.0, 0.8, 1.2, -2.0, 0.3])],
+)
+def test_braking_distance_follows_velocity_inertia_effort_and_gravity(name, coordinates, velocity):
+    robot = scara_pin.load_robot(name)
+    guard = PositionGuard(robot, control_period=1e-3, reaction_ticks=3, brake_fraction=0.4)
+    q = robot.configuration(coordinates)
+    v = np.array(velocity)
+    inertia = np.diag(robot.mass_matrix(q))
+    gravity = robot.gravity(q)
+    if name == "ur5":
+        assert np.abs(gravity).max() > 10  # a vertical arm: gravity eats into the braking room
+    deceleration = 0.4 * (robot.effort_limit - np.abs(gravity)) / inertia
+    expected = np.abs(v) * 3e-3 + v**2 / (2 * deceleration)
+    watched = guard.joints
+    np.testing.assert_allclose(guard.braking_distance(q, v), expected[watched], rtol=1e-12)
+    np.testing.assert_array_equal(guard.braking_distance(q, np.zeros(robot.nv)), np.zeros(len(watched)))
+
+
+def test_position_guard_ignores_motion_away_from_a_limit_and_trips_past_one(scara):
+    guard = PositionGuard(scara, control_period=1e-3)
+    ref = Reference(np.zeros(2), np.zeros(2), np.zeros(2))
+
+    def tick(x, v):
+        x, v = np.array(x), np.array(v)
+        return TickView(0.5, 1e-3, True, x, x, v, ref, np.zeros(2), np.zeros(2))
+
+    assert guard.check(tick([2.2, 0.0], [-3.0, 0.0])) is None  # near the upper limit, leaving it
+    assert guard.check(tick([2.2, 0.0], [0.0, 0.0])) is None  # at rest
+    slow = np.array([1.0, 0.0])
+    assert guard.braking_distance(np.array([2.2, 0.0]), slow)[0] < 0.05  # can stop in the 0.05 rad left
+    assert guard.check(tick([2.2, 0.0], slow)) is None
+    fast = np.array([2.0, 0.0])
+    assert guard.braking_distance(np.array([2.2, 0.0]), fast)[0] > 0.05  # cannot
+    trip = guard.check(tick([2.2, 0.0], fast))
+    assert trip is not None and trip.joint == "joint1" and trip.limit == 2.25
+    past = guard.check(tick([0.0, -1.95], [0.0, 0.0]))
+    assert past is not None and past.joint == "joint2" and "past the limit -1.9" in past.reason
+
+
+def test_velocity_guard_trips_at_the_urdf_limit(scara):
+    reference = LSPB([0.0, 0.0], [2.0, 0.5], [3.6, 1.0], [6.0, 6.0])  # cruises at 3.6 rad/s; the URDF allows 3
+    controller = PDController(scara, kp=[4000.0, 1500.0], kd=[400.0, 90.0])
+    _, _, run = _run(scara, controller, reference, [VelocityGuard(scara)], 1.5)
+    assert [(trip.guard, trip.joint) for trip in run.trips] == [("velocity", "joint1")]
+    trip = run.trips[0]
+    assert trip.limit == 3.0 and 3.0 < trip.value < 3.1  # seen the first tick past it
+    before = run.result.t < trip.t
+    assert np.abs(run.result.v[before, 0]).max() <= 3.0
+
+
+def test_tracking_guard_trips_when_the_plant_is_far_heavier_than_the_law_can_hold(scara):
+    reference = LSPB([0.0, 0.0], [2.0, 1.5], 3.0, 4.0)
+    controller = SlidingModeController(
+        scara, k1=[10.0, 12.0], k2=[1.0, 1.1], switching_gain=[40.0, 20.0], boundary_layer=[0.05, 0.15]
+    )
+    tolerance = tracking_tolerance(controller, reference)
+    guard = TrackingGuard(scara, tolerance)
+    _, _, run = _run(scara, controller, reference, [guard], 2.0, plant=scara.with_mass_scale(3.0))
+    assert [trip.guard for trip in run.trips] == ["tracking"]
+    trip = run.trips[0]
+    j = scara.joint_names.index(trip.joint)
+    assert abs(trip.value) > tolerance[j]
+    error = run.result.position_error
+    assert np.abs(error[run.result.t < trip.t]).max(axis=0)[j] <= tolerance[j]
+
+
+def test_tracking_tolerance_is_the_larger_of_the_layer_bound_and_the_travel(scara):
+    reference = LSPB([0.0, 0.0], [2.0, 0.1], 3.0, 4.0)
+    controller = SlidingModeController(
+        scara, k1=[10.0, 4.0], k2=[1.0, 1.0], switching_gain=[70.0, 50.0], boundary_layer=[0.05, 0.15]
+    )
+    # joint 1: 10 % of 2 rad = 0.2 > 10 * 0.05 / 10; joint 2: 10 * 0.15 / 4 = 0.375 > 0.01 and the floor
+    np.testing.assert_allclose(tracking_tolerance(controller, reference), [0.2, 0.375])
+    pd = PDController(scara, kp=[900.0, 300.0], kd=[60.0, 25.0])
+    np.testing.assert_allclose(tracking_tolerance(pd, reference), [0.2, 0.02])  # the 0.02 rad floor
+
+
+def test_torque_rate_limit_holds_the_paper_law_to_the_rate(scara):
+    reference = LSPB([0.0, 0.0], [2.0, 1.5], 3.0, 4.0)
+    controller = SlidingModeController(scara, k1=10.0, k2=1.0, switching_gain=[70.0, 50.0], boundary_layer=[0.05, 0.15])
+    rate = np.array([20000.0, 12000.0])  # N m/s: 20 and 12 N m a tick
+    _, _, limited = _run(scara, controller, reference, [TorqueRateLimit(rate, scara.joint_names)], 1.9)
+    change = np.abs(np.diff(limited.result.tau, axis=0))
+    assert np.all(change <= rate * 1e-3 * (1 + 1e-12))
+    assert np.isclose(change.max(axis=0), rate * 1e-3).all()  # the limit binds on both joints
+    assert np.abs(limited.result.tau[0]).max() <= rate.max() * 1e-3  # ramps from zero
+    _, _, free = _run(scara, controller, reference, [], 1.9)
+    tv = lambda run: np.abs(np.diff(run.result.tau, axis=0)).sum(axis=0)  # noqa: E731
+    assert np.all(tv(limited) < 0.8 * tv(free))
+
+
+def test_torque_rate_can_trip_instead(scara):
+    guard = TorqueRateLimit(1000.0, scara.joint_names, trip=True)
+    ref = Reference(np.zeros(2), np.zeros(2), np.zeros(2))
+    view = TickView(0.1, 1e-3, True, np.zeros(2), np.zeros(2), np.zeros(2), ref, np.array([0.5, 2.0]), np.zeros(2))
+    trip = guard.check(view)
+    assert trip is not None and trip.joint == "joint2" and trip.value == pytest.approx(2000.0)
+    np.testing.assert_array_equal(guard.limit(view, view.torque), view.torque)
+
+
+def test_safe_damping_holds_gravity_and_decays_the_velocity_by_the_model(scara):
+    ur5 = scara_pin.load_robot("ur5")
+    safe = SafeCommand(ur5, "damping", damping_time=0.05)
+    q = ur5.configuration([0.1, -1.2, 0.8, -0.4, 0.3, 0.2])
+    v = np.array([0.02, -0.03, 0.01, 0.05, -0.02, 0.04])
+    expected = ur5.gravity(q) - ur5.mass_matrix(q) @ v / 0.05
+    np.testing.assert_allclose(safe.torque(q, v), expected, rtol=1e-10, atol=1e-10)
+    np.testing.assert_allclose(safe.torque(q, None), ur5.gravity(q), rtol=1e-12)
+    fast = np.full(6, 50.0)
+    np.testing.assert_array_equal(np.abs(safe.torque(q, fast)) <= ur5.effort_limit, True)  # clamped
+    np.testing.assert_array_equal(SafeCommand(ur5, "zero").torque(q, v), np.zeros(6))
+
+
+def test_after_a_trip_the_damping_stops_the_arm_and_holds_it(scara):
+    ur5 = scara_pin.load_robot("ur5")
+    start = np.array([0.0, -1.0, 1.0, -1.0, 0.5, 0.0])
+    reference = LSPB(start, start + 0.8, 1.0, 3.0)
+    controller = PDController(ur5, kp=[900.0, 1200.0, 700.0, 90.0, 80.0, 60.0], kd=[60.0, 80.0, 40.0, 6.0, 5.0, 4.0])
+
+    class TripAt(StaleStateGuard):
+        name = "test"
+
+        def check(self, tick):
+            return None if tick.t < 0.5 else super().check(tick._replace(fresh=False))
+
+    _, driver, run = _run(ur5, controller, reference, [TripAt(1)], 1.5, damping_time=0.03)
+    assert run.trips and run.trips[0].t == pytest.approx(0.5)
+    true = driver.true_result(run.result)
+    after = true.t > 0.5 + 10 * 0.03
+    assert np.abs(true.v[after]).max() < 1e-3  # ten time constants on: at rest
+    drift = np.abs(true.position[-1] - true.position[np.searchsorted(true.t, 0.5 + 10 * 0.03)]).max()
+    assert drift < 1e-4  # and held against gravity
+
+
+def test_default_guards_follow_what_the_urdf_gives(scara):
+    reference = LSPB([0.0, 0.0], [0.3, -0.2], 1.0, 4.0)
+    pd = PDController(scara, kp=[900.0, 300.0], kd=[60.0, 25.0])
+    names = [g.name for g in default_guards(pd, reference, 1e-3)]
+    assert names == ["finite", "stale", "position", "velocity", "tracking"]
+    kinova = scara_pin.load_robot("kinova")  # continuous joints have no position limits to guard
+    moving = LSPB(np.zeros(kinova.nv), np.full(kinova.nv, 0.1), 0.5, 1.0)
+    kpd = PDController(kinova, kp=50.0, kd=5.0)
+    position = next(g for g in default_guards(kpd, moving, 1e-3) if g.name == "position")
+    assert set(position.joints) == set(np.flatnonzero(np.isfinite(kinova.position_upper)))
+
+
+@pytest.mark.parametrize(
+    ("make", "error", "message"),
+    [
+        (lambda r: PositionGuard(r, control_period=0.0), InvalidArgument, "control_period must be a finite"),
+        (lambda r: PositionGuard(r, control_period=1e-3, brake_fraction=1.5), InvalidArgument, r"brake_fraction"),
+        (lambda r: PositionGuard(r, control_period=1e-3, reaction_ticks=0), InvalidArgument, "reaction_ticks"),
+        (lambda r: VelocityGuard(r, factor=math.nan), InvalidArgument, "factor must be a number"),
+        (lambda r: TrackingGuard(r, [0.1, -0.1]), InvalidGain, "tracking tolerance must be > 0"),
+        (lambda r: TrackingGuard(r, "wide"), InvalidGain, "tracking tolerance must be a number"),
+        (lambda r: StaleStateGuard(0), InvalidArgument, "stale periods must be a whole number >= 1"),
+        (lambda r: TorqueRateLimit([1.0], r.joint_names), InvalidGain, "torque rate must be a scalar or have 2"),
+        (lambda r: SafeCommand(r, "damping", damping_time=-1), InvalidArgument, "damping_time"),
+    ],
+)
+def test_bad_guard_settings_are_named(scara, make, error, message):
+    with pytest.raises(error, match=message):
+        make(scara)
