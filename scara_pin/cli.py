@@ -250,6 +250,7 @@ def summary_json(result, metrics) -> dict:
 def _cmd_simulate(args: argparse.Namespace) -> int:
     import json
 
+    from .loop import chattering_finding, torque_sweep_rate
     from .metrics import tracking_metrics
 
     scenario = _scenario_from_args(args)
@@ -260,6 +261,13 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     result = simulation.run()
     for violation in result.joint_limit_violations:
         print(f"scara-pin: warning: {_violation_line(violation)}", file=sys.stderr)
+    if simulation.effects.ideal:  # on its own model: what a hardware user must hear before the first run
+        rate = torque_sweep_rate(result.tau, result.effort_limit, result.sim_time_s)
+        finding = chattering_finding(
+            result.controller, rate, result.joint_names, result.control_period, where="in this run"
+        )
+        if finding is not None:
+            print(f"scara-pin: warning: {finding}", file=sys.stderr)
     metrics = tracking_metrics(result)
     _write_outputs(args, result, simulation.controller.robot)
     if args.json:

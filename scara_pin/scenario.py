@@ -24,6 +24,7 @@ from . import paper
 from .controllers import CONTROLLERS, Controller
 from .errors import InvalidArgument, InvalidScenario
 from .feasibility import EFFORT_SHARE, effort_demand, time_scale_to_fit
+from .loop import ControlLoop, SimulatedDriver
 from .plant import PLANT_PRESETS, Integrator, PlantSpec, plant_preset
 from .robot import JointKind, Requirement, Robot, is_real_number, load_robot
 from .simulation import BatchSimulation, Simulation
@@ -310,6 +311,33 @@ class Scenario:
             warnings=warnings,
             **self._simulation_options(reference),
         )
+
+    def build_loop(self, driver=None, robot: Robot | None = None, **options) -> ControlLoop:
+        """The scenario's controller and reference in a :class:`~scara_pin.loop.ControlLoop` (not run yet).
+
+        Args:
+            driver: the arm; default: the scenario's plant behind a
+                :class:`~scara_pin.loop.SimulatedDriver` in lockstep (``realtime=True`` among
+                ``options`` steps it by the wall clock and paces the loop by the clock).
+            robot: the model, loaded already (default: loaded).
+            options: for :class:`~scara_pin.loop.ControlLoop` (guards, safe_state, estimator ...).
+        """
+        simulation = self.build(robot)
+        realtime = options.pop("realtime", False)
+        if driver is None:
+            driver = SimulatedDriver(
+                simulation.effects,
+                control_period=self.control_period,
+                plant_substeps=self.plant_substeps,
+                initial_position=simulation.plant.coordinates(simulation.initial_q),
+                initial_velocity=simulation.initial_v,
+                realtime=realtime,
+            )
+            if realtime:
+                options.setdefault("pacing", "clock")
+        options.setdefault("control_period", self.control_period)
+        options.setdefault("duration", simulation.duration)
+        return ControlLoop(simulation.controller, simulation.reference, driver, metadata=simulation.metadata, **options)
 
     def _simulation_options(self, reference: Trajectory) -> dict[str, Any]:
         return {

@@ -16,6 +16,9 @@ These machines are shared and noisy: compare ratios, not absolute times.
   (batched, every controller) beside the N x controllers single runs it stands for.
 * Monte Carlo throughput (runs per second, warm workers): in-process, 1 and 2 local processes,
   and a Dask cluster of two local workers on the same study.
+* The control loop's own cost (:class:`scara_pin.loop.ControlLoop` in lockstep with the simulated
+  driver, the paper's case): per tick beside :class:`~scara_pin.simulation.Simulation` on the same
+  job, with the default guards and with none, and that overhead beside the bare ``vs`` call.
 * What the 1 ms step buys, separately: the same plain loop at 0.1 ms (ten times the work), and
   the paper's case at 1 ms against a 10x finer plant step (max state difference).
 
@@ -122,6 +125,43 @@ def real_time_factor(repeat: int) -> dict:
         "plain_rk4_0p1ms_rtf": max(fine_step),
         "max_q_difference_vs_10x_finer_rad": float(np.abs(coarse.q - fine.q).max()),
         "max_v_difference_vs_10x_finer_rad_s": float(np.abs(coarse.v - fine.v).max()),
+    }
+
+
+def loop_overhead(repeat: int) -> dict:
+    """The loop's per-tick cost on the paper's case beside Simulation's and the bare law's."""
+    from scara_pin.loop import ControlLoop, SimulatedDriver
+
+    simulation = Scenario().build()
+    ticks = simulation.n_ticks + 1
+
+    def lockstep(guards) -> float:
+        driver = SimulatedDriver(simulation.effects, initial_position=simulation.reference.start)
+        loop = ControlLoop(simulation.controller, simulation.reference, driver, guards=guards, check=False)
+        start = time.perf_counter()
+        loop.run(simulation.duration)
+        return time.perf_counter() - start
+
+    simulation_s = min(_timed(simulation.run) for _ in range(repeat))
+    guarded_s = min(lockstep(None) for _ in range(repeat))
+    bare_s = min(lockstep([]) for _ in range(repeat))
+    controller, reference = simulation.controller, simulation.reference
+    times = np.arange(ticks) * simulation.control_period
+    sampled = reference.sample_many(times)
+    states = [(t, q, v, Reference(q, v, a)) for t, q, v, a in zip(times, sampled.q, sampled.v, sampled.a, strict=True)]
+
+    def law() -> None:
+        for t, q, v, ref in states:
+            controller.compute(t, q, v, ref)
+
+    controller.reset()
+    law_s = best_of(law, 1, repeat)
+    return {
+        "ticks": ticks,
+        "simulation_us": simulation_s / ticks * 1e6,
+        "loop_default_guards_us": guarded_s / ticks * 1e6,
+        "loop_no_guards_us": bare_s / ticks * 1e6,
+        "vs_compute_us": law_s / ticks * 1e6,
     }
 
 
@@ -293,6 +333,7 @@ def main() -> None:
     report = {robot: controller_ticks(robot, args.repeat) for robot in ("scara", "panda")}
     report["simulation"] = real_time_factor(args.repeat)
     report["mujoco"] = mujoco_paper_case(args.repeat)
+    report["loop"] = loop_overhead(args.repeat)
     report["batch"] = batch_speed(args.batch_size, args.repeat)
     report["montecarlo_cli"] = montecarlo_cli(args.cli_runs)
     if not args.no_study:
@@ -326,6 +367,15 @@ def main() -> None:
             f"every tick, {mj['scara_pin_s'] / mj['mujoco_sampled_before_s']:.2f}x with it sampled before the loop "
             f"(the two trajectories at most {mj['max_q_difference_rad']:.1e} rad apart)"
         )
+    loop = report["loop"]
+    guarded, simulated, law = loop["loop_default_guards_us"], loop["simulation_us"], loop["vs_compute_us"]
+    own = guarded - simulated
+    guards = guarded - loop["loop_no_guards_us"]
+    print(
+        f"Control loop, lockstep with the simulated driver (paper case): {guarded:.1f} us a tick against "
+        f"Simulation's {simulated:.1f} us ({guarded / simulated:.2f}x); the loop's own work {own:.1f} us a tick = "
+        f"{own / law:.1f}x the bare vs call ({law:.1f} us), of which the default guards {guards:.1f} us"
+    )
     batch = report["batch"]
     for preset in ("ideal", "realistic"):
         cell = batch[preset]

@@ -1,95 +1,79 @@
-"""The library in your own fixed-rate control loop: state in, torque out, no simulator.
+"""The control loop at a real rate against a simulated arm stepped by the wall clock.
 
-Replace ``StandInDriver`` with your robot's driver (its ``read_state`` and ``send_torque``).
-The loop keeps its rate against the monotonic clock, counts overruns (ticks whose work ended
-after the next tick was due) and reports the controller's compute time.
+The loop (:class:`scara_pin.loop.ControlLoop`) is the one a real arm gets: it reads the state,
+samples the reference at the measured time, runs the law, the guards and the write at a fixed
+rate on the monotonic clock. Here the driver is the project's plant stepped by the wall clock
+(:class:`scara_pin.loop.SimulatedDriver` with ``realtime=True``): replace it with your robot's
+driver (``read(timeout)`` and ``write(torque)``). The report gives the achieved rate, the
+overruns and the per-tick compute time (read to write), and how the arm tracked.
 
-    python scripts/control_loop.py [--robot scara] [--controller vs] [--rate 1000] [--duration 2]
+    python scripts/control_loop.py [--robot scara] [--controller vs] [--plant ideal] [--rate 1000] [--duration 2]
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 import time
+import warnings
 
 import numpy as np
 
-from scara_pin import load_robot
+from scara_pin.errors import ScaraPinError
+from scara_pin.loop import HardwareWarning
+from scara_pin.metrics import tracking_metrics
 from scara_pin.scenario import Scenario
 
 
-class StandInDriver:
-    """What a driver hands the loop, without a robot: the reference as seen by encoders.
-
-    It reports the desired motion delayed by ``lag`` and quantised to ``counts`` per turn, so the
-    controller sees a realistic, slightly lagging state. It does not simulate the arm.
-    """
-
-    def __init__(self, robot, reference, lag: float = 2e-3, counts: int = 2**17) -> None:
-        self.robot, self.reference, self.lag = robot, reference, lag
-        self.resolution = 2 * np.pi / counts
-        self.last_torque = np.zeros(robot.nv)
-
-    def read_state(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """Measured configuration (size nq) and velocity at time ``t``."""
-        measured = self.reference.sample(max(t - self.lag, 0.0))
-        position = np.round(measured.q / self.resolution) * self.resolution
-        return self.robot.configuration(position), measured.v.copy()
-
-    def send_torque(self, tau: np.ndarray) -> None:
-        """Hand the torques to the motors (here: keep the last ones)."""
-        self.last_torque = tau
-
-
-def main() -> None:
+def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robot", default="scara")
     parser.add_argument("--controller", default="vs")
+    parser.add_argument("--plant", default="ideal", help="plant preset: ideal or realistic")
     parser.add_argument("--rate", type=float, default=1000.0, help="loop rate [Hz]")
     parser.add_argument("--duration", type=float, default=2.0, help="how long to run [s]")
     args = parser.parse_args()
-
-    robot = load_robot(args.robot)
-    scenario = Scenario(robot=args.robot, controller=args.controller, control_period=1.0 / args.rate)
-    reference = scenario.trajectory(robot)
-    controller = scenario.build_controller(robot, reference)
-    driver = StandInDriver(robot, reference)
-
-    period = 1.0 / args.rate
-    ticks = round(args.duration * args.rate)
-    compute = np.empty(ticks)
-    overruns = 0
+    if not (args.rate > 0 and np.isfinite(args.rate)) or not (args.duration > 0 and np.isfinite(args.duration)):
+        print("control_loop: error: --rate and --duration must be finite numbers > 0", file=sys.stderr)
+        return 2
+    try:
+        scenario = Scenario(
+            robot=args.robot, controller=args.controller, control_period=1.0 / args.rate, plant={"preset": args.plant}
+        )
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", HardwareWarning)
+            loop = scenario.build_loop(realtime=True, duration=args.duration)
+    except ScaraPinError as exc:
+        print(f"control_loop: error: {exc}", file=sys.stderr)
+        return 2
+    for warning in caught:
+        print(f"warning: {warning.message}")
     start = time.perf_counter()
-    deadline = start
-    for k in range(ticks):
-        t = k * period
-        began = time.perf_counter()
-        q, v = driver.read_state(t)
-        tau = controller.compute(t, q, v, reference.sample(t))
-        driver.send_torque(tau)
-        compute[k] = time.perf_counter() - began
-        deadline += period
-        now = time.perf_counter()
-        if now > deadline:
-            overruns += 1
-            deadline = now  # do not try to catch up: the next tick starts a full period later
-            continue
-        if deadline - now > 3e-4:
-            time.sleep(deadline - now - 2e-4)  # sleep most of the wait, spin the rest
-        while time.perf_counter() < deadline:
-            pass
+    run = loop.run()
     elapsed = time.perf_counter() - start
+    ticks = len(run.result.t)
+    work = run.compute_time * 1e6
+    period_us = 1e6 / args.rate
     print(
-        f"{ticks} ticks of {args.controller} on {robot.name} at {args.rate:g} Hz in {elapsed:.3f} s "
-        f"(achieved {ticks / elapsed:.1f} Hz); overruns: {overruns}"
+        f"{ticks} ticks of {args.controller} on {scenario.robot} at {args.rate:g} Hz in {elapsed:.3f} s "
+        f"(achieved {ticks / elapsed:.1f} Hz); overruns: {run.overruns}, late states: {run.late_states}, "
+        f"stale ticks: {run.stale_ticks}"
     )
     print(
-        f"compute per tick (read state, sample reference, controller): median {np.median(compute) * 1e6:.1f} us, "
-        f"99th percentile {np.percentile(compute, 99) * 1e6:.1f} us, max {compute.max() * 1e6:.1f} us "
-        f"of a {period * 1e6:.0f} us period"
+        f"compute per tick (read, reference, law, guards, write): median {np.median(work):.1f} us, "
+        f"99th percentile {np.percentile(work, 99):.1f} us, max {work.max():.1f} us of a {period_us:.0f} us period"
     )
-    print(f"last torque [N m]: {np.array2string(driver.last_torque, precision=3)}")
+    for trip in run.trips:
+        print(f"trip: {trip}")
+    metrics = tracking_metrics(run.result)
+    print(
+        "max |e| per joint [rad or m]: "
+        + np.array2string(metrics.max_abs_position_error, precision=3)
+        + "; TV(u) [N m or N]: "
+        + np.array2string(metrics.torque_total_variation, precision=1)
+    )
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -296,3 +296,12 @@ def test_parquet_without_pyarrow_says_how_to_get_it(tmp_path, capsys, monkeypatc
     assert main(argv) == 2
     assert "pip install pyarrow" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_simulate_warns_a_hardware_user_of_a_chattering_law(capsys):
+    assert main(["simulate"]) == 0  # the paper's vs at 1 ms
+    err = capsys.readouterr().err
+    assert "warning: vs chatters at a control period of 1 ms: in this run its torque sweeps" in err
+    assert "use vs-implicit, sta (chattering-free at this period)" in err
+    assert main(["simulate", "--controller", "vs-implicit"]) == 0  # the same gains, implicit
+    assert "chatters" not in capsys.readouterr().err

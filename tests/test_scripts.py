@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -47,9 +48,20 @@ def test_benchmark_reports_ratios_and_accuracy():
     assert {"plain_rk4_1ms_rtf", "plain_rk4_0p1ms_rtf", "scara_pin_rtf"} <= set(report["simulation"])
 
 
-def test_control_loop_keeps_its_rate_and_counts_overruns():
+def test_control_loop_runs_at_a_real_rate_and_reports_it():
     out = run(SCRIPTS / "control_loop.py", "--duration", "0.2", "--rate", "500")
-    assert "100 ticks of vs on scara at 500 Hz" in out and "overruns:" in out
+    # How many ticks the wall clock gives depends on the machine's load: the report's shape does not.
+    shape = r"^\d+ ticks of vs on scara at 500 Hz in [\d.]+ s \(achieved [\d.]+ Hz\); overruns: \d+"
+    assert re.search(shape, out, re.M)
+    assert "compute per tick" in out and "99th percentile" in out and "max |e| per joint" in out
+    assert "warning: vs chatters at a control period of 2 ms" in out  # what a hardware user must hear
+
+
+def test_control_loop_refuses_a_bad_rate_in_one_line():
+    proc = subprocess.run(
+        [sys.executable, SCRIPTS / "control_loop.py", "--rate", "nan"], capture_output=True, text=True, timeout=60
+    )
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1 and "--rate" in proc.stderr
 
 
 def test_arm_table_rows():

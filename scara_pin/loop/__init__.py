@@ -2,7 +2,14 @@
 
 from .control_loop import ControlLoop, LoopResult, Pacing
 from .driver import Driver, Measurement, SimulatedDriver
-from .preflight import CHATTER_SWINGS_PER_SECOND, HardwareWarning, chatter_rate, preflight
+from .preflight import (
+    CHATTER_SWINGS_PER_SECOND,
+    HardwareWarning,
+    chatter_rate,
+    chattering_finding,
+    preflight,
+    torque_sweep_rate,
+)
 
 __all__ = [
     "CHATTER_SWINGS_PER_SECOND",
@@ -14,5 +21,7 @@ __all__ = [
     "Pacing",
     "SimulatedDriver",
     "chatter_rate",
+    "chattering_finding",
     "preflight",
+    "torque_sweep_rate",
 ]

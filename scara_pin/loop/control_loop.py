@@ -20,6 +20,7 @@ import threading
 import time
 import warnings
 from collections.abc import Sequence
+from types import EllipsisType
 from typing import NamedTuple
 
 import numpy as np
@@ -108,6 +109,7 @@ class ControlLoop:
             switching gain above the effort limit.
         allow_period_mismatch: let a law that assumes another control period run anyway.
         final_torque: ``"zero"`` (default) or ``"safe"``: what the loop writes when a run ends.
+        duration: how long :meth:`run` runs by default [s] (None: until :meth:`stop`).
         metadata: facts saved with the log.
 
     Raises:
@@ -131,6 +133,7 @@ class ControlLoop:
         check: bool = True,
         allow_period_mismatch: bool = False,
         final_torque: str = "zero",
+        duration: float | None = None,
         metadata: dict | None = None,
     ) -> None:
         if not isinstance(controller, Controller):
@@ -175,6 +178,7 @@ class ControlLoop:
         self.estimator = estimator
         self.give_up_after = None if give_up_after is None else float(give_up_after)
         self.final_torque = final_torque
+        self.duration = self._duration(duration)
         self.metadata = dict(metadata or {})
         self.warnings: list[str] = []
         if check:
@@ -205,14 +209,19 @@ class ControlLoop:
         """The trip the loop is in, or None."""
         return self._tripped
 
-    def run(self, duration: float | None) -> LoopResult:
-        """Run until the measured time reaches ``duration`` [s] (None: until :meth:`stop`).
+    @staticmethod
+    def _duration(duration) -> float | None:
+        if duration is not None and not (is_real_number(duration) and 0 < duration < math.inf):
+            raise InvalidArgument(f"duration must be a finite number > 0 [s] or None, got {duration!r}")
+        return None if duration is None else float(duration)
+
+    def run(self, duration: float | EllipsisType | None = ...) -> LoopResult:
+        """Run until the measured time reaches ``duration`` [s] (None: until :meth:`stop`; default :attr:`duration`).
 
         The run also ends after :attr:`give_up_after` seconds without a fresh state. When it
         ends, the loop writes zero torque (``final_torque="safe"``: the safe state's) once.
         """
-        if duration is not None and not (is_real_number(duration) and 0 < duration < math.inf):
-            raise InvalidArgument(f"duration must be a finite number > 0 [s] or None, got {duration!r}")
+        duration = self.duration if duration is ... else self._duration(duration)
         controller, reference, driver, robot = self.controller, self.reference, self.driver, self.controller.robot
         period = self.control_period
         end = math.inf if duration is None else float(duration) - 0.5 * period

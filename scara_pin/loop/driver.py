@@ -69,7 +69,8 @@ class SimulatedDriver:
     plant's sensors give it (:meth:`Plant.measure`). A loop run in lockstep with it therefore
     gives :class:`~scara_pin.simulation.Simulation`'s result bit for bit.
 
-    With ``realtime=True`` the plant runs on the wall clock from the first :meth:`read`: a read
+    With ``realtime=True`` the plant runs on the wall clock from the first :meth:`read` (which
+    falls in the middle of period 0): a read
     steps it to the last whole period before now (under the torque last written) and returns that
     period's state, waiting for the next one if it was read already. A torque written within its
     period acts over that whole period, as in lockstep; a write that comes after its period ended
@@ -153,7 +154,9 @@ class SimulatedDriver:
 
     def _wall_tick(self) -> int:
         if self._clock_start is None:
-            self._clock_start = time.monotonic()
+            # Half a period back: a loop that reads once a period then reads mid-period, where a
+            # little jitter does not make it read the same period twice or skip one.
+            self._clock_start = time.monotonic() - 0.5 * self.control_period
         return int((time.monotonic() - self._clock_start) / self.control_period)
 
     def read(self, timeout: float = 0.0) -> Measurement | None:

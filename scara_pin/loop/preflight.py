@@ -17,9 +17,18 @@ import numpy as np
 
 from ..controllers import Controller
 from ..errors import InvalidArgument
+from ..plant import PlantSpec
+from ..simulation import Simulation
 from ..trajectories import Trajectory
 
-__all__ = ["CHATTER_SWINGS_PER_SECOND", "HardwareWarning", "chatter_rate", "preflight"]
+__all__ = [
+    "CHATTER_SWINGS_PER_SECOND",
+    "HardwareWarning",
+    "chatter_rate",
+    "chattering_finding",
+    "preflight",
+    "torque_sweep_rate",
+]
 
 CHATTER_SWINGS_PER_SECOND = 2.0
 """A law chatters when its torque's total variation on the ideal plant exceeds this many full
@@ -36,17 +45,39 @@ class HardwareWarning(UserWarning):
 def chatter_rate(controller: Controller, reference: Trajectory, control_period: float) -> np.ndarray:
     """Full effort ranges per second the law's torque sweeps on its own model, per joint.
 
-    The law runs on the ideal plant (its own model, exact sensors) over the reference and a tenth
-    of it held at the goal; the rate is ``TV(u) / (2 effort_limit duration)``.
+    The law runs on the ideal plant (its own model, exact sensors, and the computation delay the law
+    is told of) over the reference and a tenth of it held at the goal; see :func:`torque_sweep_rate`.
     """
-    from ..simulation import Simulation  # the loop sits downstream of the simulator
-
     robot = controller.robot
     duration = max(reference.duration * 1.1, 10 * control_period)
-    result = Simulation(robot, controller, reference, duration=duration, control_period=control_period).run()
+    # A law told of a computation delay (vs-implicit's delay_ticks) predicts over it: its own
+    # model then includes that delay.
+    plant = PlantSpec(delay_ticks=int(getattr(controller, "delay_ticks", 0))).build(robot)
+    result = Simulation(plant, controller, reference, duration=duration, control_period=control_period).run()
     controller.reset()
-    variation = np.abs(np.diff(result.tau, axis=0)).sum(axis=0)
-    return variation / (2.0 * np.asarray(robot.effort_limit) * duration)
+    return torque_sweep_rate(result.tau, robot.effort_limit, result.sim_time_s)
+
+
+def torque_sweep_rate(tau: np.ndarray, effort_limit, duration: float) -> np.ndarray:
+    """``TV(u) / (2 effort_limit duration)`` per joint: full effort ranges a second of a torque log (ticks x nv)."""
+    variation = np.abs(np.diff(tau, axis=0)).sum(axis=0)
+    return variation / (2.0 * np.asarray(effort_limit, dtype=float) * duration)
+
+
+def chattering_finding(
+    controller_name: str, rate: np.ndarray, joint_names, control_period: float, where: str = "on its own model"
+) -> str | None:
+    """The warning for a law whose torque sweeps ``rate`` (per joint) effort ranges a second ``where``, or None."""
+    worst = int(np.argmax(rate))
+    if rate[worst] <= CHATTER_SWINGS_PER_SECOND:
+        return None
+    alternatives = ", ".join(name for name in CHATTERING_FREE if name != controller_name)
+    return (
+        f"{controller_name} chatters at a control period of {control_period * 1e3:.3g} ms: {where} its "
+        f"torque sweeps {rate[worst]:.3g} full effort ranges a second on joint {joint_names[worst]} "
+        f"(above {CHATTER_SWINGS_PER_SECOND:g}); before a real arm, use {alternatives} (chattering-free at this "
+        "period), widen the boundary layer, or add a scara_pin.safety.TorqueRateLimit"
+    )
 
 
 def preflight(
@@ -77,13 +108,7 @@ def preflight(
                 f"limit {limit[i]:.4g}: the drive clamps it, so the law is not the one its gains say"
             )
     rate = chatter_rate(controller, reference, control_period)
-    worst = int(np.argmax(rate))
-    if rate[worst] > CHATTER_SWINGS_PER_SECOND:
-        alternatives = ", ".join(name for name in CHATTERING_FREE if name != controller.name)
-        findings.append(
-            f"{controller.name} chatters at a control period of {control_period * 1e3:.3g} ms: on its own model its "
-            f"torque sweeps {rate[worst]:.3g} full effort ranges a second on joint {robot.joint_names[worst]} "
-            f"(above {CHATTER_SWINGS_PER_SECOND:g}); before a real arm, use {alternatives} (chattering-free at this "
-            "period), widen the boundary layer, or add a scara_pin.safety.TorqueRateLimit"
-        )
+    finding = chattering_finding(controller.name, rate, robot.joint_names, control_period)
+    if finding is not None:
+        findings.append(finding)
     return findings

@@ -59,42 +59,64 @@ class PositionGuard(Guard):
         self._names = robot.joint_names
         self._lower, self._upper = lower[self.joints], upper[self.joints]
         self._effort = robot.effort_limit[self.joints]
+        self._count = len(self.joints)
+        self._lower_list, self._upper_list = self._lower.tolist(), self._upper.tolist()
+        self._effort_list = self._effort.tolist()
         self._model = robot.model
         self._data = robot.model.createData()
 
     def braking_distance(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Each watched joint's distance to stop from velocity ``v`` at configuration ``q`` [rad or m]."""
-        inertia = np.diag(pin.crba(self._model, self._data, q))[self.joints]
-        gravity = pin.computeGeneralizedGravity(self._model, self._data, q)[self.joints]
-        room = self.brake_fraction * np.maximum(self._effort - np.abs(gravity), 0.0)
+        inertia, gravity = self._inertia_and_gravity(q)
         speed = np.abs(v[self.joints])
-        with np.errstate(divide="ignore", invalid="ignore"):
-            stopping = np.where(speed > 0, speed**2 / (2.0 * room / inertia), 0.0)
-        return speed * self.reaction_time + stopping
+        return np.array(
+            [self._distance(s, m, g, e) for s, m, g, e in zip(speed, inertia, gravity, self._effort, strict=True)]
+        )
+
+    def _inertia_and_gravity(self, q: np.ndarray) -> tuple[list[float], list[float]]:
+        inertia = pin.crba(self._model, self._data, q).diagonal()[self.joints]
+        gravity = pin.computeGeneralizedGravity(self._model, self._data, q)[self.joints]
+        return inertia.tolist(), gravity.tolist()
+
+    def _distance(self, speed: float, inertia: float, gravity: float, effort: float) -> float:
+        """``|v| t_r + v^2 / (2 a_brake)`` for one joint (infinite where it has no room to brake)."""
+        if speed == 0.0:
+            return 0.0
+        room = self.brake_fraction * (effort - abs(gravity))
+        if room <= 0.0:
+            return math.inf
+        return speed * self.reaction_time + speed * speed * inertia / (2.0 * room)
 
     def check(self, tick: TickView) -> Trip | None:
         """The trip this tick causes, if any (see :meth:`Guard.check`)."""
-        if not tick.fresh or self.joints.size == 0:
+        if not tick.fresh or self._count == 0:
             return None
-        x = tick.position[self.joints]
-        v = tick.v[self.joints]
-        outside = (x > self._upper) | (x < self._lower)
-        ahead = np.where(v > 0, self._upper - x, self._lower - x)  # signed: the way the joint moves
-        needed = self.braking_distance(tick.q, tick.v)
-        danger = outside | ((v != 0) & (np.abs(ahead) <= needed) & (np.sign(ahead) == np.sign(v)))
-        if not danger.any():
-            return None
-        i = int(np.flatnonzero(danger)[0])
-        joint = self._names[self.joints[i]]
-        limit = float(self._upper[i] if (v[i] > 0 or x[i] > self._upper[i]) else self._lower[i])
-        if outside[i]:
-            reason = f"position {x[i]:.6g} is past the limit {limit:.6g}"
-        else:
-            reason = (
-                f"position {x[i]:.6g} moving at {v[i]:.4g} is {abs(ahead[i]):.4g} from the limit {limit:.6g}, "
-                f"within its braking distance {needed[i]:.4g}"
-            )
-        return Trip(self.name, reason, joint, tick.t, float(x[i]), limit)
+        positions = tick.position[self.joints].tolist()
+        velocities = tick.v[self.joints].tolist()
+        dynamics = None  # H_ii and G_i, computed only for a joint moving towards a limit
+        for i, (x, v, lower, upper) in enumerate(
+            zip(positions, velocities, self._lower_list, self._upper_list, strict=True)
+        ):
+            if x > upper or x < lower:
+                limit = upper if x > upper else lower
+                return self._trip(tick, i, x, limit, f"position {x:.6g} is past the limit {limit:.6g}")
+            if v == 0.0:
+                continue
+            limit = upper if v > 0.0 else lower
+            if dynamics is None:
+                dynamics = self._inertia_and_gravity(tick.q)
+            needed = self._distance(abs(v), dynamics[0][i], dynamics[1][i], self._effort_list[i])
+            ahead = abs(limit - x)
+            if ahead <= needed:
+                reason = (
+                    f"position {x:.6g} moving at {v:.4g} is {ahead:.4g} from the limit {limit:.6g}, "
+                    f"within its braking distance {needed:.4g}"
+                )
+                return self._trip(tick, i, x, limit, reason)
+        return None
+
+    def _trip(self, tick: TickView, i: int, x: float, limit: float, reason: str) -> Trip:
+        return Trip(self.name, reason, self._names[self.joints[i]], tick.t, x, limit)
 
     def describe(self) -> str:
         """One line for the pre-run summary."""

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..errors import InvalidArgument
@@ -59,6 +61,10 @@ class FiniteGuard(Guard):
     def check(self, tick: TickView) -> Trip | None:
         """The trip this tick causes, if any (see :meth:`Guard.check`)."""
         if not tick.fresh:
+            return None
+        # The sum of squares is the fast test (finite sums mean finite entries); it may overflow
+        # on a large finite state, which the element-wise look below then clears.
+        if tick.torque is not None and math.isfinite(np.dot(tick.v, tick.v) + np.dot(tick.position, tick.position)):
             return None
         for label, values in (("velocity", tick.v), ("position", tick.position)):
             bad = ~np.isfinite(values)
