@@ -24,7 +24,7 @@ from . import paper
 from .controllers import CONTROLLERS, Controller
 from .errors import InvalidArgument, InvalidScenario
 from .feasibility import EFFORT_SHARE, effort_demand, time_scale_to_fit
-from .loop import ControlLoop, SimulatedDriver
+from .loop import ControlLoop, SimulatedDriver, switching_gain_findings
 from .plant import PLANT_PRESETS, Integrator, PlantSpec, plant_preset
 from .robot import JointKind, Requirement, Robot, is_real_number, load_robot
 from .simulation import BatchSimulation, Simulation
@@ -302,6 +302,7 @@ class Scenario:
         spec = self.plant_spec(robot)
         controller = self.build_controller(robot, reference, spec.delay_ticks)
         warnings = [*robot.warnings(), *plan.findings, *self.coverage_findings(controller, reference)]
+        warnings += switching_gain_findings(controller)
         plant = spec.build(robot, integrator=self.integrator)
         return Simulation(
             plant,

@@ -253,3 +253,25 @@ def test_preflight_refuses_a_law_told_another_period_and_names_a_gain_above_the_
     assert any("runs at 0.002 s" in f for f in findings)
     above = [f for f in findings if "above its effort limit" in f]
     assert len(above) == 1 and "joint1's switching gain 400 is above its effort limit 333" in above[0]
+
+
+def test_simulate_names_a_switching_gain_above_the_effort_limit(capsys):
+    from scara_pin.cli import main
+
+    assert main(["simulate", "--u0", "400,50", "--duration", "0.2"]) == 0
+    err = capsys.readouterr().err
+    assert "joint1's switching gain 400 is above its effort limit 333: the drive clamps it" in err
+
+
+def test_a_loop_log_is_a_result_file_the_viewer_and_figures_read(tmp_path):
+    from scara_pin.results import load_result, save_csv, save_npz
+    from scara_pin.viz import plot_result
+
+    run = scenario_from_dict({"robot": "ur5", "controller": "vs-eq"}).build_loop(check=False).run(0.3)
+    saved = load_result(save_npz(run.result, tmp_path / "run.npz"))
+    for name in ("t", "q", "v", "tau", "sigma", "position"):
+        np.testing.assert_array_equal(getattr(saved, name), getattr(run.result, name))
+    assert saved.metadata["loop"]["overruns"] == run.overruns and saved.integrator == "rk4"
+    save_csv(run.result, tmp_path / "run.csv")
+    plot_result(saved, tmp_path / "run.png")
+    assert (tmp_path / "run.png").stat().st_size > 10_000

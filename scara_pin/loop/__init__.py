@@ -8,6 +8,7 @@ from .preflight import (
     chatter_rate,
     chattering_finding,
     preflight,
+    switching_gain_findings,
     torque_sweep_rate,
 )
 
@@ -23,5 +24,6 @@ __all__ = [
     "chatter_rate",
     "chattering_finding",
     "preflight",
+    "switching_gain_findings",
     "torque_sweep_rate",
 ]

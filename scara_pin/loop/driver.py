@@ -84,13 +84,13 @@ class SimulatedDriver:
         initial_position: joint coordinates at the start (size nv).
         initial_velocity: joint velocity at the start (default zero).
         realtime: step by the wall clock instead of by the writes.
+        measures_velocity: report the plant's (measured) velocity; False: positions only, as
+            drives without a velocity output do (the loop then needs an estimator).
 
     Attributes:
         true_t, true_q, true_v: the plant's true state at each read (lists), for comparing what
             the loop measured with what happened.
     """
-
-    measures_velocity = True
 
     def __init__(
         self,
@@ -102,6 +102,7 @@ class SimulatedDriver:
         initial_position,
         initial_velocity=None,
         realtime: bool = False,
+        measures_velocity: bool = True,
     ) -> None:
         Integrator.parse(integrator)
         if isinstance(plant, Robot):
@@ -112,8 +113,10 @@ class SimulatedDriver:
             raise InvalidArgument(f"control_period must be a finite number > 0 [s], got {control_period!r}")
         if isinstance(plant_substeps, bool) or not isinstance(plant_substeps, int) or plant_substeps < 1:
             raise InvalidArgument(f"plant_substeps must be a whole number >= 1, got {plant_substeps!r}")
-        if not isinstance(realtime, bool):
-            raise InvalidArgument(f"realtime must be true or false, got {realtime!r}")
+        for name, flag in (("realtime", realtime), ("measures_velocity", measures_velocity)):
+            if not isinstance(flag, bool):
+                raise InvalidArgument(f"{name} must be true or false, got {flag!r}")
+        self.measures_velocity = measures_velocity
         robot = plant.robot
         velocity = np.zeros(robot.nv) if initial_velocity is None else initial_velocity
         self._q0, self._v0 = robot.check_state(robot.configuration(initial_position), velocity)
@@ -183,7 +186,7 @@ class SimulatedDriver:
         self.true_q.append(q)
         self.true_v.append(v)
         measured_q, measured_v = self.plant.measure(q, v, self.control_period)
-        return Measurement(t, measured_q, measured_v)
+        return Measurement(t, measured_q, measured_v if self.measures_velocity else None)
 
     def write(self, torque: np.ndarray) -> None:
         """Hold ``torque`` (lockstep: for the period just read, stepping the plant)."""

@@ -27,6 +27,7 @@ __all__ = [
     "chatter_rate",
     "chattering_finding",
     "preflight",
+    "switching_gain_findings",
     "torque_sweep_rate",
 ]
 
@@ -80,6 +81,21 @@ def chattering_finding(
     )
 
 
+def switching_gain_findings(controller: Controller) -> list[str]:
+    """Joints whose switching gain ``u0`` is above the effort limit (the torque is clamped: not the law's)."""
+    parameters = controller.parameters()
+    if "switching_gain" not in parameters:
+        return []
+    robot = controller.robot
+    u0 = np.asarray(parameters["switching_gain"], dtype=float)
+    limit = np.asarray(robot.effort_limit)
+    return [
+        f"{controller.name}: joint {robot.joint_names[i]}'s switching gain {u0[i]:.4g} is above its effort "
+        f"limit {limit[i]:.4g}: the drive clamps it, so the law is not the one its gains say"
+        for i in np.flatnonzero(u0 > limit)
+    ]
+
+
 def preflight(
     controller: Controller, reference: Trajectory, control_period: float, allow_period_mismatch: bool = False
 ) -> list[str]:
@@ -98,15 +114,7 @@ def preflight(
         if not allow_period_mismatch:
             raise InvalidArgument(f"{message}: build it with control_period={control_period}, or allow the mismatch")
         findings.append(message)
-    parameters = controller.parameters()
-    if "switching_gain" in parameters:
-        u0 = np.asarray(parameters["switching_gain"], dtype=float)
-        limit = np.asarray(robot.effort_limit)
-        for i in np.flatnonzero(u0 > limit):
-            findings.append(
-                f"{controller.name}: joint {robot.joint_names[i]}'s switching gain {u0[i]:.4g} is above its effort "
-                f"limit {limit[i]:.4g}: the drive clamps it, so the law is not the one its gains say"
-            )
+    findings += switching_gain_findings(controller)
     rate = chatter_rate(controller, reference, control_period)
     finding = chattering_finding(controller.name, rate, robot.joint_names, control_period)
     if finding is not None:
