@@ -120,9 +120,11 @@ def files_in(folder):
 
 
 def one_error_line(capsys, match):
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and err.startswith("scara-pin: error:"), err
-    assert match in err, err
+    """One error line, after the run's warnings if it ran (a chattering law is named before its outputs)."""
+    lines = capsys.readouterr().err.splitlines()
+    errors = [line for line in lines if not line.startswith("scara-pin: warning:")]
+    assert len(errors) == 1 and errors[0].startswith("scara-pin: error:"), lines
+    assert match in errors[0], lines
 
 
 def test_a_folder_in_the_files_place_is_refused_before_the_run(tmp_path, capsys):
@@ -163,7 +165,9 @@ def test_an_interrupt_while_writing_leaves_no_file(tmp_path, capsys, monkeypatch
     monkeypatch.setattr(results, "save_csv", interrupted)
     argv = ["simulate", "--duration", "0.05", "--out", str(tmp_path / "run.npz"), "--csv", str(tmp_path / "run.csv")]
     assert main(argv) == 130
-    assert capsys.readouterr().err == "scara-pin: interrupted; nothing was written\n"
+    lines = capsys.readouterr().err.splitlines()  # the run's warnings (a chattering law), then one line
+    assert lines[-1] == "scara-pin: interrupted; nothing was written", lines
+    assert all(line.startswith("scara-pin: warning:") for line in lines[:-1]), lines
     assert files_in(tmp_path) == []
 
 
