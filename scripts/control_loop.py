@@ -13,6 +13,7 @@ overruns and the per-tick compute time (read to write), and how the arm tracked.
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 import time
 import warnings
@@ -48,6 +49,8 @@ def main() -> int:
         return 2
     for warning in caught:
         print(f"warning: {warning.message}")
+    for signum in (signal.SIGINT, signal.SIGTERM):  # Ctrl-C ends the run cleanly, the log kept
+        signal.signal(signum, lambda *_: loop.stop())
     start = time.perf_counter()
     run = loop.run()
     elapsed = time.perf_counter() - start

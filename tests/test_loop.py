@@ -275,3 +275,38 @@ def test_a_loop_log_is_a_result_file_the_viewer_and_figures_read(tmp_path):
     save_csv(run.result, tmp_path / "run.csv")
     plot_result(saved, tmp_path / "run.png")
     assert (tmp_path / "run.png").stat().st_size > 10_000
+
+
+def test_an_interrupt_inside_the_loop_leaves_zero_torque_on_the_drive(scara):
+    reference = LSPB([0.2, 0.1], [0.3, -0.2], 1.0, 4.0)
+    controller = PDController(scara, kp=[900.0, 300.0], kd=[60.0, 25.0])
+
+    class Interrupted(_Stamped):
+        def read(self, timeout):
+            if self.reads == 4:
+                raise KeyboardInterrupt
+            return super().read(timeout)
+
+    driver = Interrupted(scara, [0.0, 1e-3, 2e-3, 3e-3, 4e-3, 5e-3], q=np.array([0.21, 0.1]))
+    loop = ControlLoop(controller, reference, driver, check=False)
+    with pytest.raises(KeyboardInterrupt):
+        loop.run(1.0)
+    assert len(driver.written) == 5 and np.abs(driver.written[3]).max() > 1.0
+    np.testing.assert_array_equal(driver.written[-1], np.zeros(2))
+
+
+def test_stop_from_another_thread_ends_the_run_with_its_log(scara):
+    reference = LSPB([0.2, 0.1], [0.3, -0.2], 1.0, 4.0)
+    controller = PDController(scara, kp=[900.0, 300.0], kd=[60.0, 25.0])
+
+    class Stopping(_Stamped):
+        def read(self, timeout):
+            if self.reads == 6:
+                loop.stop()
+            return super().read(timeout)
+
+    driver = Stopping(scara, np.arange(100) * 1e-3, q=np.array([0.2, 0.1]))
+    loop = ControlLoop(controller, reference, driver, check=False)
+    run = loop.run(None)
+    assert len(run.result.t) == 7  # the tick that asked to stop still ran
+    np.testing.assert_array_equal(driver.written[-1], np.zeros(2))

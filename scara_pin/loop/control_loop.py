@@ -219,7 +219,9 @@ class ControlLoop:
         """Run until the measured time reaches ``duration`` [s] (None: until :meth:`stop`; default :attr:`duration`).
 
         The run also ends after :attr:`give_up_after` seconds without a fresh state. When it
-        ends, the loop writes zero torque (``final_torque="safe"``: the safe state's) once.
+        ends, the loop writes zero torque (``final_torque="safe"``: the safe state's) once; it
+        does so too before an exception leaves it (Ctrl-C, a driver's error), which it re-raises.
+        For a clean stop that keeps the log, call :meth:`stop` (from a signal handler, say).
         """
         duration = self.duration if duration is ... else self._duration(duration)
         controller, reference, driver, robot = self.controller, self.reference, self.driver, self.controller.robot
@@ -251,108 +253,117 @@ class ControlLoop:
         known: tuple | None = None  # the last fresh (t, q, position, v, reference)
         silent_since = time.monotonic()
         deadline = time.perf_counter()
-        while not self._stop.is_set():
-            if paced_by_driver:
-                measurement = driver.read(period)
-            else:
-                deadline += period
-                _sleep_until(deadline)
-                measurement = driver.read(0.0)
-            began = time.perf_counter()
-            fresh = measurement is not None and (t0 is None or t_prev is None or measurement.t - t0 > t_prev)
-            if self._reset_requested.is_set():
-                self._reset_requested.clear()
-                self._tripped = None
-                controller.reset()
-                for guard in guards:
-                    guard.reset()
-            if not fresh:
-                stale += 1
-                if self.give_up_after is not None and time.monotonic() - silent_since > self.give_up_after:
-                    break
-                if known is None or self._tripped is not None:
-                    continue  # nothing known yet, or safe already: silence until states come back
-                known_t, known_q, known_position, known_v, known_ref = known
-                view = TickView(
-                    known_t + period, period, False, known_q, known_position, known_v, known_ref, None, last
-                )
-                trip = _first_trip(guards, view)
-                if trip is not None:
-                    trips.append(trip)
-                    self._tripped = trip
-                    last = safe.torque(known_q, None)  # held against gravity, velocity unknown
-                    driver.write(last)
-                continue
-            silent_since = time.monotonic()
-            if t0 is None:
-                t0 = measurement.t
-            t = measurement.t - t0
-            dt = period if t_prev is None else t - t_prev
-            if t_prev is not None and dt > 1.5 * period:
-                late += 1
-            q = measurement.q
-            position = q if plain else robot.coordinates(q)
-            if measurement.v is not None:
-                v = measurement.v
-            elif t_prev is None:
-                estimator.reset(position)
-                v = np.zeros(robot.nv)
-            else:
-                v = estimator.update(position, dt)
-            t_prev = t
-            ref = reference.sample(t)
-            known = (t, q, position, v, ref)
-            record = None
-            if self._tripped is None:
-                try:
-                    law = controller.compute(t, q, v, ref)
-                except InvalidState:  # a non-finite torque: the finite guard names the state's fault
-                    law = None
-                if has_sigma and law is not None:
-                    record = controller.sigma_record()
-                view = TickView(t, dt, True, q, position, v, ref, law, last)
-                trip = _first_trip(guards, view)
-                if trip is None and law is not None:
-                    tau = law
-                    for guard in shapers:
-                        tau = guard.limit(view, tau)
-                else:  # whatever the guards: a torque that is not finite is never written
-                    trip = trip or Trip(
-                        "finite", "the law gave no finite torque for this state", None, t, math.nan, 0.0
+        try:
+            while not self._stop.is_set():
+                if paced_by_driver:
+                    measurement = driver.read(period)
+                else:
+                    deadline += period
+                    _sleep_until(deadline)
+                    measurement = driver.read(0.0)
+                began = time.perf_counter()
+                fresh = measurement is not None and (t0 is None or t_prev is None or measurement.t - t0 > t_prev)
+                if self._reset_requested.is_set():
+                    self._reset_requested.clear()
+                    self._tripped = None
+                    controller.reset()
+                    for guard in guards:
+                        guard.reset()
+                if not fresh:
+                    stale += 1
+                    if self.give_up_after is not None and time.monotonic() - silent_since > self.give_up_after:
+                        break
+                    if known is None or self._tripped is not None:
+                        continue  # nothing known yet, or safe already: silence until states come back
+                    known_t, known_q, known_position, known_v, known_ref = known
+                    view = TickView(
+                        known_t + period, period, False, known_q, known_position, known_v, known_ref, None, last
                     )
-                    trips.append(trip)
-                    self._tripped = trip
-            if self._tripped is not None:
-                finite = np.isfinite(v).all() and np.isfinite(q).all()
-                tau = safe.torque(q, v) if finite else safe.torque(_finite_configuration(q, rows_q), None)
-            driver.write(tau)
-            last = tau
-            work = time.perf_counter() - began
-            compute.append(work)
-            if paced_by_driver:
-                overruns += work > period
-            elif time.perf_counter() > deadline + period:
-                overruns += 1
-                deadline = time.perf_counter()  # do not try to catch up: the next tick is a period on
-            rows_t.append(t)
-            rows_q.append(q)
-            rows_v.append(v)
-            rows_tau.append(tau)
-            rows_ref.append(ref)
-            records.append(record)
-            if t >= end:
-                break
+                    trip = _first_trip(guards, view)
+                    if trip is not None:
+                        trips.append(trip)
+                        self._tripped = trip
+                        last = safe.torque(known_q, None)  # held against gravity, velocity unknown
+                        driver.write(last)
+                    continue
+                silent_since = time.monotonic()
+                if t0 is None:
+                    t0 = measurement.t
+                t = measurement.t - t0
+                dt = period if t_prev is None else t - t_prev
+                if t_prev is not None and dt > 1.5 * period:
+                    late += 1
+                q = measurement.q
+                position = q if plain else robot.coordinates(q)
+                if measurement.v is not None:
+                    v = measurement.v
+                elif t_prev is None:
+                    estimator.reset(position)
+                    v = np.zeros(robot.nv)
+                else:
+                    v = estimator.update(position, dt)
+                t_prev = t
+                ref = reference.sample(t)
+                known = (t, q, position, v, ref)
+                record = None
+                if self._tripped is None:
+                    try:
+                        law = controller.compute(t, q, v, ref)
+                    except InvalidState:  # a non-finite torque: the finite guard names the state's fault
+                        law = None
+                    if has_sigma and law is not None:
+                        record = controller.sigma_record()
+                    view = TickView(t, dt, True, q, position, v, ref, law, last)
+                    trip = _first_trip(guards, view)
+                    if trip is None and law is not None:
+                        tau = law
+                        for guard in shapers:
+                            tau = guard.limit(view, tau)
+                    else:  # whatever the guards: a torque that is not finite is never written
+                        trip = trip or Trip(
+                            "finite", "the law gave no finite torque for this state", None, t, math.nan, 0.0
+                        )
+                        trips.append(trip)
+                        self._tripped = trip
+                if self._tripped is not None:
+                    finite = np.isfinite(v).all() and np.isfinite(q).all()
+                    tau = safe.torque(q, v) if finite else safe.torque(_finite_configuration(q, rows_q), None)
+                driver.write(tau)
+                last = tau
+                work = time.perf_counter() - began
+                compute.append(work)
+                if paced_by_driver:
+                    overruns += work > period
+                elif time.perf_counter() > deadline + period:
+                    overruns += 1
+                    deadline = time.perf_counter()  # do not try to catch up: the next tick is a period on
+                rows_t.append(t)
+                rows_q.append(q)
+                rows_v.append(v)
+                rows_tau.append(tau)
+                rows_ref.append(ref)
+                records.append(record)
+                if t >= end:
+                    break
+        except BaseException:  # Ctrl-C or a drive's error: the drive must not keep the law's last torque
+            if known is not None:
+                self._write_final(known[1], rows_q)
+            raise
         if known is not None:
-            if self.final_torque == "zero":
-                driver.write(np.zeros(robot.nv))
-            else:
-                driver.write(safe.torque(_finite_configuration(known[1], rows_q), None))
+            self._write_final(known[1], rows_q)
         if not rows_t:
             raise InvalidState("the loop got no state from the driver: nothing to log")
         result = self._result(rows_t, rows_q, rows_v, rows_tau, rows_ref, records, has_sigma, trips, compute)
         stats = {"overruns": overruns, "late_states": late, "stale_ticks": stale}
         result.metadata["loop"].update(stats)
         return LoopResult(result, tuple(trips), overruns, late, stale, np.array(compute), tuple(self.warnings))
+
+    def _write_final(self, q: np.ndarray, logged: list[np.ndarray]) -> None:
+        """The command a run ends on: zero torque, or the safe state's held against gravity."""
+        if self.final_torque == "zero":
+            self.driver.write(np.zeros(self.controller.robot.nv))
+        else:
+            self.driver.write(self.safe.torque(_finite_configuration(q, logged), None))
 
     def _result(self, rows_t, rows_q, rows_v, rows_tau, rows_ref, records, has_sigma, trips, compute):
         controller, robot = self.controller, self.controller.robot
