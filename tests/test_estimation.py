@@ -539,3 +539,34 @@ def test_the_encoders_estimator_reads_the_noisy_measured_positions(scara):
     measured, velocity = np.array(measured), np.array(velocity)
     np.testing.assert_allclose(velocity[1:], np.diff(measured, axis=0) / 1e-3, rtol=1e-12)
     assert np.abs(measured - encoder.quantise(truth[1:])).max() > 1e-5  # the noise is there
+
+
+# ------------------------------------------------------------------------- the control loop
+@pytest.mark.parametrize("estimator", ["difference", "levant"])
+def test_a_positions_only_loop_estimates_as_the_plants_encoder_does(estimator):
+    """The loop's estimator on the drive's positions is the simulated encoder's: one code for both worlds.
+
+    The loop's dt is a difference of measured stamps (``k T - (k-1) T`` in floating point), the
+    encoder's is ``T``: the runs agree to round-off, not bit for bit.
+    """
+    from scara_pin.loop import ControlLoop, SimulatedDriver
+    from scara_pin.scenario import scenario_from_dict
+
+    plant = {"preset": "realistic", "velocity_estimator": estimator}
+    simulation = scenario_from_dict({"controller": "pd", "plant": plant, "duration": 0.6}).build()
+    expected = simulation.run()
+    body = simulation.effects.robot  # the plant's arm: Levant's L is its acceleration bound
+    parameters = {"cutoff": 100.0} if estimator == "difference" else {}
+    driver = SimulatedDriver(simulation.effects, initial_position=simulation.reference.start, measures_velocity=False)
+    loop = ControlLoop(
+        simulation.controller,
+        simulation.reference,
+        driver,
+        check=False,
+        guards=[],
+        estimator=estimator_for(body, estimator, **parameters),
+    )
+    run = loop.run(simulation.duration)
+    scale = np.abs(expected.tau).max(axis=0)
+    np.testing.assert_allclose(run.result.tau, expected.tau, rtol=0, atol=1e-9 * scale.max())
+    assert np.abs(expected.tau).max() > 10.0  # a real move
