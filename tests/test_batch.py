@@ -146,18 +146,26 @@ def test_a_diverging_member_is_named():
     assert "t=" in str(alone.value)
 
 
-def test_logged_sigma_is_the_surface_of_the_logged_state():
-    """sigma = k1 e + k2 e' per tick, alone and in a batch (gains not 1, different per joint)."""
-    from scara_pin.controllers import SlidingModeController
+@pytest.mark.parametrize("name", ["vs", "vs-eq", "vs-implicit", "sta"])
+def test_logged_sigma_is_the_surface_of_the_logged_state(name):
+    """sigma = k1 e + k2 e' per tick, alone and in a batch (gains not 1, different per joint), for every law with one."""
+    from scara_pin.controllers import CONTROLLERS
 
     robot = load_robot("scara")
     reference = Scenario().trajectory(robot)
     k1, k2 = np.array([7.0, 11.0]), np.array([0.9, 1.3])
-    controller = SlidingModeController(robot, k1=k1, k2=k2, switching_gain=[60.0, 40.0], boundary_layer=[0.05, 0.1])
+    if name == "sta":
+        gains = {"alpha": [30.0, 40.0], "beta": [300.0, 500.0], "control_period": 1e-3}
+    else:
+        gains = {"switching_gain": [60.0, 40.0], "boundary_layer": [0.05, 0.1]}
+        if name == "vs-implicit":
+            gains["control_period"] = 1e-3
+    controller = CONTROLLERS[name](robot, k1=k1, k2=k2, **gains)
     alone = Simulation(robot, controller, reference, duration=0.3).run()
     together = BatchSimulation([robot, robot.with_mass_scale(1.2)], controller, reference, duration=0.3).run()
     for result in (alone, *together):
         expected = k1 * (result.q - result.reference.q) + k2 * (result.v - result.reference.v)
+        assert np.abs(expected).max() > 1e-4  # a surface that moves: a logged zero would not pass
         np.testing.assert_allclose(result.sigma, expected, rtol=1e-12, atol=1e-15)
     assert np.array_equal(alone.sigma, together[0].sigma)
 

@@ -144,6 +144,14 @@ class ImplicitSlidingMode(SlidingModeController):
         error, velocity_error = self._parts[:2]
         return self.k1 * error + self.k2 * velocity_error
 
+    def sigma_record(self) -> np.ndarray:
+        """This tick's sigma itself (the explicit law's scaled record is not this law's)."""
+        return self.sigma
+
+    def sigma_history(self, records: list) -> np.ndarray:
+        """Sigma per tick from the records."""
+        return np.array(records)
+
     @property
     def predicted_sigma(self) -> np.ndarray:
         """``sigma+`` the last call's torque leads to, by the model."""
