@@ -148,7 +148,7 @@ def test_a_diverging_member_is_named():
 
 @pytest.mark.parametrize("name", ["vs", "vs-eq", "vs-implicit", "sta"])
 def test_logged_sigma_is_the_surface_of_the_logged_state(name):
-    """sigma = k1 e + k2 e' per tick, alone and in a batch (gains not 1, different per joint), for every law with one."""
+    """sigma = k1 e + k2 e' per tick, alone and in a batch (gains not 1, different per joint), each law with one."""
     from scara_pin.controllers import CONTROLLERS
 
     robot = load_robot("scara")

@@ -310,3 +310,21 @@ def test_stop_from_another_thread_ends_the_run_with_its_log(scara):
     run = loop.run(None)
     assert len(run.result.t) == 7  # the tick that asked to stop still ran
     np.testing.assert_array_equal(driver.written[-1], np.zeros(2))
+
+
+def test_the_readme_integration_runs_as_written(tmp_path, monkeypatch, capsys):
+    """The README's "On the robot" example, exactly as printed there: no trip, the log saved and drawn."""
+    import re
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    section = readme[readme.index("## On the robot") : readme.index("\n## ", readme.index("## On the robot") + 3)]
+    (code,) = re.findall(r"```python\n(.*?)```", section, re.S)
+    monkeypatch.chdir(tmp_path)
+    namespace: dict = {}
+    exec(compile(code, "README.md: On the robot", "exec"), namespace)
+    run = namespace["run"]
+    assert not run.trips and run.result.metadata["loop"]["driver"] == "SimulatedDriver"
+    assert np.abs(run.result.position_error).max() < 0.02  # realistic plant, velocity from positions
+    assert (tmp_path / "ur5_run.npz").stat().st_size > 0 and (tmp_path / "ur5_run.png").stat().st_size > 10_000
+    assert "trips: []" in capsys.readouterr().out
