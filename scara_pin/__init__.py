@@ -17,6 +17,7 @@ from .errors import (
     MissingDependency,
     RobotNotFound,
     ScaraPinError,
+    UnknownFrame,
     UnknownJoint,
 )
 from .robot import JointKind, ModelProblem, Requirement, Robot, load_robot
@@ -40,6 +41,7 @@ __all__ = [
     "Robot",
     "RobotNotFound",
     "ScaraPinError",
+    "UnknownFrame",
     "UnknownJoint",
     "known_robot_names",
     "load_robot",

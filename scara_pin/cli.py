@@ -114,6 +114,7 @@ def _scenario_from_args(args: argparse.Namespace):
         ("mass_scale", "mass_scale"),
         ("plant_substeps", "plant_substeps"),
         ("integrator", "integrator"),
+        ("tool_frame", "tool_frame"),
     ):
         value = getattr(args, option, None)
         if value is not None:
@@ -184,7 +185,7 @@ def _add_plant_options(parser: argparse.ArgumentParser) -> None:
         group.add_argument(f"--{option}", dest="plant_" + option.replace("-", "_"), type=kind, help=text)
 
 
-def _format_summary(result, metrics) -> str:
+def _format_summary(result, metrics, tool=None) -> str:
     lines = [
         f"robot {result.robot}, controller {result.controller}, control period {result.control_period * 1e3:g} ms, "
         f"plant step {result.plant_step * 1e3:g} ms ({result.integrator}), {result.sim_time_s:.3f} s simulated "
@@ -201,6 +202,8 @@ def _format_summary(result, metrics) -> str:
             f"{metrics.torque_total_variation[i]:>12.1f}{metrics.saturated_fraction[i]:>6.0%}"
         )
     lines.append("units: rad, rad/s, N m (m, m/s, N for prismatic joints); TV(u) = sum |u[k+1] - u[k]|")
+    if tool is not None:
+        lines.append(_tool_line(tool))
     locked = result.metadata.get("robot", {}).get("locked_joints") or {}
     if locked:
         lines.insert(1, "locked joints: " + ", ".join(f"{name}={value:g}" for name, value in locked.items()))
@@ -210,6 +213,15 @@ def _format_summary(result, metrics) -> str:
     for violation in result.joint_limit_violations:
         lines.append(_violation_line(violation))
     return "\n".join(lines)
+
+
+def _tool_line(tool) -> str:
+    return (
+        f"tool {tool.frame}: position error max {tool.max_position_error_mm:.3g} mm, "
+        f"rms {tool.rms_position_error_mm:.3g} mm, final {tool.final_position_error_mm:.3g} mm; "
+        f"orientation error max {tool.max_orientation_error_mrad:.3g} mrad, "
+        f"rms {tool.rms_orientation_error_mrad:.3g} mrad, final {tool.final_orientation_error_mrad:.3g} mrad"
+    )
 
 
 def _plant_note(result) -> str:
@@ -226,8 +238,8 @@ def _violation_line(violation) -> str:
     )
 
 
-def summary_json(result, metrics) -> dict:
-    """The ``--json`` object: per-joint lists plus run facts."""
+def summary_json(result, metrics, tool=None) -> dict:
+    """The ``--json`` object: per-joint lists, the tool's ``tool_*`` figures, and run facts."""
     out = {
         "robot": result.robot,
         "controller": result.controller,
@@ -244,28 +256,30 @@ def summary_json(result, metrics) -> dict:
         "joint_limit_violations": [v._asdict() for v in result.joint_limit_violations],
     }
     out.update(metrics.as_dict())
+    if tool is not None:
+        out.update(tool.as_dict())
     return out
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
     import json
 
-    from .metrics import tracking_metrics
+    from .metrics import tool_metrics, tracking_metrics, with_tool_path
 
     scenario = _scenario_from_args(args)
     _check_outputs(args)
     simulation = scenario.build()
     for warning in simulation.warnings:
         print(f"scara-pin: warning: {warning}", file=sys.stderr)
-    result = simulation.run()
+    result = with_tool_path(simulation.run(), simulation.controller.robot, scenario.tool_frame)
     for violation in result.joint_limit_violations:
         print(f"scara-pin: warning: {_violation_line(violation)}", file=sys.stderr)
-    metrics = tracking_metrics(result)
+    metrics, tool = tracking_metrics(result), tool_metrics(result)
     _write_outputs(args, result, simulation.controller.robot)
     if args.json:
-        print(json.dumps(summary_json(result, metrics)))
+        print(json.dumps(summary_json(result, metrics, tool)))
     else:
-        print(_format_summary(result, metrics))
+        print(_format_summary(result, metrics, tool))
     _live_view(args, result, simulation.controller.robot)
     return 0
 
@@ -394,6 +408,9 @@ def _add_study_scenario_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--controllers", type=_names, default=None, metavar="A,B,...", help="controllers [default: all registered]"
     )
+    parser.add_argument(
+        "--tool-frame", metavar="FRAME", help="frame whose task-space error is reported [default: the robot's tool]"
+    )
     _add_plant_options(parser)
 
 
@@ -420,7 +437,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     error_width, variation_width = max(40, 9 * nv + 2), max(36, 8 * nv + 2)  # columns widen with the joints
     header = (
         f"{'controller':<12}{'mass':>6}  {'max|e| per joint [rad or m]':<{error_width}}"
-        f"{'TV(u) per joint':<{variation_width}}{'sat':>5}"
+        f"{'TV(u) per joint':<{variation_width}}{'sat':>5}{'tool max|e| [mm]':>18}{'[mrad]':>8}"
     )
     print(header)
     for row in rows:
@@ -429,7 +446,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         saturated = max(row["saturated_fraction"])
         print(
             f"{row['controller']:<12}{row['mass_scale']:>6g}  {errors:<{error_width}}{variation:<{variation_width}}"
-            f"{saturated:>5.0%}"
+            f"{saturated:>5.0%}{row['tool_max_position_error_mm']:>18.3g}{row['tool_max_orientation_error_mrad']:>8.3g}"
         )
     return 0
 
@@ -600,6 +617,9 @@ def _add_simulate_options(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--plant-substeps", type=int, metavar="N", help="plant steps per control period [default: 1]")
     parser.add_argument("--integrator", choices=["rk4", "euler"], help="plant integrator [default: rk4]")
+    parser.add_argument(
+        "--tool-frame", metavar="FRAME", help="frame whose task-space error is reported [default: the robot's tool]"
+    )
     _add_plant_options(parser)
     gains = parser.add_argument_group("gains (a number, or one per joint comma-separated)")
     _add_gain_options(gains, lambda text, owners, flag: f"{'/'.join(owners)}: {text}")

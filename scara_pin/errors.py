@@ -14,6 +14,7 @@ __all__ = [
     "MissingDependency",
     "RobotNotFound",
     "ScaraPinError",
+    "UnknownFrame",
     "UnknownJoint",
 ]
 
@@ -56,6 +57,10 @@ class RobotNotFound(ScaraPinError, LookupError):
 
 class UnknownJoint(ScaraPinError, LookupError):
     """A joint name does not exist in the robot model."""
+
+
+class UnknownFrame(ScaraPinError, LookupError):
+    """A frame name does not exist in the robot model."""
 
 
 class DivergenceError(ScaraPinError, RuntimeError):

@@ -17,9 +17,22 @@ from .files import atomic_write
 from .robot import wrap_angle
 from .trajectories import Reference
 
-__all__ = ["LimitViolation", "SimulationResult", "limit_violations", "load_result", "save_csv", "save_npz"]
+__all__ = [
+    "LimitViolation",
+    "SimulationResult",
+    "ToolPath",
+    "limit_violations",
+    "load_result",
+    "orientation_angle",
+    "save_csv",
+    "save_npz",
+]
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+"""Result files written now: version 2 adds the tool path (optional arrays ``tool_*``)."""
+
+READABLE_VERSIONS = (1, 2)
+"""Result file versions :func:`load_result` reads; version 1 files have no tool path."""
 
 
 class LimitViolation(NamedTuple):
@@ -48,6 +61,61 @@ def limit_violations(joint_names, position: np.ndarray, t: np.ndarray, lower, up
     return tuple(out)
 
 
+def orientation_angle(desired_rotation: np.ndarray, actual_rotation: np.ndarray) -> np.ndarray:
+    """Angle of ``R_desired^T R_actual`` per tick [rad], in [0, pi].
+
+    From ``atan2(sin, cos)`` of the relative rotation (its skew part's norm and ``(trace - 1) / 2``),
+    accurate at small angles where ``arccos`` of the trace loses half the digits.
+    """
+    relative = np.einsum("...ji,...jk->...ik", desired_rotation, actual_rotation)
+    skew = 0.5 * np.stack(
+        [
+            relative[..., 2, 1] - relative[..., 1, 2],
+            relative[..., 0, 2] - relative[..., 2, 0],
+            relative[..., 1, 0] - relative[..., 0, 1],
+        ],
+        axis=-1,
+    )
+    cosine = 0.5 * (np.trace(relative, axis1=-2, axis2=-1) - 1.0)
+    return np.arctan2(np.linalg.norm(skew, axis=-1), cosine)
+
+
+class ToolPath(NamedTuple):
+    """The tool frame's pose along a run, actual and desired, in the world frame.
+
+    Computed from the logged joints by forward kinematics (:func:`scara_pin.metrics.tool_path`):
+    actual from ``q``, desired from the reference's joint coordinates.
+
+    Attributes:
+        frame: the frame's name in the robot model.
+        position: actual origin per tick [m], (N, 3).
+        rotation: actual orientation per tick, (N, 3, 3).
+        desired_position: desired origin per tick [m], (N, 3).
+        desired_rotation: desired orientation per tick, (N, 3, 3).
+    """
+
+    frame: str
+    position: np.ndarray
+    rotation: np.ndarray
+    desired_position: np.ndarray
+    desired_rotation: np.ndarray
+
+    @property
+    def position_error(self) -> np.ndarray:
+        """``actual - desired`` origin per tick, world axes [m], (N, 3)."""
+        return self.position - self.desired_position
+
+    @property
+    def position_error_norm(self) -> np.ndarray:
+        """Distance between the actual and the desired origin per tick [m], (N,)."""
+        return np.linalg.norm(self.position_error, axis=1)
+
+    @property
+    def orientation_error(self) -> np.ndarray:
+        """Angle of ``R_desired^T R_actual`` per tick [rad], (N,)."""
+        return orientation_angle(self.desired_rotation, self.rotation)
+
+
 @dataclasses.dataclass(frozen=True)
 class SimulationResult:
     """Everything a closed-loop run produced, sampled at the control ticks.
@@ -69,6 +137,8 @@ class SimulationResult:
         wall_time_s: wall time of the simulation loop itself [s].
         parameters: the controller's gains. metadata: whatever reproduces the run.
         joint_limit_violations: joints that left their URDF position limits (none: empty).
+        tool: the tool frame's actual and desired path, where it was computed
+            (:func:`scara_pin.metrics.with_tool_path`), else None.
     """
 
     robot: str
@@ -91,6 +161,7 @@ class SimulationResult:
     parameters: dict[str, Any]
     metadata: dict[str, Any]
     joint_limit_violations: tuple[LimitViolation, ...] = ()
+    tool: ToolPath | None = None
 
     @property
     def position_error(self) -> np.ndarray:
@@ -131,6 +202,8 @@ def save_npz(result: SimulationResult, path: str | Path) -> Path:
         "metadata": result.metadata,
         "joint_limit_violations": [v._asdict() for v in result.joint_limit_violations],
     }
+    if result.tool is not None:
+        header["tool_frame"] = result.tool.frame
     arrays = {
         "t": result.t,
         "q": result.q,
@@ -146,6 +219,8 @@ def save_npz(result: SimulationResult, path: str | Path) -> Path:
     }
     if result.sigma is not None:
         arrays["sigma"] = result.sigma
+    if result.tool is not None:
+        arrays.update({f"tool_{name}": getattr(result.tool, name) for name in _TOOL_ARRAYS})
 
     def write(tmp: str) -> None:
         with open(tmp, "wb") as handle:
@@ -168,6 +243,7 @@ _HEADER_KEYS = {
     "metadata": dict,
 }
 _ARRAYS = ("t", "q", "position", "v", "reference_q", "reference_v", "reference_a", "tau", "saturated", "effort_limit")
+_TOOL_ARRAYS = ("position", "rotation", "desired_position", "desired_rotation")
 
 
 def _bad(path: Path, why: str) -> InvalidArgument:
@@ -232,9 +308,10 @@ def load_result(path: str | Path) -> SimulationResult:
             header = json.loads(str(archive["header"]))
             if not isinstance(header, dict):
                 raise _bad(path, "the header is not a JSON object")
-            if header.get("format_version") != FORMAT_VERSION:
+            if header.get("format_version") not in READABLE_VERSIONS:
                 raise InvalidArgument(
-                    f"'{path}' has result format {header.get('format_version')!r}, expected {FORMAT_VERSION}"
+                    f"'{path}' has result format {header.get('format_version')!r}; this version reads "
+                    f"{', '.join(map(str, READABLE_VERSIONS))}"
                 )
             for key, kind in _HEADER_KEYS.items():
                 value = header.get(key)
@@ -267,7 +344,15 @@ def load_result(path: str | Path) -> SimulationResult:
         parameters=header["parameters"],
         metadata=header["metadata"],
         joint_limit_violations=_violations(path, header.get("joint_limit_violations", [])),
+        tool=_tool(header, arrays),
     )
+
+
+def _tool(header: dict, arrays: dict) -> ToolPath | None:
+    """The tool path of a file that has one (checked by :func:`_check_shapes`)."""
+    if "tool_frame" not in header:
+        return None
+    return ToolPath(header["tool_frame"], *(arrays[f"tool_{name}"] for name in _TOOL_ARRAYS))
 
 
 def _violations(path: Path, rows) -> tuple[LimitViolation, ...]:
@@ -291,6 +376,13 @@ def _check_shapes(path: Path, header: dict, members: dict) -> None:
     expected["effort_limit"] = (nv,)
     if "sigma" in members:
         expected["sigma"] = (n, nv)
+    tool = [f"tool_{name}" for name in _TOOL_ARRAYS]
+    present = [name for name in tool if name in members]
+    if "tool_frame" in header or present:
+        if not isinstance(header.get("tool_frame"), str) or len(present) != len(tool):
+            raise _bad(path, f"a tool path needs a header key 'tool_frame' (a name) and the arrays {tool}")
+        for name in tool:
+            expected[name] = (n, 3, 3) if name.endswith("rotation") else (n, 3)
     for name, shape in expected.items():
         if members[name][0] != shape:
             raise _bad(path, f"{name} has shape {members[name][0]}, expected {shape}")
@@ -306,7 +398,8 @@ def save_csv(result: SimulationResult, path: str | Path) -> Path:
     """Save the time series as CSV, one row per tick, metadata in ``#`` header lines.
 
     Columns: time, then per joint position, desired position, velocity, desired velocity,
-    torque (and sigma for sliding-mode runs).
+    torque (and sigma for sliding-mode runs); with a tool path, the tool's origin actual and
+    desired [m], its position error [mm] and orientation error [mrad].
     """
     path = Path(path)
     columns = ["t"]
@@ -324,6 +417,11 @@ def save_csv(result: SimulationResult, path: str | Path) -> Path:
             continue
         columns += [f"{label}_{name}" for name in names]
         blocks.append(values)
+    tool = result.tool
+    if tool is not None:
+        columns += [f"tool_{axis}" for axis in "xyz"] + [f"tool_{axis}_ref" for axis in "xyz"]
+        columns += ["tool_position_error_mm", "tool_orientation_error_mrad"]
+        blocks += [tool.position, tool.desired_position, 1e3 * tool.position_error_norm, 1e3 * tool.orientation_error]
     table = np.column_stack([result.t, *blocks])
 
     def write(tmp: str) -> None:
@@ -331,6 +429,8 @@ def save_csv(result: SimulationResult, path: str | Path) -> Path:
             handle.write(f"# robot={result.robot} controller={result.controller} ")
             handle.write(f"control_period={result.control_period} plant_step={result.plant_step}\n")
             handle.write(f"# parameters={json.dumps(result.parameters)}\n")
+            if tool is not None:
+                handle.write(f"# tool_frame={tool.frame} (tool_x..z: its origin in the world frame [m])\n")
             writer = csv.writer(handle)
             writer.writerow(columns)
             writer.writerows(table.tolist())

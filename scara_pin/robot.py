@@ -30,6 +30,7 @@ from .errors import (
     InvalidURDF,
     MissingDependency,
     RobotNotFound,
+    UnknownFrame,
     UnknownJoint,
 )
 from .urdf import UrdfDocument, check_urdf_text, quiet_stderr, read_urdf
@@ -510,6 +511,19 @@ class Robot:
         model = self.model
         last_joint = model.njoints - 1
         return [i for i, frame in enumerate(model.frames) if frame.parentJoint == last_joint][-1]
+
+    def frame_id(self, name: str | None = None) -> int:
+        """Index in ``model.frames`` of frame ``name``; ``None``: the tool (:meth:`tool_frame`).
+
+        Raises:
+            UnknownFrame: the model has no frame of that name (the message lists the frames).
+        """
+        if name is None:
+            return self.tool_frame()
+        if not isinstance(name, str) or not self.model.existFrame(name):
+            frames = [frame.name for frame in self.model.frames if frame.name != "universe"]
+            raise UnknownFrame(f"unknown frame {name!r}; frames of {self.name} are {frames}")
+        return int(self.model.getFrameId(name))
 
     @property
     def joint_damping(self) -> np.ndarray:

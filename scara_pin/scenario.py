@@ -113,6 +113,8 @@ class Scenario:
         plant: the ``[plant]`` table: ``preset`` (``ideal`` or ``realistic``) and any field of
             :class:`~scara_pin.plant.PlantSpec` to change in it; ``mass_scale`` above multiplies
             the plant's.
+        tool_frame: the frame whose task-space error is reported (a frame of the robot model);
+            ``None``: the robot's tool (:meth:`~scara_pin.robot.Robot.tool_frame`).
     """
 
     robot: str = "scara"
@@ -129,6 +131,7 @@ class Scenario:
     model_error: float = MODEL_ERROR
     unlocked_joints: tuple[str, ...] = ()
     plant: Mapping[str, Any] = dataclasses.field(default_factory=dict)
+    tool_frame: str | None = None
 
     def __post_init__(self) -> None:
         """Check every value's type and range, in one place; normalise sequences to tuples."""
@@ -144,6 +147,8 @@ class Scenario:
         if isinstance(self.unlocked_joints, str) or not all(isinstance(n, str) for n in self.unlocked_joints):
             raise InvalidScenario(f"unlocked_joints must be a list of joint names, got {self.unlocked_joints!r}")
         object.__setattr__(self, "unlocked_joints", tuple(self.unlocked_joints))
+        if self.tool_frame is not None:
+            _check_string("tool_frame", self.tool_frame)
         if self.duration is not None:
             _check_number("duration", self.duration, minimum=0.0, unit="s")
         if isinstance(self.plant_substeps, bool) or not isinstance(self.plant_substeps, int) or self.plant_substeps < 1:
@@ -296,6 +301,7 @@ class Scenario:
         """
         robot = self.load_robot() if robot is None else robot
         robot.check_complete(self.requirements())  # reported before any default is derived
+        robot.frame_id(self.tool_frame)  # an unknown tool frame is reported before the run
         plan = self.plan_reference(robot)
         reference = plan.trajectory
         spec = self.plant_spec(robot)

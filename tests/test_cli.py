@@ -41,6 +41,24 @@ def test_simulate_json_defaults_to_the_paper_case(capsys):
     assert out["sim_time_s"] == pytest.approx(2 * np.sqrt(0.5) + 0.5, abs=1e-3)
 
 
+def test_simulate_reports_the_tool_error_in_json_and_summary(capsys):
+    assert main(["simulate", "--json", "--controller", "pd", "--duration", "0.3"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["tool_frame"] == "link4"
+    # The SCARA's yaw error is |e1 + e2|, no more than the sum of the joint errors [mrad].
+    assert 0 < out["tool_max_orientation_error_mrad"] <= 1e3 * sum(out["max_abs_position_error"]) + 1e-9
+    assert 0 < out["tool_max_position_error_mm"] <= 1e3 * 0.5 * sum(out["max_abs_position_error"]) + 1e-9
+    assert main(["simulate", "--controller", "pd", "--duration", "0.3", "--tool-frame", "link2"]) == 0
+    assert "\ntool link2: position error max " in capsys.readouterr().out
+
+
+def test_compare_rows_carry_the_tool_error(capsys):
+    assert main(["compare", "--json", "--controllers", "pd,vs-eq", "--duration", "0.3"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert [row["tool_frame"] for row in rows] == ["link4", "link4"]
+    assert rows[1]["tool_max_position_error_mm"] < rows[0]["tool_max_position_error_mm"]
+
+
 def test_simulate_writes_a_loadable_result(tmp_path, capsys):
     path = tmp_path / "run.npz"
     assert main(["simulate", "--controller", "pid", "--kp", "2000,400", "--duration", "0.2", "--out", str(path)]) == 0
@@ -60,6 +78,8 @@ def test_simulate_writes_a_loadable_result(tmp_path, capsys):
         (["simulate", "--out", "run.txt"], "--out must end in .npz"),
         (["simulate", "--kp", "abc", "--controller", "pd"], "expected a number"),
         (["simulate", "--robot", "scara-4dof", "--lock", "elbow=1"], "unknown joint 'elbow'"),
+        (["simulate", "--tool-frame", "tcp"], "unknown frame 'tcp'; frames of scara are ['base_link'"),
+        (["compare", "--tool-frame", "tcp"], "unknown frame 'tcp'"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(argv, match, capsys):

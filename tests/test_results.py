@@ -142,3 +142,80 @@ def test_header_with_a_missing_key_is_named(run, tmp_path):
     rewrite(path, header=np.array(json.dumps(header)))
     with pytest.raises(InvalidArgument, match="header key 'joint_names' missing"):
         load_result(path)
+
+
+# ------------------------------------------------------------------------------ the tool path
+@pytest.fixture(scope="module")
+def tool_run(run):
+    from scara_pin import load_robot
+    from scara_pin.metrics import with_tool_path
+
+    return with_tool_path(run, load_robot("scara"))
+
+
+def test_tool_path_round_trips_through_npz(tool_run, tmp_path):
+    back = load_result(save_npz(tool_run, tmp_path / "run.npz"))
+    assert back.tool is not None and back.tool.frame == "link4"
+    for a, b in zip(tool_run.tool[1:], back.tool[1:], strict=True):
+        np.testing.assert_array_equal(a, b)
+    header = json.loads(str(saved_arrays(tmp_path / "run.npz")["header"]))
+    assert header["format_version"] == 2 and header["tool_frame"] == "link4"
+
+
+def test_version_1_files_still_load_without_a_tool_path(run, tmp_path):
+    path = save_npz(run, tmp_path / "old.npz")
+    header = json.loads(str(saved_arrays(path)["header"]))
+    header["format_version"] = 1
+    rewrite(path, header=np.array(json.dumps(header)))
+    back = load_result(path)
+    assert back.tool is None
+    np.testing.assert_array_equal(back.q, run.q)
+
+
+def test_unknown_format_versions_are_named(run, tmp_path):
+    path = save_npz(run, tmp_path / "run.npz")
+    header = json.loads(str(saved_arrays(path)["header"]))
+    header["format_version"] = 3
+    rewrite(path, header=np.array(json.dumps(header)))
+    with pytest.raises(InvalidArgument, match="has result format 3; this version reads 1, 2"):
+        load_result(path)
+
+
+@pytest.mark.parametrize(
+    "damage, match",
+    [
+        (lambda p: rewrite(p, tool_rotation=None), r"a tool path needs a header key 'tool_frame'"),
+        (lambda p: rewrite(p, tool_position=np.zeros((4, 3))), r"tool_position has shape \(4, 3\), expected"),
+        (lambda p: rewrite(p, tool_desired_rotation=np.zeros((2, 3))), r"tool_desired_rotation has shape \(2, 3\)"),
+    ],
+)
+def test_a_broken_tool_path_is_one_line(tool_run, tmp_path, damage, match):
+    path = save_npz(tool_run, tmp_path / "run.npz")
+    with pytest.raises(InvalidArgument, match=match):
+        load_result(damage(path))
+
+
+def test_tool_path_arrays_without_the_frame_name_are_refused(tool_run, run, tmp_path):
+    path = save_npz(run, tmp_path / "run.npz")
+    rewrite(path, **{f"tool_{name}": getattr(tool_run.tool, name) for name in tool_run.tool._fields[1:]})
+    with pytest.raises(InvalidArgument, match="a tool path needs a header key 'tool_frame'"):
+        load_result(path)
+
+
+def test_csv_carries_the_tool_in_mm_and_mrad(tool_run, tmp_path):
+    lines = save_csv(tool_run, tmp_path / "run.csv").read_text().splitlines()
+    assert lines[2].startswith("# tool_frame=link4")
+    columns = lines[3].split(",")
+    assert columns[-8:] == [
+        "tool_x",
+        "tool_y",
+        "tool_z",
+        "tool_x_ref",
+        "tool_y_ref",
+        "tool_z_ref",
+        "tool_position_error_mm",
+        "tool_orientation_error_mrad",
+    ]
+    table = np.loadtxt(tmp_path / "run.csv", delimiter=",", skiprows=4)
+    np.testing.assert_allclose(table[:, -2], 1e3 * tool_run.tool.position_error_norm)
+    np.testing.assert_allclose(table[:, -1], 1e3 * tool_run.tool.orientation_error)

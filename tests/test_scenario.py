@@ -83,6 +83,8 @@ def test_relative_urdf_path_is_taken_from_the_file(tmp_path):
         ("[reference]\nkind = 3\n", InvalidScenario, "unknown reference.kind 3"),
         ("reference = 3\n", InvalidScenario, r"\[reference\] must be a table"),
         ("gains = [1]\n", InvalidScenario, "gains must be a table"),
+        ("tool_frame = 3\n", InvalidScenario, "tool_frame must be a non-empty string, got 3"),
+        ("tool_frame = ''\n", InvalidScenario, "tool_frame must be a non-empty string"),
     ],
 )
 def test_bad_files_fail_at_load(tmp_path, text, error, match):
@@ -168,3 +170,10 @@ def test_the_shipped_tuned_scenario_runs_on_its_plant():
     metrics = tracking_metrics(scenario.build().run())
     assert np.all(metrics.max_abs_position_error < 1e-2)  # measured 5.9e-3 / 8.2e-3 rad
     assert np.all(metrics.torque_total_variation < 2000.0)  # measured 754 / 263; the start's (25): ~2e4
+
+
+def test_an_unknown_tool_frame_is_refused_at_build():
+    from scara_pin import UnknownFrame
+
+    with pytest.raises(UnknownFrame, match=r"unknown frame 'tool0'; frames of scara are \['base_link'"):
+        Scenario(tool_frame="tool0").build()

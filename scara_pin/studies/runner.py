@@ -37,8 +37,8 @@ amortised (the model calls are then most of a member's cost), and 256 runs still
 per controller to spread over workers."""
 
 
-def summary_row(result, metrics) -> dict[str, Any]:
-    """The metric keys of ``simulate --json`` for one result."""
+def summary_row(result, metrics, tool=None) -> dict[str, Any]:
+    """The metric keys of ``simulate --json`` for one result (``tool``: its :class:`~scara_pin.metrics.ToolMetrics`)."""
     row: dict[str, Any] = {
         "robot": result.robot,
         "controller": result.controller,
@@ -51,6 +51,8 @@ def summary_row(result, metrics) -> dict[str, Any]:
         "joint_limit_violations": [v._asdict() for v in result.joint_limit_violations],
     }
     row.update(metrics.as_dict())
+    if tool is not None:
+        row.update(tool.as_dict())
     return row
 
 
@@ -59,11 +61,11 @@ def run_scenario(data: dict[str, Any], robot=None) -> dict[str, Any]:
 
     ``robot``: the scenario's model, already loaded (see :meth:`Scenario.build`).
     """
-    from ..metrics import tracking_metrics
     from ..scenario import scenario_from_dict
 
-    result = scenario_from_dict(data, origin="study scenario").build(robot).run()
-    return summary_row(result, tracking_metrics(result))
+    scenario = scenario_from_dict(data, origin="study scenario")
+    simulation = scenario.build(robot)
+    return _row(simulation.run(), simulation.controller.robot, scenario.tool_frame)
 
 
 def run_batch(datas: Sequence[dict[str, Any]], robot=None) -> list[dict[str, Any]]:
@@ -71,11 +73,20 @@ def run_batch(datas: Sequence[dict[str, Any]], robot=None) -> list[dict[str, Any
 
     ``robot``: the scenarios' model, already loaded.
     """
-    from ..metrics import tracking_metrics
     from ..scenario import build_batch, scenario_from_dict
 
     cells = [scenario_from_dict(data, origin="study scenario") for data in datas]
-    return [summary_row(result, tracking_metrics(result)) for result in build_batch(cells, robot).run()]
+    simulation = build_batch(cells, robot)
+    model = simulation.controller.robot
+    return [_row(result, model, cell.tool_frame) for cell, result in zip(cells, simulation.run(), strict=True)]
+
+
+def _row(result, robot, tool_frame: str | None) -> dict[str, Any]:
+    """One result's row: joint metrics and the tool's (by forward kinematics on ``robot``)."""
+    from ..metrics import tool_metrics, tracking_metrics, with_tool_path
+
+    result = with_tool_path(result, robot, tool_frame)
+    return summary_row(result, tracking_metrics(result), tool_metrics(result))
 
 
 def batches(items: Sequence[Any], size: int) -> list[list[Any]]:
