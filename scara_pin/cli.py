@@ -343,7 +343,7 @@ def _write_outputs(args: argparse.Namespace, result, robot=None) -> None:
             elif option == "plot":
                 from .viz import plot_result
 
-                outputs.stage(path, lambda tmp: plot_result(result, tmp))
+                outputs.stage(path, lambda tmp: plot_result(result, tmp, robot=robot))
             else:
                 from .viz import export_html, robot_for_result
 
@@ -353,6 +353,19 @@ def _write_outputs(args: argparse.Namespace, result, robot=None) -> None:
                     export_html(result, drawn, tmp)
 
                 outputs.stage(path, page)
+    for option, path in wanted:
+        if path:
+            _wrote(path, _OUTPUT_NAMES[option])
+
+
+_OUTPUT_NAMES = {"out": "result", "csv": "time series", "plot": "figure", "html": "playback page"}
+
+
+def _wrote(path, what: str) -> None:
+    """One line on stderr saying where an output went (stdout stays the summary or the JSON)."""
+    from pathlib import Path
+
+    print(f"scara-pin: wrote {what} {Path(path).resolve()}", file=sys.stderr)
 
 
 def _live_view(args: argparse.Namespace, result, robot=None) -> None:
@@ -429,6 +442,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         from .viz import plot_comparison
 
         plot_comparison(rows, args.plot)
+        _wrote(args.plot, "figure")
     if args.json:
         print(json.dumps(rows))
         return 0
@@ -505,10 +519,12 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
     }
     if args.out:
         write_rows(rows, args.out, settings)
+        _wrote(args.out, "rows")
     if args.plot:
         from .viz import plot_distributions
 
         plot_distributions(rows, args.plot)
+        _wrote(args.plot, "figure")
     if args.json:
         print(json.dumps({"runs": args.runs, "seed": args.seed, "rows": rows, "summary": summary}))
         return 0

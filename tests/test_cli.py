@@ -108,8 +108,15 @@ def test_simulate_writes_figure_and_page_then_view_replays(tmp_path, capsys):
     run, figure, page = tmp_path / "run.npz", tmp_path / "fig.png", tmp_path / "page.html"
     assert main(["simulate", "--duration", "0.3", "--out", str(run), "--plot", str(figure), "--html", str(page)]) == 0
     assert figure.read_bytes()[:4] == b"\x89PNG" and "MeshCat.Viewer" in page.read_text()
+    wrote = [line for line in capsys.readouterr().err.splitlines() if " wrote " in line]
+    assert wrote == [
+        f"scara-pin: wrote result {run.resolve()}",
+        f"scara-pin: wrote figure {figure.resolve()}",
+        f"scara-pin: wrote playback page {page.resolve()}",
+    ]
     replay = tmp_path / "replay.html"
     assert main(["view", str(run), "--html", str(replay)]) == 0
+    assert f"scara-pin: wrote playback page {replay.resolve()}" in capsys.readouterr().err
     assert replay.stat().st_size == pytest.approx(page.stat().st_size, rel=0.05)
     assert main(["view", str(run), "--view-seconds", "0.2"]) == 0
     assert "meshcat: http://127.0.0.1:" in capsys.readouterr().err

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from scara_pin import InvalidArgument
+from scara_pin.metrics import tool_metrics, with_tool_path
 from scara_pin.scenario import Scenario
 
 matplotlib = pytest.importorskip("matplotlib")
@@ -48,7 +49,98 @@ def test_figure_rows_and_data_are_the_runs(paper):
     assert band == pytest.approx([-0.05, 0.05])
     torque_lines = axes[5, 0].get_lines()
     np.testing.assert_array_equal(torque_lines[0].get_ydata(), result.tau[:, 0])
-    assert sorted(line.get_ydata()[0] for line in torque_lines[1:3]) == pytest.approx([-70.0, 70.0])
+    # The planar SCARA has no gravity: the law's model term is zero and the band is +-u0 = +-70.
+    assert torque_lines[1].get_label() == "model term"
+    np.testing.assert_allclose(torque_lines[1].get_ydata(), 0.0, atol=1e-12)
+    (band,) = axes[5, 0].collections
+    assert band.get_paths()[0].vertices[:, 1].min() == pytest.approx(-70.0)
+    assert band.get_paths()[0].vertices[:, 1].max() == pytest.approx(70.0)
+    matplotlib.pyplot.close(figure)
+
+
+@pytest.fixture(scope="module")
+def ur5_runs():
+    """Short sliding-mode runs on an arm whose torque carries gravity (ideal plant: measured = true state)."""
+    runs = {}
+    for controller in ("vs", "vs-eq", "vs-implicit"):
+        simulation = Scenario(robot="ur5", controller=controller, duration=0.4).build()
+        runs[controller] = (simulation.controller.robot, simulation.run())
+    return runs
+
+
+def law_model_term(controller, robot, result):
+    """The non-switching torque each law adds, recomputed by Pinocchio from the logged state and gains."""
+    import pinocchio as pin
+
+    model, data = robot.model, robot.model.createData()
+    if controller in ("vs", "vs-implicit"):
+        return np.array([pin.computeGeneralizedGravity(model, data, q) for q in result.q])
+    lam = np.asarray(result.parameters["k1"]) / np.asarray(result.parameters["k2"])
+    ref = result.reference
+    rows = zip(result.q, result.v, ref.v, ref.a, strict=True)
+    return np.array([pin.rnea(model, data, q, v, a - lam * (v - vd)) for q, v, vd, a in rows])
+
+
+@pytest.mark.parametrize("controller", ["vs", "vs-eq", "vs-implicit"])
+def test_the_u0_band_is_centred_on_the_laws_model_term(ur5_runs, controller):
+    from scara_pin.viz import switching_band_center
+
+    robot, result = ur5_runs[controller]
+    center = switching_band_center(result, robot)
+    expected = law_model_term(controller, robot, result)
+    kept = ~np.isnan(center)
+    assert kept.mean() > 0.9
+    assert np.abs(expected).max() > 10.0  # gravity of the shoulder: the band is far from zero
+    np.testing.assert_allclose(center[kept], expected[kept], atol=1e-9 * np.abs(expected).max())
+    if controller == "vs-implicit":
+        assert switching_band_center(result) is None  # G(q) needs the model
+
+
+def test_task_space_row_shows_the_tool_error(ur5_runs):
+    from scara_pin.metrics import with_tool_path
+
+    robot, result = ur5_runs["vs"]
+    for figure in (result_figure(result, robot=robot), result_figure(with_tool_path(result, robot))):
+        position_ax, angle_ax = figure.axes[-2:]
+        assert position_ax.get_ylabel() == "tool position error [mm]"
+        assert angle_ax.get_ylabel() == "tool orientation error [mrad]"
+        assert "tool frame tool0" in position_ax.get_title()
+        tool = with_tool_path(result, robot).tool
+        np.testing.assert_allclose(position_ax.get_lines()[3].get_ydata(), 1e3 * tool.position_error_norm)
+        np.testing.assert_allclose(position_ax.get_lines()[1].get_ydata(), 1e3 * tool.position_error[:, 1])
+        np.testing.assert_allclose(angle_ax.get_lines()[0].get_ydata(), 1e3 * tool.orientation_error)
+        assert len(figure.axes) == 6 * 6 + 2
+        matplotlib.pyplot.close(figure)
+
+
+def test_titles_name_robot_controller_and_plant():
+    result = Scenario(controller="pd", mass_scale=1.3, plant={"preset": "realistic"}, duration=0.05).build().run()
+    figure = result_figure(result)
+    assert figure.get_suptitle() == "scara, controller pd, plant realistic, masses x1.43, control period 1 ms"
+    matplotlib.pyplot.close(figure)
+
+
+def test_compare_labels_do_not_run_together():
+    from scara_pin.studies import compare
+    from scara_pin.viz import comparison_figure
+
+    rows = compare(Scenario(duration=0.05), ["vs", "vs-implicit", "vs-eq", "sta", "pd", "pid", "pdg", "ct"], [1.0])
+    figure = comparison_figure(rows)
+    figure.canvas.draw()
+    renderer = figure.canvas.get_renderer()
+    assert [ax.get_ylabel() for ax in figure.axes][1] == "tool link4: max position error [mm]"
+    for ax in figure.axes:
+        labels = ax.get_xticklabels()
+        assert [label.get_text() for label in labels] == [row["controller"] for row in rows]
+        # Slanted by theta, parallel labels of line height h anchored d apart are d sin(theta)
+        # apart across their lines: they do not touch while that exceeds h.
+        theta = np.radians(labels[0].get_rotation())
+        assert 0 < theta < np.pi / 2
+        anchors = ax.transData.transform([(x, 0) for x in ax.get_xticks()])[:, 0]
+        height = renderer.points_to_pixels(labels[0].get_fontsize())
+        assert np.diff(anchors).min() * np.sin(theta) > 1.1 * height
+        # The longest name at that slant still fits above the figure's bottom edge.
+        assert min(label.get_window_extent(renderer).y0 for label in labels) >= 0
     matplotlib.pyplot.close(figure)
 
 
@@ -83,9 +175,17 @@ def test_server_listens_on_loopback_only_and_frees_its_ports():
 
 @pytest.fixture(scope="module")
 def pages(paper, tmp_path_factory):
+    import dataclasses
+
+    from scara_pin.trajectories import Reference
+
     simulation, result = paper
     folder = tmp_path_factory.mktemp("pages")
     page = export_html(result, simulation.plant, folder / "scara.html")
+    # A reference 2 mrad off the arm (a millimetre at the tool): surfaces nearly in one another.
+    near = result.reference.q + np.array([2e-3, -2e-3])
+    off = dataclasses.replace(result, reference=Reference(near, result.reference.v, result.reference.a))
+    export_html(off, simulation.plant, folder / "near.html")
     scene = TrackingScene(simulation.plant)  # same server machinery, nothing drawn
     try:
         scene.viewer["actual"].delete()
@@ -136,9 +236,15 @@ def browser():
         launched.close()
 
 
-def screenshot(browser, page_file: Path, out: Path, nodes: list[str]) -> np.ndarray:
+HIDE_GHOST = """() => { viewer.scene_tree.find(["meshcat", "reference"]).object.visible = false;
+    viewer.set_dirty(); }"""
+HIDE_LEGEND = "() => { document.getElementById('scara-pin-legend').style.display = 'none'; }"
+
+
+def screenshot(browser, page_file: Path, out: Path, nodes: list[str], before: tuple[str, ...] = ()) -> np.ndarray:
     """The page rendered at 800 x 600, once the scene holds ``nodes`` and two frames were drawn.
 
+    ``before``: scripts run on the page before the frames are drawn (to hide a part).
     Each wait is bounded (30 s); a page that does not get ready is tried once more before failing.
     """
     from matplotlib import image
@@ -150,6 +256,8 @@ def screenshot(browser, page_file: Path, out: Path, nodes: list[str]) -> np.ndar
         try:
             page.goto(page_file.as_uri(), timeout=30_000)
             page.wait_for_function(READY % nodes, timeout=30_000)
+            for script in before:
+                page.evaluate(script)
             page.evaluate(RENDERED)
             page.screenshot(path=str(out), timeout=30_000)
             return image.imread(out)[:, :, :3]
@@ -160,16 +268,72 @@ def screenshot(browser, page_file: Path, out: Path, nodes: list[str]) -> np.ndar
     pytest.fail(f"the page did not render twice in a row: {failures}")
 
 
-def test_browser_draws_the_arm(browser, pages, tmp_path):
-    drawn = screenshot(browser, pages[0], tmp_path / "drawn.png", ["actual", "reference", "tool_path"])
+def test_browser_draws_the_arm_and_its_reference_over_it(browser, pages, tmp_path):
+    nodes = ["actual", "reference", "tool_path"]
+    near = pages[0].with_name("near.html")
+    drawn = screenshot(browser, near, tmp_path / "drawn.png", nodes, (HIDE_LEGEND,))
+    arm_only = screenshot(browser, pages[0], tmp_path / "arm.png", nodes, (HIDE_LEGEND, HIDE_GHOST))
     empty = screenshot(browser, pages[1], tmp_path / "empty.png", [])
-    changed = np.abs(drawn - empty).max(axis=2) > 0.1
+    changed = np.abs(arm_only - empty).max(axis=2) > 0.1
     assert changed.mean() > 0.02, f"only {changed.mean():.2%} of the pixels differ from an empty scene"
     # Link 1 is orange (0.95, 0.55, 0.10) in the URDF: shaded, it is still red > green > blue.
     orange = (
-        (drawn[:, :, 0] > 0.6)
-        & (drawn[:, :, 1] > 0.3)
-        & (drawn[:, :, 2] < 0.35)
-        & (drawn[:, :, 0] > drawn[:, :, 1] + 0.15)
+        (arm_only[:, :, 0] > 0.6)
+        & (arm_only[:, :, 1] > 0.3)
+        & (arm_only[:, :, 2] < 0.35)
+        & (arm_only[:, :, 0] > arm_only[:, :, 1] + 0.15)
     )
     assert orange.sum() > 200
+    # The reference arm 2 mrad off the arm must still be seen, not fight the arm's surfaces in
+    # stripes nor hide in it: drawn over the orange link it turns it towards its teal (less red,
+    # more green and blue), on most of the link.
+    shift = drawn[orange] - arm_only[orange]
+    teal = (shift[:, 0] < -0.05) & (shift[:, 1] > 0.0) & (shift[:, 2] > 0.05)
+    assert teal.mean() > 0.8, f"the reference arm tints only {teal.mean():.0%} of link 1"
+
+
+VISUAL_MATRICES = """() => Object.fromEntries(
+    Object.entries(viewer.scene_tree.find(["meshcat", "%s", "visuals"]).children)
+        .map(([name, node]) => [name, Array.from(node.object.matrix.elements)]))"""
+
+
+def test_page_opens_at_the_start_pose_with_a_legend(browser, pages, paper):
+    import pinocchio as pin
+    from playwright.sync_api import Error as PlaywrightError
+
+    simulation, result = paper
+    robot = simulation.plant
+    page = browser.new_page(viewport={"width": 800, "height": 600})
+    try:
+        page.goto(pages[0].as_uri(), timeout=30_000)
+        page.wait_for_function(READY % ["actual", "reference", "tool_path"], timeout=30_000)
+        page.evaluate(RENDERED)
+        shown = page.evaluate(VISUAL_MATRICES % "actual")
+        legend = page.inner_text("#scara-pin-legend")
+    except PlaywrightError as exc:
+        pytest.fail(f"the page did not load: {str(exc).splitlines()[0]}")
+    finally:
+        page.close()
+    model, data = robot.model, robot.model.createData()
+    visuals = robot.visual_model
+    geometry_data = visuals.createData()
+
+    def placements(q):
+        pin.forwardKinematics(model, data, q)
+        pin.updateGeometryPlacements(model, data, visuals, geometry_data)
+        return {
+            visual.name: geometry_data.oMg[i].homogeneous @ np.diag([*visual.meshScale, 1.0])
+            for i, visual in enumerate(visuals.geometryObjects)
+        }
+
+    start, final = placements(result.q[0]), placements(result.q[-1])
+    assert set(shown) == set(start)
+    moving = [name for name in start if not np.allclose(start[name], final[name], atol=1e-3)]
+    assert len(moving) >= 4  # links 1 and 2 and what they carry
+    for name, elements in shown.items():
+        matrix = np.array(elements).reshape(4, 4).T  # three.js stores columns
+        np.testing.assert_allclose(matrix, start[name], atol=1e-6, err_msg=name)
+    metrics = tool_metrics(with_tool_path(result, robot))
+    assert "scara, controller vs, plant ideal, control period 1 ms" in legend
+    assert "reference arm" in legend and "tool path (link4), actual" in legend and "desired" in legend
+    assert f"max {metrics.max_position_error_mm:.3g} mm, {metrics.max_orientation_error_mrad:.3g} mrad" in legend
