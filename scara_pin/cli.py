@@ -380,6 +380,12 @@ def _live_view(args: argparse.Namespace, result, robot=None) -> None:
     try:
         scene.show_result(result)
         print(f"meshcat: {scene.url} (localhost only; Ctrl-C to stop)", file=sys.stderr, flush=True)
+        print(
+            "meshcat: the arm follows the run, the teal ghost the reference; tool path: orange line actual, "
+            "blue dots desired",
+            file=sys.stderr,
+            flush=True,
+        )
         deadline = None if args.view_seconds is None else time.monotonic() + args.view_seconds
         while deadline is None or time.monotonic() < deadline:
             time.sleep(0.1)
@@ -529,12 +535,15 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
         print(json.dumps({"runs": args.runs, "seed": args.seed, "rows": rows, "summary": summary}))
         return 0
     print(f"{args.runs} random plants around robot {rows[0]['robot']}, seed {args.seed}")
-    print(f"{'controller':<12}{'max|e| median':>16}{'p95':>12}{'max':>12}{'TV(u) p95':>14}   (worst joint)")
+    print(
+        f"{'controller':<12}{'max|e| median':>16}{'p95':>12}{'max':>12}{'TV(u) p95':>14}   (worst joint)"
+        f"{'tool max|e| p95 [mm]':>24}"
+    )
     for controller, metrics in summary.items():
         error, variation = metrics["max_abs_position_error"], metrics["torque_total_variation"]
         print(
             f"{controller:<12}{max(error['median']):>16.3e}{max(error['p95']):>12.3e}{max(error['max']):>12.3e}"
-            f"{max(variation['p95']):>14.0f}"
+            f"{max(variation['p95']):>14.0f}{'':>16}{metrics['tool_max_position_error_mm']['p95']:>21.3g}"
         )
     return 0
 

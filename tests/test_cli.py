@@ -52,9 +52,12 @@ def test_simulate_reports_the_tool_error_in_json_and_summary(capsys):
     assert "\ntool link2: position error max " in capsys.readouterr().out
 
 
-def test_compare_rows_carry_the_tool_error(capsys):
-    assert main(["compare", "--json", "--controllers", "pd,vs-eq", "--duration", "0.3"]) == 0
-    rows = json.loads(capsys.readouterr().out)
+def test_compare_rows_carry_the_tool_error(tmp_path, capsys):
+    figure = tmp_path / "compare.png"
+    assert main(["compare", "--json", "--controllers", "pd,vs-eq", "--duration", "0.3", "--plot", str(figure)]) == 0
+    captured = capsys.readouterr()
+    assert captured.err.splitlines() == [f"scara-pin: wrote figure {figure.resolve()}"]
+    rows = json.loads(captured.out)
     assert [row["tool_frame"] for row in rows] == ["link4", "link4"]
     assert rows[1]["tool_max_position_error_mm"] < rows[0]["tool_max_position_error_mm"]
 

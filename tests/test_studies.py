@@ -127,6 +127,15 @@ def test_summary_is_median_p95_and_max_per_joint(serial_rows):
     np.testing.assert_allclose(got["max"], values.max(axis=0))
 
 
+def test_summary_of_the_tool_error_is_median_p95_and_max(serial_rows):
+    summary = summarise(serial_rows)
+    values = np.array([r["tool_max_position_error_mm"] for r in serial_rows if r["controller"] == "vs-eq"])
+    got = summary["vs-eq"]["tool_max_position_error_mm"]
+    assert got["median"] == pytest.approx(np.median(values))
+    assert got["p95"] == pytest.approx(np.percentile(values, 95))
+    assert got["max"] == pytest.approx(values.max())
+
+
 def test_montecarlo_cli_json_and_outputs(tmp_path, capsys):
     out, figure = tmp_path / "rows.csv", tmp_path / "mc.png"
     argv = [
@@ -150,7 +159,11 @@ def test_montecarlo_cli_json_and_outputs(tmp_path, capsys):
     assert main(argv) == 0
     captured = capsys.readouterr()
     report = json.loads(captured.out)
-    assert captured.err == ""  # silent with --json: no progress bar
+    # No progress bar with --json; only where the files went.
+    assert captured.err.splitlines() == [
+        f"scara-pin: wrote rows {out.resolve()}",
+        f"scara-pin: wrote figure {figure.resolve()}",
+    ]
     assert (report["runs"], report["seed"], len(report["rows"])) == (3, 2, 6)
     assert set(report["summary"]) == {"vs", "ct"}
     assert set(report["summary"]["vs"]["max_abs_position_error"]) == {"median", "p95", "max"}
@@ -158,6 +171,8 @@ def test_montecarlo_cli_json_and_outputs(tmp_path, capsys):
     lines = out.read_text().splitlines()
     assert lines[0].startswith("# scara_pin montecarlo {") and json.loads(lines[0].split(" ", 3)[3])["seed"] == 2
     assert len(lines) == 2 + 6 and lines[1].startswith("controller,run,run_seed,max_abs_position_error_joint1")
+    assert lines[1].endswith(",tool_max_position_error_mm,tool_max_orientation_error_mrad")
+    assert set(report["summary"]["vs"]["tool_max_position_error_mm"]) == {"median", "p95", "max"}
     assert figure.read_bytes()[:4] == b"\x89PNG"
 
 

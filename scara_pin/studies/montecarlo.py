@@ -53,6 +53,10 @@ METRICS = (
     "torque_total_variation",
     "saturated_fraction",
 )
+"""Per-joint metrics of a row (lists), summarised and written per joint."""
+
+TOOL_METRICS = ("tool_max_position_error_mm", "tool_max_orientation_error_mrad")
+"""The tool frame's metrics of a row (numbers), summarised and written beside the joints'."""
 
 
 def run_seeds(seed: int, runs: int) -> list[int]:
@@ -143,9 +147,9 @@ def montecarlo(
     return [row for chunk in chunks for row in chunk]
 
 
-def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, dict[str, dict[str, list[float]]]]:
-    """Per controller and metric: ``median``, ``p95`` and ``max`` over runs, per joint."""
-    out: dict[str, dict[str, dict[str, list[float]]]] = {}
+def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, dict[str, dict[str, Any]]]:
+    """Per controller and metric: ``median``, ``p95`` and ``max`` over runs, per joint (the tool's: one number)."""
+    out: dict[str, dict[str, dict[str, Any]]] = {}
     for controller in dict.fromkeys(row["controller"] for row in rows):
         mine = [row for row in rows if row["controller"] == controller]
         out[controller] = {}
@@ -156,14 +160,26 @@ def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, dict[str, dict[str, l
                 "p95": np.percentile(values, 95, axis=0).tolist(),
                 "max": values.max(axis=0).tolist(),
             }
+        for metric in TOOL_METRICS:
+            if all(metric in row for row in mine):
+                numbers = np.array([row[metric] for row in mine], dtype=float)
+                out[controller][metric] = {
+                    "median": float(np.median(numbers)),
+                    "p95": float(np.percentile(numbers, 95)),
+                    "max": float(numbers.max()),
+                }
     return out
 
 
 def _flat(rows: Sequence[dict[str, Any]]) -> tuple[list[str], list[list[Any]]]:
-    """One column per scalar and per joint of each metric."""
+    """One column per scalar and per joint of each metric, then the tool's."""
     joints = rows[0]["joint_names"]
-    columns = ["controller", "run", "run_seed"] + [f"{m}_{j}" for m in METRICS for j in joints]
-    table = [[row["controller"], row["run"], row["run_seed"], *(x for m in METRICS for x in row[m])] for row in rows]
+    tool = [m for m in TOOL_METRICS if all(m in row for row in rows)]
+    columns = ["controller", "run", "run_seed"] + [f"{m}_{j}" for m in METRICS for j in joints] + tool
+    table = [
+        [row["controller"], row["run"], row["run_seed"], *(x for m in METRICS for x in row[m]), *(row[m] for m in tool)]
+        for row in rows
+    ]
     return columns, table
 
 
@@ -206,4 +222,6 @@ def p95_of_worst_joint(summary: dict, controller: str, metric: str = "max_abs_po
 
 def finite(rows: Sequence[dict[str, Any]]) -> bool:
     """Every metric of every row is finite (no diverged run slipped through)."""
-    return all(math.isfinite(x) for row in rows for m in METRICS for x in row[m])
+    return all(math.isfinite(x) for row in rows for m in METRICS for x in row[m]) and all(
+        math.isfinite(row[m]) for row in rows for m in TOOL_METRICS if m in row
+    )
