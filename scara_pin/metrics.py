@@ -7,6 +7,7 @@ the actual pose from ``result.q``, the desired pose from the reference's joint c
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 
 import numpy as np
 import pinocchio as pin
@@ -15,7 +16,15 @@ from .errors import InvalidArgument
 from .results import SimulationResult, ToolPath
 from .robot import Robot
 
-__all__ = ["ToolMetrics", "TrackingMetrics", "tool_metrics", "tool_path", "tracking_metrics", "with_tool_path"]
+__all__ = [
+    "ToolMetrics",
+    "TrackingMetrics",
+    "tool_metrics",
+    "tool_path",
+    "tool_paths",
+    "tracking_metrics",
+    "with_tool_path",
+]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -112,28 +121,37 @@ def tool_path(result: SimulationResult, robot: Robot, frame: str | None = None) 
         UnknownFrame: no such frame.
         InvalidArgument: the result's joints are not the robot's.
     """
+    return tool_paths([result], robot, frame)[0]
+
+
+def tool_paths(results: Sequence[SimulationResult], robot: Robot, frame: str | None = None) -> list[ToolPath]:
+    """:func:`tool_path` of each result; a reference they share (a batch's) is evaluated once."""
     frame_id = robot.frame_id(frame)
-    if tuple(result.joint_names) != robot.joint_names or result.q.shape[1:] != (robot.nq,):
-        raise InvalidArgument(
-            f"result joints {list(result.joint_names)} do not match robot {robot.name}'s {list(robot.joint_names)}"
-        )
-    position, rotation = _frame_poses(robot, result.q, frame_id)
-    desired_position, desired_rotation = _frame_poses(robot, robot.configuration(result.reference.q), frame_id)
-    return ToolPath(robot.model.frames[frame_id].name, position, rotation, desired_position, desired_rotation)
+    name = robot.model.frames[frame_id].name
+    paths: list[ToolPath] = []
+    shared: tuple[np.ndarray, tuple[np.ndarray, np.ndarray]] | None = None
+    for result in results:
+        if tuple(result.joint_names) != robot.joint_names or result.q.shape[1:] != (robot.nq,):
+            raise InvalidArgument(
+                f"result joints {list(result.joint_names)} do not match robot {robot.name}'s {list(robot.joint_names)}"
+            )
+        desired_q = result.reference.q
+        if shared is None or not np.array_equal(shared[0], desired_q):
+            shared = (desired_q, _frame_poses(robot, robot.configuration(desired_q), frame_id))
+        paths.append(ToolPath(name, *_frame_poses(robot, result.q, frame_id), *shared[1]))
+    return paths
 
 
 def _frame_poses(robot: Robot, configurations: np.ndarray, frame_id: int) -> tuple[np.ndarray, np.ndarray]:
     """World position (N, 3) [m] and rotation (N, 3, 3) of one frame at each configuration."""
     model = robot.model
     data = model.createData()
-    count = len(configurations)
-    position, rotation = np.empty((count, 3)), np.empty((count, 3, 3))
-    for k, q in enumerate(configurations):
-        pin.forwardKinematics(model, data, q)
-        placement = pin.updateFramePlacement(model, data, frame_id)
-        position[k] = placement.translation
-        rotation[k] = placement.rotation
-    return position, rotation
+    forward, update = pin.forwardKinematics, pin.updateFramePlacement
+    poses = np.empty((len(configurations), 4, 4))
+    for k in range(len(configurations)):
+        forward(model, data, configurations[k])
+        poses[k] = update(model, data, frame_id).homogeneous  # one copy per tick, not two
+    return poses[:, :3, 3].copy(), poses[:, :3, :3].copy()
 
 
 def with_tool_path(result: SimulationResult, robot: Robot, frame: str | None = None) -> SimulationResult:

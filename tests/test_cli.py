@@ -82,6 +82,7 @@ def test_simulate_writes_a_loadable_result(tmp_path, capsys):
         (["simulate", "--kp", "abc", "--controller", "pd"], "expected a number"),
         (["simulate", "--robot", "scara-4dof", "--lock", "elbow=1"], "unknown joint 'elbow'"),
         (["simulate", "--tool-frame", "tcp"], "unknown frame 'tcp'; frames of scara are ['base_link'"),
+        (["simulate", "--tool-frame", ""], "tool_frame must be a non-empty string"),
         (["compare", "--tool-frame", "tcp"], "unknown frame 'tcp'"),
     ],
 )

@@ -65,7 +65,7 @@ def run_scenario(data: dict[str, Any], robot=None) -> dict[str, Any]:
 
     scenario = scenario_from_dict(data, origin="study scenario")
     simulation = scenario.build(robot)
-    return _row(simulation.run(), simulation.controller.robot, scenario.tool_frame)
+    return _rows([simulation.run()], simulation.controller.robot, scenario.tool_frame)[0]
 
 
 def run_batch(datas: Sequence[dict[str, Any]], robot=None) -> list[dict[str, Any]]:
@@ -77,16 +77,20 @@ def run_batch(datas: Sequence[dict[str, Any]], robot=None) -> list[dict[str, Any
 
     cells = [scenario_from_dict(data, origin="study scenario") for data in datas]
     simulation = build_batch(cells, robot)
-    model = simulation.controller.robot
-    return [_row(result, model, cell.tool_frame) for cell, result in zip(cells, simulation.run(), strict=True)]
+    return _rows(simulation.run(), simulation.controller.robot, cells[0].tool_frame)
 
 
-def _row(result, robot, tool_frame: str | None) -> dict[str, Any]:
-    """One result's row: joint metrics and the tool's (by forward kinematics on ``robot``)."""
-    from ..metrics import tool_metrics, tracking_metrics, with_tool_path
+def _rows(results, robot, tool_frame: str | None) -> list[dict[str, Any]]:
+    """The results' rows: joint metrics and the tool's (by forward kinematics on ``robot``)."""
+    import dataclasses
 
-    result = with_tool_path(result, robot, tool_frame)
-    return summary_row(result, tracking_metrics(result), tool_metrics(result))
+    from ..metrics import tool_metrics, tool_paths, tracking_metrics
+
+    rows = []
+    for result, path in zip(results, tool_paths(results, robot, tool_frame), strict=True):
+        result = dataclasses.replace(result, tool=path)
+        rows.append(summary_row(result, tracking_metrics(result), tool_metrics(result)))
+    return rows
 
 
 def batches(items: Sequence[Any], size: int) -> list[list[Any]]:
