@@ -34,6 +34,7 @@ import pinocchio as pin
 
 from scara_pin import load_robot
 from scara_pin.controllers import CONTROLLERS
+from scara_pin.metrics import tool_path
 from scara_pin.scenario import Scenario
 from scara_pin.trajectories import Reference
 
@@ -112,7 +113,9 @@ def real_time_factor(repeat: int) -> dict:
         same_step.append(sim / wall)
         wall, sim = plain_rk4_loop(scenario, 1e-4)
         fine_step.append(sim / wall)
-    coarse = scenario.build().run()
+    simulation = scenario.build()
+    coarse = simulation.run()
+    tool = best_of(lambda: tool_path(coarse, simulation.controller.robot), 1, repeat)
     import dataclasses
 
     fine = dataclasses.replace(scenario, plant_substeps=10).build().run()
@@ -122,6 +125,7 @@ def real_time_factor(repeat: int) -> dict:
         "plain_rk4_0p1ms_rtf": max(fine_step),
         "max_q_difference_vs_10x_finer_rad": float(np.abs(coarse.q - fine.q).max()),
         "max_v_difference_vs_10x_finer_rad_s": float(np.abs(coarse.v - fine.v).max()),
+        "tool_path_over_run": tool / (coarse.sim_time_s / max(ours)),
     }
 
 
@@ -315,6 +319,10 @@ def main() -> None:
         f"What the 1 ms step buys: the plain loop at 0.1 ms runs {sim['plain_rk4_0p1ms_rtf']:.1f}x real time; "
         f"at 1 ms the plant stays within max |dq| {sim['max_q_difference_vs_10x_finer_rad']:.1e} rad, "
         f"max |dv| {sim['max_v_difference_vs_10x_finer_rad_s']:.1e} rad/s of a 10x finer step"
+    )
+    print(
+        f"The tool's error (forward kinematics of every logged tick, actual and desired) costs "
+        f"{sim['tool_path_over_run']:.3f}x the paper run it measures"
     )
     mj = report["mujoco"]
     if mj is None:

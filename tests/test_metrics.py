@@ -210,3 +210,19 @@ def test_tool_metrics_need_a_tool_path_and_matching_joints(scara):
         tool_metrics(result)
     with pytest.raises(InvalidArgument, match="do not match robot ur5's"):
         tool_path(result, load_robot("ur5"))
+
+
+def test_tool_paths_of_several_results_are_each_ones_own(scara):
+    from scara_pin.metrics import tool_paths
+
+    rng = np.random.default_rng(5)
+    shared = rng.uniform(-1.0, 1.0, size=(4, 2))
+    results = [
+        joint_result(scara, shared + rng.normal(0.0, 0.01, size=(4, 2)), shared),
+        joint_result(scara, shared + rng.normal(0.0, 0.01, size=(4, 2)), shared),
+        joint_result(scara, shared, shared + 0.1),  # a reference of its own
+    ]
+    for together, result in zip(tool_paths(results, scara), results, strict=True):
+        alone = tool_path(result, scara)
+        for a, b in zip(together, alone, strict=True):
+            np.testing.assert_array_equal(a, b)
