@@ -126,6 +126,24 @@ def test_simulate_writes_figure_and_page_then_view_replays(tmp_path, capsys):
     assert "meshcat: http://127.0.0.1:" in capsys.readouterr().err
 
 
+def test_view_of_a_version_1_file_computes_the_tool_path(tmp_path, capsys):
+    run, page = tmp_path / "old.npz", tmp_path / "old.html"
+    assert main(["simulate", "--controller", "pd", "--duration", "0.3", "--out", str(run), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    with np.load(run) as archive:
+        arrays = {key: archive[key] for key in archive.files if not key.startswith("tool_")}
+    header = json.loads(str(arrays["header"]))
+    header["format_version"] = 1
+    del header["tool_frame"]
+    arrays["header"] = np.array(json.dumps(header))
+    np.savez(run, **arrays)
+    assert load_result(run).tool is None
+    assert main(["view", str(run), "--html", str(page)]) == 0
+    text = page.read_text()
+    assert "tool path (link4), actual" in text
+    assert f"tool error: max {summary['tool_max_position_error_mm']:.3g} mm" in text
+
+
 def test_view_of_missing_file_is_one_line(capsys):
     assert main(["view", "missing.npz"]) == 2
     assert "no result file 'missing.npz'" in capsys.readouterr().err
