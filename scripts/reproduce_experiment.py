@@ -90,9 +90,10 @@ def main() -> None:
         )
     table(rows)
     if args.plot:
+        from scara_pin import load_robot
         from scara_pin.viz import plot_result
 
-        plot_result(realistic, args.plot)
+        plot_result(realistic, args.plot, robot=load_robot("scara"))  # the robot adds the tool's error row
         print(f"figure: {args.plot}")
 
 
