@@ -62,10 +62,8 @@ def switching_band_center(result: SimulationResult, robot: Robot | None = None) 
             return None
         return np.array([robot.gravity(q) for q in result.q])
     eps = np.asarray(params.get("boundary_layer", 0.0), dtype=float) * np.ones(len(result.joint_names))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        switch = np.where(
-            eps > 0, np.clip(result.sigma / np.where(eps > 0, eps, 1.0), -1.0, 1.0), np.sign(result.sigma)
-        )
+    layer = np.clip(result.sigma / np.where(eps > 0, eps, 1.0), -1.0, 1.0)
+    switch = np.where(eps > 0, layer, np.sign(result.sigma))  # eps = 0: the ideal relay
     center = result.tau + u0 * switch
     center[result.saturated] = np.nan
     return center

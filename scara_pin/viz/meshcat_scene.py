@@ -70,13 +70,10 @@ def _plain_geometry(visualizer, visual, geometry):
     loaders = {".dae": geometry.DaeMeshGeometry, ".stl": geometry.StlMeshGeometry, ".obj": geometry.ObjMeshGeometry}
     if suffix in loaders:
         return loaders[suffix].from_file(path)
-    try:
-        return visualizer.loadPrimitive(visual)
-    except Exception:  # a shape meshcat cannot draw: the ghost simply lacks it
-        return None
+    return visualizer.loadPrimitive(visual)  # None (with Pinocchio's warning) for a shape meshcat lacks
 
 
-def _OverlayPointsMaterial(geometry, *, size: float, color: int):
+def _overlay_points_material(geometry, *, size: float, color: int):
     """Meshcat's points material in one colour (not per vertex), drawn over the scene."""
 
     class OverlayPointsMaterial(geometry.PointsMaterial):
@@ -197,7 +194,7 @@ class TrackingScene:
         self.viewer["tool_path/desired"].set_object(
             geometry.Points(
                 geometry.PointsGeometry(dots),
-                _OverlayPointsMaterial(geometry, size=_dot_size(desired_path), color=DESIRED_PATH_COLOR),
+                _overlay_points_material(geometry, size=_dot_size(desired_path), color=DESIRED_PATH_COLOR),
             )
         )
         for name in ("tool_path/actual", "tool_path/desired"):
