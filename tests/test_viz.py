@@ -65,6 +65,8 @@ def ur5_runs():
     for controller in ("vs", "vs-eq", "vs-implicit"):
         simulation = Scenario(robot="ur5", controller=controller, duration=0.4).build()
         runs[controller] = (simulation.controller.robot, simulation.run())
+    relay = Scenario(robot="ur5", duration=0.4, gains={"boundary_layer": 0.0}).build()  # eps = 0: sgn(sigma)
+    runs["vs-relay"] = (relay.controller.robot, relay.run())
     return runs
 
 
@@ -73,7 +75,7 @@ def law_model_term(controller, robot, result):
     import pinocchio as pin
 
     model, data = robot.model, robot.model.createData()
-    if controller in ("vs", "vs-implicit"):
+    if controller in ("vs", "vs-relay", "vs-implicit"):
         return np.array([pin.computeGeneralizedGravity(model, data, q) for q in result.q])
     lam = np.asarray(result.parameters["k1"]) / np.asarray(result.parameters["k2"])
     ref = result.reference
@@ -81,7 +83,7 @@ def law_model_term(controller, robot, result):
     return np.array([pin.rnea(model, data, q, v, a - lam * (v - vd)) for q, v, vd, a in rows])
 
 
-@pytest.mark.parametrize("controller", ["vs", "vs-eq", "vs-implicit"])
+@pytest.mark.parametrize("controller", ["vs", "vs-relay", "vs-eq", "vs-implicit"])
 def test_the_u0_band_is_centred_on_the_laws_model_term(ur5_runs, controller):
     from scara_pin.viz import switching_band_center
 
