@@ -114,6 +114,7 @@ def _scenario_from_args(args: argparse.Namespace):
         ("mass_scale", "mass_scale"),
         ("plant_substeps", "plant_substeps"),
         ("integrator", "integrator"),
+        ("tool_frame", "tool_frame"),
     ):
         value = getattr(args, option, None)
         if value is not None:
@@ -191,7 +192,7 @@ def _add_plant_options(parser: argparse.ArgumentParser) -> None:
         group.add_argument(f"--{option}", dest="plant_" + option.replace("-", "_"), type=kind, help=text)
 
 
-def _format_summary(result, metrics) -> str:
+def _format_summary(result, metrics, tool=None) -> str:
     lines = [
         f"robot {result.robot}, controller {result.controller}, control period {result.control_period * 1e3:g} ms, "
         f"plant step {result.plant_step * 1e3:g} ms ({result.integrator}), {result.sim_time_s:.3f} s simulated "
@@ -208,6 +209,8 @@ def _format_summary(result, metrics) -> str:
             f"{metrics.torque_total_variation[i]:>12.1f}{metrics.saturated_fraction[i]:>6.0%}"
         )
     lines.append("units: rad, rad/s, N m (m, m/s, N for prismatic joints); TV(u) = sum |u[k+1] - u[k]|")
+    if tool is not None:
+        lines.append(_tool_line(tool))
     locked = result.metadata.get("robot", {}).get("locked_joints") or {}
     if locked:
         lines.insert(1, "locked joints: " + ", ".join(f"{name}={value:g}" for name, value in locked.items()))
@@ -217,6 +220,15 @@ def _format_summary(result, metrics) -> str:
     for violation in result.joint_limit_violations:
         lines.append(_violation_line(violation))
     return "\n".join(lines)
+
+
+def _tool_line(tool) -> str:
+    return (
+        f"tool {tool.frame}: position error max {tool.max_position_error_mm:.3g} mm, "
+        f"rms {tool.rms_position_error_mm:.3g} mm, final {tool.final_position_error_mm:.3g} mm; "
+        f"orientation error max {tool.max_orientation_error_mrad:.3g} mrad, "
+        f"rms {tool.rms_orientation_error_mrad:.3g} mrad, final {tool.final_orientation_error_mrad:.3g} mrad"
+    )
 
 
 def _plant_note(result) -> str:
@@ -233,8 +245,8 @@ def _violation_line(violation) -> str:
     )
 
 
-def summary_json(result, metrics) -> dict:
-    """The ``--json`` object: per-joint lists plus run facts."""
+def summary_json(result, metrics, tool=None) -> dict:
+    """The ``--json`` object: per-joint lists, the tool's ``tool_*`` figures, and run facts."""
     out = {
         "robot": result.robot,
         "controller": result.controller,
@@ -251,6 +263,8 @@ def summary_json(result, metrics) -> dict:
         "joint_limit_violations": [v._asdict() for v in result.joint_limit_violations],
     }
     out.update(metrics.as_dict())
+    if tool is not None:
+        out.update(tool.as_dict())
     return out
 
 
@@ -258,14 +272,14 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     import json
 
     from .loop import chattering_finding, torque_sweep_rate
-    from .metrics import tracking_metrics
+    from .metrics import tool_metrics, tracking_metrics, with_tool_path
 
     scenario = _scenario_from_args(args)
     _check_outputs(args)
     simulation = scenario.build()
     for warning in simulation.warnings:
         print(f"scara-pin: warning: {warning}", file=sys.stderr)
-    result = simulation.run()
+    result = with_tool_path(simulation.run(), simulation.controller.robot, scenario.tool_frame)
     for violation in result.joint_limit_violations:
         print(f"scara-pin: warning: {_violation_line(violation)}", file=sys.stderr)
     if simulation.effects.ideal:  # on its own model: what a hardware user must hear before the first run
@@ -275,12 +289,12 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         )
         if finding is not None:
             print(f"scara-pin: warning: {finding}", file=sys.stderr)
-    metrics = tracking_metrics(result)
+    metrics, tool = tracking_metrics(result), tool_metrics(result)
     _write_outputs(args, result, simulation.controller.robot)
     if args.json:
-        print(json.dumps(summary_json(result, metrics)))
+        print(json.dumps(summary_json(result, metrics, tool)))
     else:
-        print(_format_summary(result, metrics))
+        print(_format_summary(result, metrics, tool))
     _live_view(args, result, simulation.controller.robot)
     return 0
 
@@ -344,7 +358,7 @@ def _write_outputs(args: argparse.Namespace, result, robot=None) -> None:
             elif option == "plot":
                 from .viz import plot_result
 
-                outputs.stage(path, lambda tmp: plot_result(result, tmp))
+                outputs.stage(path, lambda tmp: plot_result(result, tmp, robot=robot))
             else:
                 from .viz import export_html, robot_for_result
 
@@ -354,6 +368,19 @@ def _write_outputs(args: argparse.Namespace, result, robot=None) -> None:
                     export_html(result, drawn, tmp)
 
                 outputs.stage(path, page)
+    for option, path in wanted:
+        if path:
+            _wrote(path, _OUTPUT_NAMES[option])
+
+
+_OUTPUT_NAMES = {"out": "result", "csv": "time series", "plot": "figure", "html": "playback page"}
+
+
+def _wrote(path, what: str) -> None:
+    """One line on stderr saying where an output went (stdout stays the summary or the JSON)."""
+    from pathlib import Path
+
+    print(f"scara-pin: wrote {what} {Path(path).resolve()}", file=sys.stderr)
 
 
 def _live_view(args: argparse.Namespace, result, robot=None) -> None:
@@ -368,6 +395,12 @@ def _live_view(args: argparse.Namespace, result, robot=None) -> None:
     try:
         scene.show_result(result)
         print(f"meshcat: {scene.url} (localhost only; Ctrl-C to stop)", file=sys.stderr, flush=True)
+        print(
+            "meshcat: the arm follows the run, the teal ghost the reference; tool path: orange line actual, "
+            "blue dots desired",
+            file=sys.stderr,
+            flush=True,
+        )
         deadline = None if args.view_seconds is None else time.monotonic() + args.view_seconds
         while deadline is None or time.monotonic() < deadline:
             time.sleep(0.1)
@@ -409,6 +442,9 @@ def _add_study_scenario_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--controllers", type=_names, default=None, metavar="A,B,...", help="controllers [default: all registered]"
     )
+    parser.add_argument(
+        "--tool-frame", metavar="FRAME", help="frame whose task-space error is reported [default: the robot's tool]"
+    )
     _add_plant_options(parser)
 
 
@@ -427,6 +463,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         from .viz import plot_comparison
 
         plot_comparison(rows, args.plot)
+        _wrote(args.plot, "figure")
     if args.json:
         print(json.dumps(rows))
         return 0
@@ -435,7 +472,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     error_width, variation_width = max(40, 9 * nv + 2), max(36, 8 * nv + 2)  # columns widen with the joints
     header = (
         f"{'controller':<12}{'mass':>6}  {'max|e| per joint [rad or m]':<{error_width}}"
-        f"{'TV(u) per joint':<{variation_width}}{'sat':>5}"
+        f"{'TV(u) per joint':<{variation_width}}{'sat':>5}{'tool max|e| [mm]':>18}{'[mrad]':>8}"
     )
     print(header)
     for row in rows:
@@ -444,7 +481,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         saturated = max(row["saturated_fraction"])
         print(
             f"{row['controller']:<12}{row['mass_scale']:>6g}  {errors:<{error_width}}{variation:<{variation_width}}"
-            f"{saturated:>5.0%}"
+            f"{saturated:>5.0%}{row['tool_max_position_error_mm']:>18.3g}{row['tool_max_orientation_error_mrad']:>8.3g}"
         )
     return 0
 
@@ -503,20 +540,25 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
     }
     if args.out:
         write_rows(rows, args.out, settings)
+        _wrote(args.out, "rows")
     if args.plot:
         from .viz import plot_distributions
 
         plot_distributions(rows, args.plot)
+        _wrote(args.plot, "figure")
     if args.json:
         print(json.dumps({"runs": args.runs, "seed": args.seed, "rows": rows, "summary": summary}))
         return 0
     print(f"{args.runs} random plants around robot {rows[0]['robot']}, seed {args.seed}")
-    print(f"{'controller':<12}{'max|e| median':>16}{'p95':>12}{'max':>12}{'TV(u) p95':>14}   (worst joint)")
+    print(
+        f"{'controller':<12}{'max|e| median':>16}{'p95':>12}{'max':>12}{'TV(u) p95':>14}   (worst joint)"
+        f"{'tool max|e| p95 [mm]':>24}"
+    )
     for controller, metrics in summary.items():
         error, variation = metrics["max_abs_position_error"], metrics["torque_total_variation"]
         print(
             f"{controller:<12}{max(error['median']):>16.3e}{max(error['p95']):>12.3e}{max(error['max']):>12.3e}"
-            f"{max(variation['p95']):>14.0f}"
+            f"{max(variation['p95']):>14.0f}{'':>16}{metrics['tool_max_position_error_mm']['p95']:>21.3g}"
         )
     return 0
 
@@ -615,6 +657,9 @@ def _add_simulate_options(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--plant-substeps", type=int, metavar="N", help="plant steps per control period [default: 1]")
     parser.add_argument("--integrator", choices=["rk4", "euler"], help="plant integrator [default: rk4]")
+    parser.add_argument(
+        "--tool-frame", metavar="FRAME", help="frame whose task-space error is reported [default: the robot's tool]"
+    )
     _add_plant_options(parser)
     gains = parser.add_argument_group("gains (a number, or one per joint comma-separated)")
     _add_gain_options(gains, lambda text, owners, flag: f"{'/'.join(owners)}: {text}")
