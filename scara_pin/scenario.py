@@ -344,6 +344,7 @@ class Scenario:
                 options.setdefault("pacing", "clock")
         options.setdefault("control_period", self.control_period)
         options.setdefault("duration", simulation.duration)
+        options.setdefault("tool_frame", self.tool_frame)
         return ControlLoop(simulation.controller, simulation.reference, driver, metadata=simulation.metadata, **options)
 
     def _simulation_options(self, reference: Trajectory) -> dict[str, Any]:

@@ -272,6 +272,8 @@ def test_a_loop_log_is_a_result_file_the_viewer_and_figures_read(tmp_path):
     for name in ("t", "q", "v", "tau", "sigma", "position"):
         np.testing.assert_array_equal(getattr(saved, name), getattr(run.result, name))
     assert saved.metadata["loop"]["overruns"] == run.overruns and saved.integrator == "rk4"
+    assert saved.tool is not None and saved.tool.frame == "tool0"  # the tool's error, in mm, on a loop's log too
+    np.testing.assert_array_equal(saved.tool.position_error_norm, run.result.tool.position_error_norm)
     save_csv(run.result, tmp_path / "run.csv")
     plot_result(saved, tmp_path / "run.png")
     assert (tmp_path / "run.png").stat().st_size > 10_000

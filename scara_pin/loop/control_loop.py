@@ -27,6 +27,7 @@ import numpy as np
 
 from ..controllers import Controller
 from ..errors import InvalidArgument, InvalidState
+from ..metrics import with_tool_path
 from ..results import SimulationResult, limit_violations, logged_positions
 from ..robot import is_real_number
 from ..safety import Guard, SafeCommand, SafeState, TickView, Trip, default_guards
@@ -110,6 +111,8 @@ class ControlLoop:
         allow_period_mismatch: let a law that assumes another control period run anyway.
         final_torque: ``"zero"`` (default) or ``"safe"``: what the loop writes when a run ends.
         duration: how long :meth:`run` runs by default [s] (None: until :meth:`stop`).
+        tool_frame: the frame whose path the log carries (:func:`~scara_pin.metrics.tool_path`;
+            default the robot's tool).
         metadata: facts saved with the log.
 
     Raises:
@@ -134,6 +137,7 @@ class ControlLoop:
         allow_period_mismatch: bool = False,
         final_torque: str = "zero",
         duration: float | None = None,
+        tool_frame: str | None = None,
         metadata: dict | None = None,
     ) -> None:
         if not isinstance(controller, Controller):
@@ -179,6 +183,7 @@ class ControlLoop:
         self.give_up_after = None if give_up_after is None else float(give_up_after)
         self.final_torque = final_torque
         self.duration = self._duration(duration)
+        self.tool_frame = robot.model.frames[robot.frame_id(tool_frame)].name  # UnknownFrame now, not after a run
         self.metadata = dict(metadata or {})
         self.warnings: list[str] = []
         if check:
@@ -397,7 +402,7 @@ class ControlLoop:
             },
             "warnings": list(self.warnings),
         }
-        return SimulationResult(
+        result = SimulationResult(
             robot=robot.name,
             controller=controller.name,
             joint_names=robot.joint_names,
@@ -421,6 +426,7 @@ class ControlLoop:
                 robot.joint_names, position, t, robot.position_lower, robot.position_upper
             ),
         )
+        return with_tool_path(result, robot, self.tool_frame)
 
 
 def _finite_configuration(q: np.ndarray, logged: list[np.ndarray]) -> np.ndarray:
