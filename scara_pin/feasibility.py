@@ -68,9 +68,9 @@ class EffortDemand(NamedTuple):
         ]
 
 
-def effort_demand(robot: Robot, reference: Trajectory) -> EffortDemand:
-    """Inverse dynamics (RNEA, gravity included) along ``reference``, sampled every 1 ms."""
-    count = max(_MIN_SAMPLES, math.ceil(reference.duration / _SAMPLE_PERIOD) + 1)
+def effort_demand(robot: Robot, reference: Trajectory, sample_period: float = _SAMPLE_PERIOD) -> EffortDemand:
+    """Inverse dynamics (RNEA, gravity included) along ``reference``, sampled every ``sample_period`` [s] (1 ms)."""
+    count = max(_MIN_SAMPLES, math.ceil(reference.duration / sample_period) + 1)
     times = np.linspace(0.0, reference.duration, count)
     samples = reference.sample_many(times)
     model, data = robot.model, robot.model.createData()
@@ -92,12 +92,14 @@ def effort_demand(robot: Robot, reference: Trajectory) -> EffortDemand:
     )
 
 
-def time_scale_to_fit(robot: Robot, reference: Trajectory, share: float = EFFORT_SHARE) -> float:
+def time_scale_to_fit(
+    robot: Robot, reference: Trajectory, share: float = EFFORT_SHARE, sample_period: float = _SAMPLE_PERIOD
+) -> float:
     """The factor ``s >= 1`` by which slowing ``reference`` keeps every joint within ``share``.
 
     Returns ``math.inf`` where gravity alone needs more than ``share`` of a joint's effort.
     """
-    demand = effort_demand(robot, reference)
+    demand = effort_demand(robot, reference, sample_period)
     if np.all(demand.share <= share):
         return 1.0
     room = share * demand.limit - demand.gravity

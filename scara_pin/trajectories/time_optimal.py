@@ -1,0 +1,113 @@
+"""Time-optimal time laws along a joint path: TOPP-RA with torque and velocity limits.
+
+:func:`time_optimal_law` asks ``toppra`` for the fastest path velocity ``u'(u)`` that keeps every
+joint's torque (Pinocchio's RNEA, gravity included) within ``effort_share`` of its effort limit
+and its velocity within ``velocity_share`` of its velocity limit, at rest at both ends. The
+result is the profile of reachability analysis: constant path acceleration between grid points,
+so the joints' positions and velocities are continuous and their accelerations step at the grid
+points. The margins are the room left for the controller: see
+:func:`scara_pin.planning.time_optimal_reference`, which also checks the torque at every control
+period and slows the law where the grid's collocation let a sample through above the share.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..errors import InvalidReference, MissingDependency
+from .base import Reference, Trajectory, _times
+from .path import JointPath
+
+if TYPE_CHECKING:
+    from ..robot import Robot
+
+__all__ = ["GRID_POINTS", "TimeOptimalLaw", "time_optimal_law"]
+
+GRID_POINTS = 400
+"""Grid intervals of the TOPP-RA parameterisation along a path."""
+
+
+class TimeOptimalLaw(Trajectory):
+    """The path parameter ``u(t)`` from grid velocities: constant ``u''`` between grid points.
+
+    Args:
+        grid: path parameters, increasing from 0 to 1.
+        path_velocity: ``u'`` at each grid point [1/s], zero at both ends, > 0 inside.
+    """
+
+    def __init__(self, grid, path_velocity) -> None:
+        grid = np.asarray(grid, dtype=float)
+        speed = np.asarray(path_velocity, dtype=float)
+        if grid.shape != speed.shape or grid.size < 2 or not np.all(np.isfinite(speed)):
+            raise InvalidReference("a time-optimal law needs one finite path velocity per grid point")
+        if np.any(speed[1:-1] <= 0):
+            raise InvalidReference("the path stops inside the move: no time-optimal law through it")
+        super().__init__([0.0], [1.0])
+        step = np.diff(grid)
+        interval = 2.0 * step / (speed[:-1] + speed[1:])
+        self._grid = grid
+        self._speed = speed
+        self._acceleration = (speed[1:] ** 2 - speed[:-1] ** 2) / (2.0 * step)
+        self._times = np.concatenate([[0.0], np.cumsum(interval)])
+
+    @property
+    def duration(self) -> float:
+        """Time from rest at the start to rest at the end [s]."""
+        return float(self._times[-1])
+
+    def sample_many(self, times) -> Reference:
+        """``u``, ``u'``, ``u''`` at each of ``times`` [s], (len(times), 1) each."""
+        times = _times(times)
+        clipped = np.clip(times, 0.0, self.duration)
+        k = np.clip(np.searchsorted(self._times, clipped, side="right") - 1, 0, self._grid.size - 2)
+        tau = clipped - self._times[k]
+        acceleration = self._acceleration[k]
+        u = self._grid[k] + self._speed[k] * tau + 0.5 * acceleration * tau**2
+        du = self._speed[k] + acceleration * tau
+        moving = (times >= 0.0) & (times < self.duration)
+        u = np.where(times >= self.duration, 1.0, np.minimum(u, 1.0))
+        return Reference(
+            u[:, None], np.where(moving, np.maximum(du, 0.0), 0.0)[:, None], np.where(moving, acceleration, 0.0)[:, None]
+        )
+
+
+def time_optimal_law(
+    robot: Robot, path: JointPath, effort_share: float, velocity_share: float, grid_points: int = GRID_POINTS
+) -> TimeOptimalLaw:
+    """The fastest rest-to-rest law along ``path`` within the shares of the URDF's limits.
+
+    Raises:
+        InvalidReference: no law exists (gravity alone needs more than the share somewhere).
+        MissingDependency: toppra is not installed.
+    """
+    try:
+        import toppra
+        import toppra.algorithm
+        import toppra.constraint
+    except ImportError:
+        raise MissingDependency("toppra is not installed; pip install toppra") from None
+    toppra.setup_logging("CRITICAL")
+    effort = effort_share * np.asarray(robot.effort_limit, dtype=float)
+    velocity = velocity_share * np.asarray(robot.velocity_limit, dtype=float)
+    geometric = toppra.SplineInterpolator(path.u, path.q)
+
+    def inverse_dynamics(q, v, a):
+        return robot.inverse_dynamics(robot.configuration(q), v, a)
+
+    constraints = [
+        toppra.constraint.JointVelocityConstraint(np.column_stack([-velocity, velocity])),
+        toppra.constraint.JointTorqueConstraint(
+            inverse_dynamics, np.column_stack([-effort, effort]), np.zeros(robot.nv)
+        ),
+    ]
+    grid = np.linspace(0.0, 1.0, grid_points + 1)
+    solver = toppra.algorithm.TOPPRA(constraints, geometric, gridpoints=grid, solver_wrapper="seidel")
+    _, path_velocity, _ = solver.compute_parameterization(0.0, 0.0)
+    if path_velocity is None or not np.all(np.isfinite(path_velocity)):
+        gravity = np.array([np.abs(robot.gravity(robot.configuration(q))) for q in path(grid)]).max(axis=0)
+        weak = [robot.joint_names[i] for i in np.flatnonzero(gravity >= effort)]
+        because = f"gravity alone needs more than {effort_share:.0%} of the effort of {weak}" if weak else "TOPP-RA failed"
+        raise InvalidReference(f"no time-optimal move along this path: {because}")
+    return TimeOptimalLaw(grid, np.maximum(path_velocity, 0.0))
