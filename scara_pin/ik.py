@@ -148,7 +148,8 @@ def solve_ik(
     iterations = 0
     previous = math.inf
     stalled = 0
-    for iterations in range(1, max_iterations + 1):
+    while iterations < max_iterations:
+        iterations += 1
         jacobian = task_jacobian(robot, coordinates, target, frame)
         error = task_error(target, robot.data.oMf[frame])
         if _within(error, tolerance):
@@ -163,8 +164,8 @@ def solve_ik(
         previous = min(previous, size)
         if stalled >= 10:  # the closest the arm gets: no point iterating on
             break
-    else:
-        jacobian = task_jacobian(robot, coordinates, target, frame)
+    if not _within(error, tolerance):  # the error where the iterations stopped, not before the last step
+        task_jacobian(robot, coordinates, target, frame)
         error = task_error(target, robot.data.oMf[frame])
     position_error = float(np.linalg.norm(error[:3]))
     orientation_error = float(np.linalg.norm(error[3:])) if error.size > 3 else 0.0

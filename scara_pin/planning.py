@@ -15,6 +15,7 @@ that room: the study in the README shows what that costs each controller.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from typing import NamedTuple
@@ -135,9 +136,7 @@ def time_optimal_reference(
 
 def jerk_limited_reference(points, max_velocity, acceleration, jerk, robot: Robot) -> Trajectory:
     """Rest-to-rest jerk-limited moves (Ruckig) through joint ``points`` in turn."""
-    segments = [
-        JerkLimited(a, b, max_velocity, acceleration, jerk, robot=robot) for a, b in zip(points, points[1:], strict=False)
-    ]
+    segments = [JerkLimited(a, b, max_velocity, acceleration, jerk, robot=robot) for a, b in itertools.pairwise(points)]
     return segments[0] if len(segments) == 1 else Piecewise(segments)
 
 

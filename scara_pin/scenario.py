@@ -24,10 +24,14 @@ from . import paper
 from .controllers import CONTROLLERS, Controller
 from .errors import InvalidArgument, InvalidScenario
 from .feasibility import EFFORT_SHARE, effort_demand, time_scale_to_fit
+from .planning import TIME_LAWS, jerk_limited_reference, time_optimal_reference, tool_path_reference
 from .plant import PLANT_PRESETS, Integrator, PlantSpec, plant_preset
 from .robot import JointKind, Requirement, Robot, is_real_number, load_robot
 from .simulation import BatchSimulation, Simulation
 from .trajectories import LSPB, Piecewise, Quintic, Trajectory
+from .trajectories.path import JointPath
+from .trajectories.scaled import TimeScaled, check_speed_scale
+from .trajectories.tool_path import ToolWaypoint
 from .tuning import MODEL_ERROR, default_gains, is_paper_scara, switching_coverage
 
 __all__ = [
@@ -55,18 +59,31 @@ DEFAULT_ACCELERATION_RATE = 0.5
 DEFAULT_TRAVEL_FRACTION = 0.25
 """Default travel of each joint as a fraction of its range (at most 2 pi)."""
 
+DEFAULT_JERK_RATE = 10.0
+"""Default jerk of a jerk-limited move as acceleration times this rate [1/s]: full acceleration in 0.1 s."""
+
+_TOOL_POSE_KEYS = ("position", "orientation", "via")
+
 
 @dataclasses.dataclass(frozen=True)
 class ReferenceSpec:
     """The desired motion; ``None`` fields take the robot's defaults.
 
     Attributes:
-        kind: ``"lspb"`` or ``"quintic"``.
+        kind: the time law: ``"lspb"``, ``"quintic"``, ``"jerk-limited"`` (Ruckig; joint moves) or
+            ``"time-optimal"`` (TOPP-RA within half the effort limits; see :mod:`scara_pin.planning`).
         start: start joint coordinates [rad or m].
-        goal: goal joint coordinates; or give ``waypoints`` instead.
+        goal: goal joint coordinates; or give ``waypoints`` or ``tool_path`` instead.
         waypoints: points visited in turn after ``start``, each a full joint vector.
         max_velocity: scalar or per joint [rad/s or m/s].
         acceleration: scalar or per joint [rad/s^2 or m/s^2].
+        jerk: scalar or per joint [rad/s^3 or m/s^3] (``jerk-limited``).
+        tool_path: tool poses visited in turn after the start's, each
+            :class:`~scara_pin.trajectories.tool_path.ToolWaypoint` (``position``, ``orientation``, ``via``).
+        tool_speed: the tool's cruise speed along a tool path [m/s].
+        tool_acceleration: the tool's acceleration along a tool path [m/s^2].
+        tool_angular_speed: the tool's angular speed along a tool path [rad/s].
+        speed_scale: the move as planned run this many times as fast (the speed study's scale).
     """
 
     kind: str = "lspb"
@@ -75,6 +92,12 @@ class ReferenceSpec:
     waypoints: tuple[tuple[float, ...], ...] | None = None
     max_velocity: Any = None
     acceleration: Any = None
+    jerk: Any = None
+    tool_path: tuple[ToolWaypoint, ...] | None = None
+    tool_speed: float | None = None
+    tool_acceleration: float | None = None
+    tool_angular_speed: float | None = None
+    speed_scale: float = 1.0
 
 
 class ReferencePlan(NamedTuple):
@@ -84,11 +107,14 @@ class ReferencePlan(NamedTuple):
         trajectory: the reference to follow.
         time_scale: how much a default move was slowed (1: not at all).
         findings: what to tell the user before the run.
+        planned: the move before the speed scale (the controller's gains are derived from it);
+            ``None``: the same as ``trajectory``.
     """
 
     trajectory: Trajectory
     time_scale: float
     findings: tuple[str, ...]
+    planned: Trajectory | None = None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -176,9 +202,14 @@ class Scenario:
         """What this scenario needs of the URDF: defaults derived from limits need them all."""
         needs = [Requirement.DYNAMICS, Requirement.EFFORT]
         spec = self.reference
-        if spec.max_velocity is None or spec.acceleration is None:
+        if (
+            spec.max_velocity is None
+            or spec.acceleration is None
+            or spec.tool_path is not None
+            or spec.kind == "time-optimal"
+        ):
             needs.append(Requirement.VELOCITY)
-        if spec.start is None or (spec.goal is None and spec.waypoints is None):
+        if spec.start is None or (spec.goal is None and spec.waypoints is None and spec.tool_path is None):
             needs.append(Requirement.POSITION)
         return tuple(needs)
 
@@ -205,13 +236,35 @@ class Scenario:
     def plan_reference(self, robot: Robot) -> ReferencePlan:
         """The reference, checked against the effort limits by inverse dynamics along it.
 
-        A move whose speed comes from the defaults (no ``max_velocity`` or ``acceleration`` given)
-        is slowed until no joint needs more than :data:`scara_pin.feasibility.EFFORT_SHARE` of its
-        effort; a move given in full is kept and each joint above that share is reported.
+        A move whose speed comes from the defaults (no ``max_velocity`` or ``acceleration`` given;
+        on a tool path no ``tool_speed`` or ``tool_acceleration``) is slowed until no joint needs
+        more than :data:`scara_pin.feasibility.EFFORT_SHARE` of its effort; a move given in full is
+        kept and each joint above that share is reported. A time-optimal move is planned within
+        that share. ``reference.speed_scale`` then runs the move that many times as fast; the
+        joints it pushes past the share are reported.
         """
+        plan = self._plan_at_speed_one(robot)
+        speed = self.reference.speed_scale
+        if speed == 1.0:
+            return plan
+        scaled = TimeScaled(plan.trajectory, speed)
+        findings = effort_demand(robot, scaled, self.control_period).findings(robot.joint_names)
+        return ReferencePlan(
+            scaled,
+            plan.time_scale,
+            (*plan.findings, *(f"the reference at speed x{speed:g}: {line}" for line in findings)),
+            plan.trajectory,
+        )
+
+    def _plan_at_speed_one(self, robot: Robot) -> ReferencePlan:
         trajectory = self._trajectory(robot, 1.0)
         spec = self.reference
-        defaulted_speed = spec.max_velocity is None or spec.acceleration is None
+        if spec.kind == "time-optimal":
+            return ReferencePlan(trajectory, 1.0, ())
+        if spec.tool_path is not None:
+            defaulted_speed = spec.tool_speed is None or spec.tool_acceleration is None
+        else:
+            defaulted_speed = spec.max_velocity is None or spec.acceleration is None
         if defaulted_speed and not is_paper_scara(robot):
             scale = time_scale_to_fit(robot, trajectory)
             if not math.isfinite(scale):
@@ -236,11 +289,27 @@ class Scenario:
     def _trajectory(self, robot: Robot, time_scale: float) -> Trajectory:
         """The reference with defaulted velocity and acceleration slowed by ``time_scale``."""
         spec = self.reference
-        if is_paper_scara(robot) and spec.start is None and spec.goal is None and spec.waypoints is None:
+        paper_move = spec.start is None and spec.goal is None and spec.waypoints is None and spec.tool_path is None
+        if is_paper_scara(robot) and paper_move:
             defaults = paper.PAPER_REFERENCE
         else:
             defaults = default_reference(robot)
         start = spec.start if spec.start is not None else defaults["start"]
+        if spec.tool_path is not None:
+            if spec.goal is not None or spec.waypoints is not None:
+                raise InvalidScenario("give one of reference.goal, reference.waypoints, reference.tool_path")
+            speeds = {
+                name: getattr(spec, name) / scale
+                for name, scale in (
+                    ("tool_speed", time_scale),
+                    ("tool_acceleration", time_scale**2),
+                    ("tool_angular_speed", time_scale),
+                )
+                if getattr(spec, name) is not None
+            }
+            return tool_path_reference(
+                robot, start, spec.tool_path, spec.kind, sample_period=self.control_period, **speeds
+            )
         if spec.waypoints is not None:
             if spec.goal is not None:
                 raise InvalidScenario("give either reference.goal or reference.waypoints, not both")
@@ -249,9 +318,19 @@ class Scenario:
             points = [start, spec.goal if spec.goal is not None else defaults["goal"]]
         max_velocity = spec.max_velocity if spec.max_velocity is not None else defaults["max_velocity"]
         acceleration = spec.acceleration if spec.acceleration is not None else defaults["acceleration"]
+        jerk = spec.jerk if spec.jerk is not None else DEFAULT_JERK_RATE * np.asarray(acceleration, dtype=float)
         if time_scale != 1.0:
             max_velocity = np.asarray(max_velocity, dtype=float) / time_scale
             acceleration = np.asarray(acceleration, dtype=float) / time_scale**2
+        if spec.kind == "time-optimal":
+            for index, (a, b) in enumerate(itertools.pairwise(points), start=1):
+                LSPB(a, b, 1.0, 1.0, robot=robot)  # the same checks of the points as every kind
+                if np.array_equal(np.asarray(a, dtype=float), np.asarray(b, dtype=float)):
+                    raise InvalidScenario(f"reference segment {index} has zero length: it ends where it starts")
+            paths = [JointPath([0.0, 1.0], [a, b]) for a, b in itertools.pairwise(points)]
+            return time_optimal_reference(robot, paths, sample_period=self.control_period)
+        if spec.kind == "jerk-limited":
+            return jerk_limited_reference(points, max_velocity, acceleration, np.asarray(jerk) / time_scale**3, robot)
         kind = TRAJECTORY_KINDS[spec.kind]
         segments = [kind(a, b, max_velocity, acceleration, robot=robot) for a, b in itertools.pairwise(points)]
         if len(segments) == 1:
@@ -299,14 +378,20 @@ class Scenario:
         plan = self.plan_reference(robot)
         reference = plan.trajectory
         spec = self.plant_spec(robot)
-        controller = self.build_controller(robot, reference, spec.delay_ticks)
+        # Gains are derived from the move as planned: a faster run of it meets the same controller.
+        controller = self.build_controller(robot, plan.planned or reference, spec.delay_ticks)
         warnings = [*robot.warnings(), *plan.findings, *self.coverage_findings(controller, reference)]
         plant = spec.build(robot, integrator=self.integrator)
         return Simulation(
             plant,
             controller,
             reference,
-            metadata={"scenario": self.as_dict(), "reference_time_scale": plan.time_scale, "plant": spec.as_dict()},
+            metadata={
+                "scenario": self.as_dict(),
+                "reference_time_scale": plan.time_scale,
+                "reference_duration": reference.duration,
+                "plant": spec.as_dict(),
+            },
             warnings=warnings,
             **self._simulation_options(reference),
         )
@@ -327,8 +412,17 @@ class Scenario:
         out["unlocked_joints"] = list(self.unlocked_joints)
         out["plant"] = _listed(dict(self.plant))
         out["gains"] = {k: (np.asarray(v).tolist() if not isinstance(v, bool) else v) for k, v in self.gains.items()}
+        tool_path = out["reference"].pop("tool_path")
         out["reference"] = {k: (np.asarray(v).tolist() if v is not None else None) for k, v in out["reference"].items()}
         out["reference"]["kind"] = self.reference.kind
+        out["reference"]["tool_path"] = (
+            None
+            if tool_path is None
+            else [
+                {key: _listed(value) for key, value in zip(_TOOL_POSE_KEYS, pose, strict=True) if value is not None}
+                for pose in self.reference.tool_path or ()
+            ]
+        )
         return out
 
 
@@ -391,8 +485,8 @@ def _check_locked(locked) -> Mapping[str, float] | tuple[str, ...] | None:
 
 
 def _check_reference(spec: ReferenceSpec) -> ReferenceSpec:
-    if not isinstance(spec.kind, str) or spec.kind not in TRAJECTORY_KINDS:
-        raise InvalidScenario(f"unknown reference.kind {spec.kind!r}; known: {', '.join(TRAJECTORY_KINDS)}")
+    if not isinstance(spec.kind, str) or spec.kind not in TIME_LAWS:
+        raise InvalidScenario(f"unknown reference.kind {spec.kind!r}; known: {', '.join(TIME_LAWS)}")
     changes: dict[str, Any] = {}
     for key in ("start", "goal"):
         value = getattr(spec, key)
@@ -405,10 +499,64 @@ def _check_reference(spec: ReferenceSpec) -> ReferenceSpec:
         )
         if spec.goal is not None:
             raise InvalidScenario("give either reference.goal or reference.waypoints, not both")
-    for key in ("max_velocity", "acceleration"):
+    for key in ("max_velocity", "acceleration", "jerk"):
         value = getattr(spec, key)
         changes[key] = None if value is None else _numbers(f"reference.{key}", value, scalar_ok=True)
+    for key in ("tool_speed", "tool_acceleration", "tool_angular_speed"):
+        value = getattr(spec, key)
+        if value is not None:
+            _check_number(f"reference.{key}", value, minimum=0.0)
+            changes[key] = float(value)
+    try:
+        changes["speed_scale"] = check_speed_scale(spec.speed_scale, "reference.speed_scale")
+    except InvalidArgument as exc:
+        raise InvalidScenario(str(exc)) from None
+    if spec.tool_path is not None:
+        changes["tool_path"] = _check_tool_path(spec.tool_path)
+        if spec.goal is not None or spec.waypoints is not None:
+            raise InvalidScenario("give one of reference.goal, reference.waypoints, reference.tool_path")
+        if spec.kind == "jerk-limited":
+            raise InvalidScenario("a tool path's time law is lspb, quintic or time-optimal, not jerk-limited")
+    if spec.kind == "time-optimal":
+        given = [k for k in ("max_velocity", "acceleration", "jerk") if getattr(spec, k) is not None]
+        if given:
+            raise InvalidScenario(f"reference.{given[0]} does not apply to a time-optimal move (the URDF's limits do)")
+    if spec.jerk is not None and spec.kind != "jerk-limited":
+        raise InvalidScenario(f"reference.jerk applies to kind 'jerk-limited' only, not {spec.kind!r}")
     return dataclasses.replace(spec, **changes) if any(changes[k] is not getattr(spec, k) for k in changes) else spec
+
+
+def _check_tool_path(poses) -> tuple[ToolWaypoint, ...]:
+    """The ``tool_path`` list of pose tables as waypoints (values checked by kind and size here)."""
+    if isinstance(poses, (str, Mapping)) or not isinstance(poses, (list, tuple)):
+        raise InvalidScenario(f"reference.tool_path must be a list of pose tables, got {poses!r}")
+    if not poses:
+        raise InvalidScenario("reference.tool_path is empty: give at least one pose { position = [x, y, z] }")
+    out = []
+    for i, pose in enumerate(poses):
+        where = f"reference.tool_path[{i}]"
+        if isinstance(pose, ToolWaypoint):
+            pose = {k: v for k, v in zip(_TOOL_POSE_KEYS, pose, strict=True) if v is not None}
+        if not isinstance(pose, Mapping):
+            raise InvalidScenario(f"{where} must be a table {{ position = [x, y, z] }}, got {pose!r}")
+        unknown = sorted(set(pose) - set(_TOOL_POSE_KEYS))
+        if unknown or "position" not in pose:
+            raise InvalidScenario(f"{where} needs a position and may have {list(_TOOL_POSE_KEYS)}; got {sorted(pose)}")
+        position = _numbers(f"{where}.position", pose["position"], scalar_ok=False)
+        via = None if pose.get("via") is None else _numbers(f"{where}.via", pose["via"], scalar_ok=False)
+        for key, point in (("position", position), ("via", via)):
+            if isinstance(point, tuple) and (len(point) not in (2, 3) or not all(map(math.isfinite, point))):
+                raise InvalidScenario(f"{where}.{key} must be 2 or 3 finite numbers [m], got {list(point)}")
+        orientation = pose.get("orientation")
+        if orientation is not None:
+            orientation = _numbers(f"{where}.orientation", orientation, scalar_ok=True)
+            values = [orientation] if isinstance(orientation, float) else list(orientation)
+            if len(values) not in (1, 3) or not all(map(math.isfinite, values)):
+                raise InvalidScenario(
+                    f"{where}.orientation must be a yaw or [roll, pitch, yaw], finite [rad], got {orientation!r}"
+                )
+        out.append(ToolWaypoint(position, orientation, via))  # type: ignore[arg-type]
+    return tuple(out)
 
 
 def _check_gains(controller: str, gains) -> dict[str, Any]:

@@ -34,7 +34,15 @@ class JerkLimited(Trajectory):
     """
 
     def __init__(
-        self, start, goal, max_velocity, acceleration, jerk, *, duration: float | None = None, robot: Robot | None = None
+        self,
+        start,
+        goal,
+        max_velocity,
+        acceleration,
+        jerk,
+        *,
+        duration: float | None = None,
+        robot: Robot | None = None,
     ) -> None:
         super().__init__(start, goal, robot)
         try:

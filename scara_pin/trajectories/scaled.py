@@ -48,5 +48,3 @@ class TimeScaled(Trajectory):
         """The reference at each of ``times`` [s]."""
         ref = self.original.sample_many(_times(times) * self.speed)
         return Reference(ref.q, ref.v * self.speed, ref.a * self.speed**2)
-
-

@@ -68,9 +68,8 @@ class TimeOptimalLaw(Trajectory):
         du = self._speed[k] + acceleration * tau
         moving = (times >= 0.0) & (times < self.duration)
         u = np.where(times >= self.duration, 1.0, np.minimum(u, 1.0))
-        return Reference(
-            u[:, None], np.where(moving, np.maximum(du, 0.0), 0.0)[:, None], np.where(moving, acceleration, 0.0)[:, None]
-        )
+        du = np.where(moving, np.maximum(du, 0.0), 0.0)
+        return Reference(u[:, None], du[:, None], np.where(moving, acceleration, 0.0)[:, None])
 
 
 def time_optimal_law(
@@ -108,6 +107,8 @@ def time_optimal_law(
     if path_velocity is None or not np.all(np.isfinite(path_velocity)):
         gravity = np.array([np.abs(robot.gravity(robot.configuration(q))) for q in path(grid)]).max(axis=0)
         weak = [robot.joint_names[i] for i in np.flatnonzero(gravity >= effort)]
-        because = f"gravity alone needs more than {effort_share:.0%} of the effort of {weak}" if weak else "TOPP-RA failed"
+        because = (
+            f"gravity alone needs more than {effort_share:.0%} of the effort of {weak}" if weak else "TOPP-RA failed"
+        )
         raise InvalidReference(f"no time-optimal move along this path: {because}")
     return TimeOptimalLaw(grid, np.maximum(path_velocity, 0.0))
