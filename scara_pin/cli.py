@@ -397,6 +397,17 @@ def _scales(text: str) -> list[float]:
     return values if isinstance(values, list) else [values]
 
 
+def _speed_scales(text: str) -> list[float]:
+    """``--speed-scale``: finite numbers > 0, comma-separated."""
+    values = _scales(text)
+    bad = [v for v in values if not (0 < v < float("inf"))]
+    if bad:
+        raise argparse.ArgumentTypeError(
+            f"speed scales must be finite numbers > 0 (1 = the move as planned), got '{text}'"
+        )
+    return values
+
+
 def _add_study_scenario_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", metavar="SCENARIO.toml", help="a TOML scenario; options given here override it")
     parser.add_argument("--robot", help="catalog name or URDF path [default: scara]")
@@ -424,6 +435,8 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         _check_outputs(argparse.Namespace(plot=args.plot))
     base = _scenario_from_args(args)
     controllers = args.controllers or list(CONTROLLERS)
+    if args.speed_scales is not None:
+        return _speed_study(args, base, controllers)
     rows = compare(base, controllers, args.mass_scales, batch=args.batch)
     if args.plot:
         from .viz import plot_comparison
@@ -448,6 +461,55 @@ def _cmd_compare(args: argparse.Namespace) -> int:
             f"{row['controller']:<12}{row['mass_scale']:>6g}  {errors:<{error_width}}{variation:<{variation_width}}"
             f"{saturated:>5.0%}{row['tool_max_position_error_mm']:>18.3g}{row['tool_max_orientation_error_mrad']:>8.3g}"
         )
+    return 0
+
+
+def _speed_study(args: argparse.Namespace, base, controllers: list[str]) -> int:
+    """``compare --speed-scale``: the grid over speeds, its table, the fastest speed within the tolerance."""
+    import json
+
+    from .studies import compare
+    from .studies.speed import fastest_within, motor_speed_limits
+
+    if not (args.tolerance > 0 and args.tolerance < float("inf")):
+        from .errors import InvalidArgument
+
+        raise InvalidArgument(f"--tolerance must be a finite number > 0 [mm], got {args.tolerance}")
+    robot = base.load_robot()
+    limits = motor_speed_limits(base, robot)
+    rows = compare(base, controllers, args.mass_scales, batch=args.batch, speed_scales=args.speed_scales)
+    fastest = fastest_within(rows, args.tolerance)
+    if args.plot:
+        from .viz.speed import plot_speed_study
+
+        plot_speed_study(rows, args.plot, tolerance_mm=args.tolerance, motor_limits=limits)
+    if args.json:
+        print(json.dumps(rows))
+        return 0
+    first = rows[0]
+    print(
+        f"robot {first['robot']}, plant {first['plant']}, control period {first['control_period'] * 1e3:g} ms; "
+        f"the move ({base.reference.kind}) takes {limits.duration:.3g} s at speed x1"
+    )
+    print(
+        f"the motors allow it up to speed x{limits.at_share:.3g} with {limits.share:.0%} of each joint's effort "
+        f"planned (the rest left to the controller), x{limits.at_limit:.3g} at 100 %"
+    )
+    print(
+        f"{'controller':<12}{'speed':>6}{'mass':>6}{'move [s]':>10}{'tool max|e| [mm]':>18}{'[mrad]':>9}"
+        f"{'worst joint max|e|':>20}{'worst TV(u)':>13}{'sat':>6}"
+    )
+    for row in rows:
+        print(
+            f"{row['controller']:<12}{row['speed_scale']:>6g}{row['mass_scale']:>6g}{row['reference_duration']:>10.3g}"
+            f"{row['tool_max_position_error_mm']:>18.3g}{row['tool_max_orientation_error_mrad']:>9.3g}"
+            f"{max(row['max_abs_position_error']):>20.3e}{max(row['torque_total_variation']):>13.0f}"
+            f"{max(row['saturated_fraction']):>6.0%}"
+        )
+    print(f"fastest tested speed keeping the tool within {args.tolerance:g} mm (every slower one too):")
+    for entry in fastest:
+        speed = "none of the tested speeds" if entry["fastest_speed"] is None else f"x{entry['fastest_speed']:g}"
+        print(f"  {entry['controller']:<12} mass x{entry['mass_scale']:g}: {speed}")
     return 0
 
 
@@ -668,6 +730,21 @@ def build_parser() -> argparse.ArgumentParser:
         default=DEFAULT_BATCH,
         metavar="B",
         help=f"cells per lockstep batch [default: {DEFAULT_BATCH}]",
+    )
+    compare.add_argument(
+        "--speed-scale",
+        dest="speed_scales",
+        type=_speed_scales,
+        default=None,
+        metavar="S,S,...",
+        help="the speed study: run the move at these scales of its time law (1 = as planned)",
+    )
+    compare.add_argument(
+        "--tolerance",
+        type=float,
+        default=1.0,
+        metavar="MM",
+        help="the speed study's tolerance of the tool's position error [mm] [default: 1]",
     )
     compare.add_argument("--json", action="store_true", help="print a JSON list of rows")
     compare.add_argument("--plot", metavar="FIG.png", help="the controllers side by side (PNG, SVG or PDF)")

@@ -48,6 +48,7 @@ def summary_row(result, metrics, tool=None) -> dict[str, Any]:
         "parameters": result.parameters,
         "sim_time_s": result.sim_time_s,
         "wall_time_s": result.wall_time_s,
+        "reference_duration": result.metadata.get("reference_duration"),
         "joint_limit_violations": [v._asdict() for v in result.joint_limit_violations],
     }
     row.update(metrics.as_dict())
