@@ -492,8 +492,9 @@ def _speed_study(args: argparse.Namespace, base, controllers: list[str]) -> int:
         f"the move ({base.reference.kind}) takes {limits.duration:.3g} s at speed x1"
     )
     print(
-        f"the motors allow it up to speed x{limits.at_share:.3g} with {limits.share:.0%} of each joint's effort "
-        f"planned (the rest left to the controller), x{limits.at_limit:.3g} at 100 %"
+        f"the motors allow it up to speed x{limits.at_share:.3g} within {limits.share:.0%} of each joint's effort "
+        f"and 90 % of its velocity limit (the rest left to the controller; bound by the {limits.binding}), "
+        f"x{limits.at_limit:.3g} at 100 %"
     )
     print(
         f"{'controller':<12}{'speed':>6}{'mass':>6}{'move [s]':>10}{'tool max|e| [mm]':>18}{'[mrad]':>9}"

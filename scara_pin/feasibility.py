@@ -27,7 +27,7 @@ import pinocchio as pin
 from .robot import Robot
 from .trajectories import Trajectory
 
-__all__ = ["EFFORT_SHARE", "EffortDemand", "effort_demand", "time_scale_to_fit"]
+__all__ = ["EFFORT_SHARE", "EffortDemand", "effort_demand", "speed_scale_to_fit", "time_scale_to_fit"]
 
 EFFORT_SHARE = 0.5
 """Largest share of a joint's effort limit a default move may need (see the module docstring)."""
@@ -106,3 +106,42 @@ def time_scale_to_fit(
     if np.any(room <= 0):
         return math.inf
     return max(1.0, math.sqrt(float(np.max(demand.motion / room))))
+
+
+def speed_scale_to_fit(
+    robot: Robot,
+    trajectory: Trajectory,
+    share: float = EFFORT_SHARE,
+    velocity_share: float = 1.0,
+    sample_period: float = _SAMPLE_PERIOD,
+) -> tuple[float, str]:
+    """The largest speed scale ``k`` keeping every joint's torque and speed within the shares; what binds.
+
+    At speed ``k`` the same path point needs ``G(q) + k^2 (tau - G(q))`` (velocities scale by
+    ``k``, accelerations by ``k^2``, so ``H a + C(q, v) v`` by ``k^2``): sampling the planned move
+    once at the control period, ``k^2`` is the least, over samples and joints, of the room
+    ``(+-share limit - G) / (tau - G)`` on the side the motion torque pushes.
+    """
+    count = max(2, math.ceil(trajectory.duration / sample_period) + 1)
+    samples = trajectory.sample_many(np.linspace(0.0, trajectory.duration, count))
+    model, data = robot.model, robot.model.createData()
+    torque, gravity = np.empty((count, robot.nv)), np.empty((count, robot.nv))
+    for k in range(count):
+        q = robot.configuration(samples.q[k])
+        torque[k] = pin.rnea(model, data, q, samples.v[k], samples.a[k])
+        gravity[k] = pin.computeGeneralizedGravity(model, data, q)
+    bound = share * np.asarray(robot.effort_limit, dtype=float)
+    if np.any(np.abs(gravity) > bound):
+        joint = robot.joint_names[int(np.argmax((np.abs(gravity) / bound).max(axis=0)))]
+        return 0.0, f"gravity on {joint}"
+    motion = torque - gravity
+    pushing = np.abs(motion) > 1e-12 * bound
+    room = np.where(pushing, (np.sign(motion) * bound - gravity) / np.where(pushing, motion, 1.0), np.inf)
+    by_effort = np.sqrt(room.min(axis=0))
+    peak_speed = np.abs(samples.v).max(axis=0)
+    velocity_bound = velocity_share * np.asarray(robot.velocity_limit, dtype=float)
+    by_velocity = np.where(peak_speed > 0, velocity_bound / np.where(peak_speed > 0, peak_speed, 1.0), np.inf)
+    effort_joint, velocity_joint = int(np.argmin(by_effort)), int(np.argmin(by_velocity))
+    if by_effort[effort_joint] <= by_velocity[velocity_joint]:
+        return float(by_effort[effort_joint]), f"effort of {robot.joint_names[effort_joint]}"
+    return float(by_velocity[velocity_joint]), f"velocity of {robot.joint_names[velocity_joint]}"

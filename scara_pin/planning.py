@@ -23,7 +23,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .errors import InvalidReference
-from .feasibility import EFFORT_SHARE, effort_demand, time_scale_to_fit
+from .feasibility import EFFORT_SHARE, effort_demand, speed_scale_to_fit
 from .robot import Robot
 from .trajectories import LSPB, Piecewise, Quintic, Trajectory
 from .trajectories.jerk_limited import JerkLimited
@@ -120,16 +120,21 @@ def time_optimal_reference(
     TOPP-RA keeps the torque within ``effort_share`` at its grid points; the move is then
     sampled every ``sample_period`` [s] by RNEA and, where a sample between grid points needs more
     (collocation is exact only at the grid), slowed by the least factor that fits
-    (:func:`scara_pin.feasibility.time_scale_to_fit`).
+    (:func:`scara_pin.feasibility.speed_scale_to_fit`).
     """
     segments: list[Trajectory] = []
     for path in paths:
-        segment: Trajectory = PathTrajectory(path, time_optimal_law(robot, path, effort_share, velocity_share))
-        scale = time_scale_to_fit(robot, segment, effort_share, sample_period=sample_period)
-        if not math.isfinite(scale):
-            raise InvalidReference(f"no move along this path keeps the torque within {effort_share:.0%}")
-        if scale > 1.0:
-            segment = TimeScaled(segment, 1.0 / (scale * (1 + 1e-9)))
+        optimal = PathTrajectory(path, time_optimal_law(robot, path, effort_share, velocity_share))
+        segment: Trajectory = optimal
+        speed = 1.0
+        for _ in range(3):  # a slower move is sampled more densely: check it again
+            fit, binding = speed_scale_to_fit(robot, segment, effort_share, velocity_share, sample_period)
+            if fit >= 1.0:
+                break
+            if fit <= 0.0:
+                raise InvalidReference(f"no move along this path keeps the torque within {effort_share:.0%}: {binding}")
+            speed *= fit * (1 - 1e-9)
+            segment = TimeScaled(optimal, speed)
         segments.append(segment)
     return segments[0] if len(segments) == 1 else Piecewise(segments)
 

@@ -7,8 +7,9 @@ run that many times as fast, the controller's gains those of the move as planned
   which every tested speed keeps the tool within a tolerance [mm];
 * :func:`motor_speed_limits`: how fast the motors allow the planned move: the speed scale at
   which its planned torque (RNEA, gravity included, sampled at the control period) reaches
-  :data:`scara_pin.feasibility.EFFORT_SHARE` of a joint's effort limit (what the time-optimal
-  reference plans to), and 100 % of it (no controller can follow faster).
+  :data:`scara_pin.feasibility.EFFORT_SHARE` of a joint's effort limit or its speed
+  :data:`scara_pin.planning.VELOCITY_SHARE` of the velocity limit (the margins the time-optimal
+  reference plans with), and where either reaches 100 % (no controller can follow faster).
 """
 
 from __future__ import annotations
@@ -17,14 +18,11 @@ import math
 from collections.abc import Sequence
 from typing import Any, NamedTuple
 
-import numpy as np
-import pinocchio as pin
-
 from ..errors import InvalidArgument
-from ..feasibility import EFFORT_SHARE
+from ..feasibility import EFFORT_SHARE, speed_scale_to_fit
+from ..planning import VELOCITY_SHARE
 from ..robot import Robot, is_real_number
 from ..scenario import Scenario
-from ..trajectories import Trajectory
 
 __all__ = ["DEFAULT_TOLERANCE_MM", "MotorSpeedLimits", "fastest_within", "motor_speed_limits"]
 
@@ -39,40 +37,18 @@ class MotorSpeedLimits(NamedTuple):
 
     Attributes:
         duration: the move as planned (speed scale 1) [s].
-        at_share: the speed scale at which the planned torque reaches ``share`` of a joint's effort.
-        at_limit: the speed scale at which it reaches the effort limit.
-        share: the share of :attr:`at_share`.
+        at_share: the speed scale at which the planned torque reaches ``share`` of a joint's
+            effort, or a joint's speed :data:`~scara_pin.planning.VELOCITY_SHARE` of its limit.
+        at_limit: the speed scale at which either reaches its limit.
+        share: the effort share of :attr:`at_share`.
+        binding: what sets :attr:`at_share`, e.g. ``"effort of joint1"``.
     """
 
     duration: float
     at_share: float
     at_limit: float
     share: float
-
-
-def _largest_speed(robot: Robot, trajectory: Trajectory, share: float, sample_period: float) -> float:
-    """The largest speed scale ``k`` keeping every joint's torque within ``share`` of its limit.
-
-    At speed ``k`` the same path point needs ``G(q) + k^2 (tau - G(q))`` (velocities scale by
-    ``k``, accelerations by ``k^2``, so ``H a + C(q, v) v`` by ``k^2``): sampling the planned move
-    once at the control period, ``k^2`` is the least, over samples and joints, of the room
-    ``(+-share limit - G) / (tau - G)`` on the side the motion torque pushes.
-    """
-    count = max(2, math.ceil(trajectory.duration / sample_period) + 1)
-    samples = trajectory.sample_many(np.linspace(0.0, trajectory.duration, count))
-    model, data = robot.model, robot.model.createData()
-    torque, gravity = np.empty((count, robot.nv)), np.empty((count, robot.nv))
-    for k in range(count):
-        q = robot.configuration(samples.q[k])
-        torque[k] = pin.rnea(model, data, q, samples.v[k], samples.a[k])
-        gravity[k] = pin.computeGeneralizedGravity(model, data, q)
-    bound = share * np.asarray(robot.effort_limit, dtype=float)
-    if np.any(np.abs(gravity) > bound):
-        return 0.0
-    motion = torque - gravity
-    pushing = np.abs(motion) > 1e-12 * bound
-    room = (np.sign(motion) * bound - gravity)[pushing] / motion[pushing]
-    return math.inf if room.size == 0 else math.sqrt(float(room.min()))
+    binding: str
 
 
 def motor_speed_limits(scenario: Scenario, robot: Robot | None = None, share: float = EFFORT_SHARE) -> MotorSpeedLimits:
@@ -81,12 +57,9 @@ def motor_speed_limits(scenario: Scenario, robot: Robot | None = None, share: fl
     plan = scenario.plan_reference(robot)
     planned = plan.planned or plan.trajectory
     period = scenario.control_period
-    return MotorSpeedLimits(
-        duration=planned.duration,
-        at_share=_largest_speed(robot, planned, share, period),
-        at_limit=_largest_speed(robot, planned, 1.0, period),
-        share=share,
-    )
+    at_share, binding = speed_scale_to_fit(robot, planned, share, VELOCITY_SHARE, period)
+    at_limit, _ = speed_scale_to_fit(robot, planned, 1.0, 1.0, period)
+    return MotorSpeedLimits(planned.duration, at_share, at_limit, share, binding)
 
 
 def fastest_within(rows: Sequence[dict[str, Any]], tolerance_mm: float = DEFAULT_TOLERANCE_MM) -> list[dict[str, Any]]:

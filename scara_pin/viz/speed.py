@@ -49,8 +49,8 @@ def plot_speed_study(
             ax.axvline(motor_limits.at_limit, color="grey", linestyle=":", linewidth=0.8)
         top = axes[0].get_ylim()[1]
         note = {"fontsize": 7, "va": "top", "color": "grey"}
-        axes[0].text(motor_limits.at_share, top, f" {motor_limits.share:.0%} effort", **note)
-        axes[0].text(motor_limits.at_limit, top, " effort limit", **note)
+        axes[0].text(motor_limits.at_share, top, " planned limit", **note)
+        axes[0].text(motor_limits.at_limit, top, " motor limit", **note)
     labels = ("max tool position error [mm]", "TV(u) of the worst joint [N m or N]")
     for ax, label in zip(axes, labels, strict=True):
         ax.set_xlabel("speed scale of the move (1 = as planned)")
