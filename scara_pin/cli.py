@@ -139,7 +139,58 @@ def _scenario_from_args(args: argparse.Namespace):
         if value is not None:
             gains[name] = value
     changes["gains"] = gains
+    reference = _reference_from_args(args, scenario.reference)
+    if reference != scenario.reference:
+        changes["reference"] = reference
     return dataclasses.replace(scenario, **changes)
+
+
+def _reference_from_args(args: argparse.Namespace, reference):
+    """The scenario's ``[reference]`` changed by ``--kind``, ``--start``, ``--tool-pose`` and the tool speeds."""
+    import dataclasses
+
+    changes: dict = {}
+    for option in ("kind", "tool_speed", "tool_acceleration", "speed_scale"):
+        value = getattr(args, option, None)
+        if value is not None:
+            changes[option] = value
+    start = getattr(args, "start", None)
+    if start is not None:
+        changes["start"] = tuple(start) if isinstance(start, list) else (start,)
+    poses = getattr(args, "tool_pose", None)
+    if poses:
+        changes["tool_path"] = tuple({"position": pose} for pose in poses)
+        changes["goal"] = changes["waypoints"] = None
+    return dataclasses.replace(reference, **changes) if changes else reference
+
+
+def _point(text: str) -> list[float]:
+    """``--tool-pose X,Y[,Z]`` [m]."""
+    values = _numbers(text)
+    if not isinstance(values, list) or len(values) not in (2, 3):
+        raise argparse.ArgumentTypeError(f"a tool pose is X,Y or X,Y,Z [m], got '{text}'")
+    return values
+
+
+def _add_reference_options(parser: argparse.ArgumentParser, *, speed: bool) -> None:
+    from .planning import TIME_LAWS
+
+    group = parser.add_argument_group("the move (a tool path: --start and one --tool-pose per line segment)")
+    group.add_argument("--kind", choices=list(TIME_LAWS), help="the time law of the move [default: lspb]")
+    group.add_argument("--start", type=_numbers, metavar="Q,Q,...", help="start joint coordinates [rad or m]")
+    group.add_argument(
+        "--tool-pose",
+        action="append",
+        type=_point,
+        metavar="X,Y[,Z]",
+        help="a tool position to move to in a straight line [m] (repeatable; X,Y keeps the start's height)",
+    )
+    group.add_argument("--tool-speed", type=float, metavar="M/S", help="the tool's cruise speed on a tool path [m/s]")
+    group.add_argument("--tool-acceleration", type=float, metavar="M/S2", help="the tool's acceleration [m/s^2]")
+    if speed:
+        group.add_argument(
+            "--speed-scale", type=float, metavar="S", help="run the move S times as fast as planned [default: 1]"
+        )
 
 
 _PLANT_OPTIONS = {
@@ -423,6 +474,7 @@ def _add_study_scenario_options(parser: argparse.ArgumentParser) -> None:
         "--tool-frame", metavar="FRAME", help="frame whose task-space error is reported [default: the robot's tool]"
     )
     _add_plant_options(parser)
+    _add_reference_options(parser, speed=False)
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
@@ -684,6 +736,8 @@ def _add_simulate_options(parser: argparse.ArgumentParser) -> None:
         "--tool-frame", metavar="FRAME", help="frame whose task-space error is reported [default: the robot's tool]"
     )
     _add_plant_options(parser)
+    _add_reference_options(parser, speed=False)
+    _add_reference_options(parser, speed=True)
     gains = parser.add_argument_group("gains (a number, or one per joint comma-separated)")
     _add_gain_options(gains, lambda text, owners, flag: f"{'/'.join(owners)}: {text}")
     out = parser.add_argument_group("outputs")

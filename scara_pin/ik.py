@@ -138,9 +138,9 @@ def solve_ik(
 ) -> IKSolution:
     """Damped least squares from ``seed`` to ``target``; the solution nearest the seed's branch.
 
-    Each step is ``dq = J^T (J J^T + lambda^2 I)^-1 e`` on the task rows, clipped to
-    :data:`_MAX_STEP`. An unreachable target ends at the nearest pose the arm reaches (not
-    converged); the caller reports it.
+    Each step is ``dq = J^T (J J^T + lambda^2 I)^-1 e`` on the task rows, with
+    ``lambda^2 = 1e-6 + |e|^2 / 2``, clipped to :data:`_MAX_STEP`. An unreachable target ends at
+    the nearest pose the arm reaches (not converged); the caller reports it.
     """
     frame = robot.tool_frame() if frame is None else frame
     coordinates = np.array(seed, dtype=float)
@@ -154,7 +154,10 @@ def solve_ik(
         error = task_error(target, robot.data.oMf[frame])
         if _within(error, tolerance):
             break
-        step = jacobian.T @ np.linalg.solve(jacobian @ jacobian.T + _DAMPING * np.eye(target.rows), error)
+        # Damping grows with the error (Sugihara's Levenberg-Marquardt): quick far from a target
+        # the arm cannot reach, where a fixed small damping crawls along the workspace boundary.
+        damping = _DAMPING + 0.5 * float(error @ error)
+        step = jacobian.T @ np.linalg.solve(jacobian @ jacobian.T + damping * np.eye(target.rows), error)
         largest = np.abs(step).max()
         if largest > _MAX_STEP:
             step *= _MAX_STEP / largest

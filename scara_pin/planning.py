@@ -156,13 +156,14 @@ def tool_path_reference(
     tool_angular_speed: float = DEFAULT_TOOL_ANGULAR_SPEED,
     effort_share: float = EFFORT_SHARE,
     sample_period: float = 1e-3,
+    frame: int | None = None,
 ) -> Trajectory:
     """A tool path (:class:`~scara_pin.trajectories.tool_path.ToolPath`) with a time law per segment.
 
     ``lspb`` and ``quintic`` run each segment's parameter with the tool's speed and acceleration
     limits (linear and angular, the slower decides), slowed further where a joint would pass
     :data:`VELOCITY_SHARE` of its velocity limit; ``time-optimal`` runs it as fast as the torque
-    and velocity shares allow.
+    and velocity shares allow. ``frame``: the tool frame's index (default: the robot's tool).
     """
     for name, value in (
         ("tool_speed", tool_speed),
@@ -171,7 +172,7 @@ def tool_path_reference(
     ):
         if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
             raise InvalidReference(f"{name} must be a finite number > 0, got {value!r}")
-    tool_path = ToolPath(robot, start, waypoints)
+    tool_path = ToolPath(robot, start, waypoints, frame)
     if kind == "time-optimal":
         return time_optimal_reference(
             robot, [s.path for s in tool_path.segments], effort_share=effort_share, sample_period=sample_period

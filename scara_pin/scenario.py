@@ -313,7 +313,13 @@ class Scenario:
                 if getattr(spec, name) is not None
             }
             return tool_path_reference(
-                robot, start, spec.tool_path, spec.kind, sample_period=self.control_period, **speeds
+                robot,
+                start,
+                spec.tool_path,
+                spec.kind,
+                sample_period=self.control_period,
+                frame=robot.frame_id(self.tool_frame),  # the path is the reported frame's
+                **speeds,
             )
         if spec.waypoints is not None:
             if spec.goal is not None:

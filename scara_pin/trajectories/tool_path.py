@@ -122,9 +122,10 @@ class ToolPath:
         end = targets(1.0)
         direct = solve_ik(robot, end, seed, frame=frame)
         if not direct.converged:
+            turn = f" and {direct.orientation_error * 1e3:.1f} mrad" if end.rows > 3 else ""
             raise InvalidReference(
                 f"tool pose {index} {_where(end)} is out of reach: the nearest the arm gets is "
-                f"{direct.position_error * 1e3:.1f} mm and {direct.orientation_error * 1e3:.1f} mrad away"
+                f"{direct.position_error * 1e3:.1f} mm{turn} away"
             )
         count = min(_MAX_KNOTS, max(_MIN_KNOTS, math.ceil(max(length, angle) / _KNOT_SPACING)))
         u = np.linspace(0.0, 1.0, count + 1)
@@ -233,7 +234,7 @@ def _arc(p0: np.ndarray, via: np.ndarray, p1: np.ndarray, index: int):
     a, b = via - p0, p1 - p0
     normal = np.cross(a, b)
     area = float(np.linalg.norm(normal))
-    if area < 1e-9 * max(1e-9, float(np.linalg.norm(a) * np.linalg.norm(b))) or area < 1e-12:
+    if area <= 1e-9 * float(np.linalg.norm(a) * np.linalg.norm(b)) or area < 1e-12:
         raise InvalidReference(
             f"tool pose {index}: the arc's start, via point and end are collinear (or coincide); "
             "give a via point off the line, or no via for a straight line"

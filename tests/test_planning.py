@@ -1,0 +1,131 @@
+"""Time-optimal (TOPP-RA), jerk-limited (Ruckig) and time-scaled references, checked by RNEA and closed forms."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from scara_pin.errors import InvalidReference
+from scara_pin.feasibility import EFFORT_SHARE, speed_scale_to_fit
+from scara_pin.planning import VELOCITY_SHARE, check_move, time_optimal_reference
+from scara_pin.trajectories import LSPB
+from scara_pin.trajectories.jerk_limited import JerkLimited
+from scara_pin.trajectories.path import JointPath, PathTrajectory
+from scara_pin.trajectories.scaled import TimeScaled
+from scara_pin.trajectories.time_optimal import TimeOptimalLaw
+
+UR5_START = np.array([0.0, -1.2, 1.5, -1.9, -1.57, 0.0])
+
+
+def test_time_optimal_law_is_constant_acceleration_between_grid_points():
+    # Path velocity sqrt(2 a u) up to u = 1/2, then down symmetrically: u = a t^2 / 2 (closed form).
+    a = 3.0
+    grid = np.linspace(0.0, 1.0, 101)
+    speed = np.sqrt(2 * a * np.minimum(grid, 1 - grid))
+    law = TimeOptimalLaw(grid, speed)
+    half = math.sqrt(1.0 / a)  # time to reach u = 1/2
+    assert law.duration == pytest.approx(2 * half, rel=1e-12)
+    t = np.linspace(0.0, half, 37)
+    samples = law.sample_many(t)
+    np.testing.assert_allclose(samples.q[:, 0], a * t**2 / 2, atol=1e-12)
+    np.testing.assert_allclose(samples.v[:, 0], a * t, atol=1e-12)
+    np.testing.assert_allclose(samples.a[:-1, 0], a, atol=1e-9)
+    assert law.sample(2 * half + 1).q[0] == 1.0 and law.sample(-1).q[0] == 0.0
+
+
+@pytest.mark.parametrize(
+    ("name", "start", "goal"),
+    [("scara", [0.0, 0.0], [2.0, 1.5]), ("ur5", UR5_START, UR5_START + np.array([0.8, 0.5, -0.6, 0.4, 0.9, -1.0]))],
+)
+def test_time_optimal_move_uses_the_share_and_no_more(load, name, start, goal):
+    robot = load(name)
+    reference = time_optimal_reference(robot, [JointPath([0.0, 1.0], [start, goal])])
+    check = check_move(robot, reference, sample_period=1e-3)
+    assert check.effort_share <= EFFORT_SHARE * (1 + 1e-6)
+    assert check.velocity_share <= VELOCITY_SHARE * (1 + 1e-6)
+    # Optimal: one of the two bounds is met (within the collocation's 1e-3).
+    assert max(check.effort_share / EFFORT_SHARE, check.velocity_share / VELOCITY_SHARE) > 1 - 1e-3
+    assert check.position_jump < 1e-9 and check.velocity_jump < 1e-3
+    np.testing.assert_allclose(reference.sample(reference.duration).q, goal, atol=1e-12)
+    # Faster than the LSPB within the same bounds (the LSPB's speed scaled until one bound is met).
+    lspb = LSPB(start, goal, robot.velocity_limit, robot.velocity_limit)
+    fit, _ = speed_scale_to_fit(robot, lspb, EFFORT_SHARE, VELOCITY_SHARE)
+    assert reference.duration < lspb.duration / fit
+
+
+def test_time_optimal_scara_move_is_faster_than_the_papers(scara):
+    reference = time_optimal_reference(scara, [JointPath([0.0, 1.0], [[0.0, 0.0], [2.0, 1.5]])])
+    # Joint 1 at 90 % of 3 rad/s or half its 333 N m: 0.81 s, against the paper's LSPB 1.41 s.
+    assert reference.duration == pytest.approx(0.8136, abs=2e-3)
+
+
+def test_gravity_beyond_the_share_has_no_time_optimal_move(load):
+    robot = load("ur5")
+    with pytest.raises(InvalidReference, match=r"no time-optimal move|torque within"):
+        time_optimal_reference(robot, [JointPath([0.0, 1.0], [UR5_START, UR5_START + 0.2])], effort_share=0.05)
+
+
+def test_speed_scale_to_fit_is_exact_on_the_samples(scara):
+    lspb = LSPB([0.0, 0.0], [2.0, 1.5], 3.0, 4.0)
+    fit, binding = speed_scale_to_fit(scara, lspb, 0.5, 10.0)  # velocity out of the way: effort binds
+    assert binding.startswith("effort of")
+    share = check_move(scara, TimeScaled(lspb, fit)).effort_share
+    assert share == pytest.approx(0.5, rel=2e-3)
+    velocity_fit, binding = speed_scale_to_fit(scara, lspb, 10.0, 1.0)
+    assert binding == "velocity of joint1"
+    # LSPB peak (triangle): sqrt(a D) = sqrt(4 * 2) rad/s on joint 1, against its 3 rad/s.
+    assert velocity_fit == pytest.approx(3.0 / math.sqrt(8.0), rel=1e-3)
+
+
+def test_time_scaled_is_the_lspb_with_scaled_limits():
+    base = LSPB([0.0, 0.0], [2.0, 1.5], 3.0, 4.0)
+    fast = TimeScaled(base, 1.7)
+    same = LSPB([0.0, 0.0], [2.0, 1.5], 3.0 * 1.7, 4.0 * 1.7**2)
+    times = np.linspace(-0.1, 1.0, 57)
+    for ours, theirs in zip(fast.sample_many(times), same.sample_many(times), strict=True):
+        np.testing.assert_allclose(ours, theirs, atol=1e-12)
+    assert fast.duration == pytest.approx(same.duration, rel=1e-12)
+    assert fast.sample(0.3).v == pytest.approx(same.sample(0.3).v)
+
+
+@pytest.mark.parametrize("speed", [0.0, -1.0, math.nan, math.inf, "2"])
+def test_time_scaled_rejects_bad_speeds(speed):
+    with pytest.raises(InvalidReference, match="speed scale must be a finite number > 0"):
+        TimeScaled(LSPB([0.0], [1.0], 1.0, 1.0), speed)
+
+
+def test_jerk_limited_long_move_has_the_closed_form_duration():
+    # A move long enough to reach v and a: T = D/v + v/a + a/j (seven-segment profile).
+    distance, v, a, j = 3.0, 1.2, 2.5, 20.0
+    move = JerkLimited([0.0], [distance], v, a, j)
+    assert move.duration == pytest.approx(distance / v + v / a + a / j, rel=1e-9)
+
+
+def test_jerk_limited_bounds_and_straight_line(scara):
+    start, goal = np.array([0.0, 0.0]), np.array([2.0, 1.5])
+    v, a, j = np.array([3.0, 2.0]), np.array([4.0, 3.0]), np.array([40.0, 25.0])
+    move = JerkLimited(start, goal, v, a, j, robot=scara)
+    times = np.arange(0.0, move.duration, 1e-4)
+    samples = move.sample_many(times)
+    assert np.all(np.abs(samples.v) <= v * (1 + 1e-9))
+    assert np.all(np.abs(samples.a) <= a * (1 + 1e-9))
+    jerk = np.abs(np.diff(samples.a, axis=0)) / 1e-4
+    assert np.all(jerk <= j * (1 + 1e-6))
+    fraction = (samples.q - start) / (goal - start)  # phase synchronised: one line in joint space
+    np.testing.assert_allclose(fraction[:, 0], fraction[:, 1], atol=1e-9)
+    np.testing.assert_allclose(move.sample(move.duration).q, goal)
+    ref = move.sample(0.4)
+    np.testing.assert_allclose(ref.q, samples.q[4000], atol=1e-12)
+
+
+def test_path_trajectory_is_the_chain_rule(scara):
+    # A straight joint line at the pace of a quintic law on u: v = (goal - start) du/dt.
+    path = JointPath([0.0, 1.0], [[0.0, 0.0], [2.0, 1.5]])
+    law = LSPB([0.0], [1.0], 0.8, 2.0)
+    trajectory = PathTrajectory(path, law)
+    joint = LSPB([0.0, 0.0], [2.0, 1.5], [1.6, 1.2], [4.0, 3.0])
+    times = np.linspace(0.0, trajectory.duration, 41)
+    for ours, theirs in zip(trajectory.sample_many(times), joint.sample_many(times), strict=True):
+        np.testing.assert_allclose(ours, theirs, atol=1e-12)
