@@ -736,7 +736,6 @@ def _add_simulate_options(parser: argparse.ArgumentParser) -> None:
         "--tool-frame", metavar="FRAME", help="frame whose task-space error is reported [default: the robot's tool]"
     )
     _add_plant_options(parser)
-    _add_reference_options(parser, speed=False)
     _add_reference_options(parser, speed=True)
     gains = parser.add_argument_group("gains (a number, or one per joint comma-separated)")
     _add_gain_options(gains, lambda text, owners, flag: f"{'/'.join(owners)}: {text}")
