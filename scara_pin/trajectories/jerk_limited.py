@@ -48,7 +48,7 @@ class JerkLimited(Trajectory):
         try:
             import ruckig
         except ImportError:
-            raise MissingDependency("ruckig is not installed; pip install ruckig") from None
+            raise MissingDependency("ruckig is not installed; pip install 'scara_pin[motion]'") from None
         self.max_velocity = _per_joint("max_velocity", max_velocity, self.nv, positive=True)
         self.acceleration = _per_joint("acceleration", acceleration, self.nv, positive=True)
         self.jerk = _per_joint("jerk", jerk, self.nv, positive=True)

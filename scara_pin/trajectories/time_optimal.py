@@ -86,7 +86,7 @@ def time_optimal_law(
         import toppra.algorithm
         import toppra.constraint
     except ImportError:
-        raise MissingDependency("toppra is not installed; pip install toppra") from None
+        raise MissingDependency("toppra is not installed; pip install 'scara_pin[motion]'") from None
     toppra.setup_logging("CRITICAL")
     effort = effort_share * np.asarray(robot.effort_limit, dtype=float)
     velocity = velocity_share * np.asarray(robot.velocity_limit, dtype=float)
