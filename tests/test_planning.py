@@ -87,7 +87,9 @@ def test_time_scaled_is_the_lspb_with_scaled_limits():
     for ours, theirs in zip(fast.sample_many(times), same.sample_many(times), strict=True):
         np.testing.assert_allclose(ours, theirs, atol=1e-12)
     assert fast.duration == pytest.approx(same.duration, rel=1e-12)
-    assert fast.sample(0.3).v == pytest.approx(same.sample(0.3).v)
+    for t in (0.1, 0.3, 0.6):  # the single-sample path of a control loop agrees
+        for ours, theirs in zip(fast.sample(t), same.sample(t), strict=True):
+            np.testing.assert_allclose(ours, theirs, atol=1e-12)
 
 
 @pytest.mark.parametrize("speed", [0.0, -1.0, math.nan, math.inf, "2"])
