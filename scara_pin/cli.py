@@ -261,6 +261,9 @@ def _format_summary(result, metrics, tool=None) -> str:
     scale = result.metadata.get("reference_time_scale", 1.0)
     if scale != 1.0:
         lines.insert(1, f"default move slowed x{scale:.2f} to fit the effort limits")
+    move = _move_note(result)
+    if move:
+        lines.insert(1, move)
     for violation in result.joint_limit_violations:
         lines.append(_violation_line(violation))
     return "\n".join(lines)
@@ -273,6 +276,18 @@ def _tool_line(tool) -> str:
         f"orientation error max {tool.max_orientation_error_mrad:.3g} mrad, "
         f"rms {tool.rms_orientation_error_mrad:.3g} mrad, final {tool.final_orientation_error_mrad:.3g} mrad"
     )
+
+
+def _move_note(result) -> str:
+    """A line on a move other than a plain joint LSPB or quintic: its kind, path and duration."""
+    reference = result.metadata.get("scenario", {}).get("reference") or {}
+    duration = result.metadata.get("reference_duration")
+    kind, speed = reference.get("kind", "lspb"), reference.get("speed_scale", 1.0)
+    path = reference.get("tool_path")
+    if duration is None or (kind in ("lspb", "quintic") and not path and speed == 1.0):
+        return ""
+    what = f"{kind} move" + (f" along a tool path of {len(path)} segments" if path else "")
+    return f"reference: {what}, {duration:.4g} s" + (f" (x{speed:g} the planned speed)" if speed != 1.0 else "")
 
 
 def _plant_note(result) -> str:

@@ -201,3 +201,9 @@ def test_bad_speed_and_path_input_is_one_line_and_exit_2(argv, match, capsys, tm
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and re.search(match, err), err
     assert not out.exists()  # nothing written half
+
+
+def test_simulate_reports_a_time_optimal_moves_duration(capsys):
+    assert main(["simulate", "--kind", "time-optimal", "--controller", "vs-eq", "--hold", "0.05"]) == 0
+    # The paper's endpoints, joint 1 at 90 % of 3 rad/s or half its 333 N m: 0.8136 s (TOPP-RA).
+    assert "reference: time-optimal move, 0.8136 s" in capsys.readouterr().out
