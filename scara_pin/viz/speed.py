@@ -47,10 +47,10 @@ def plot_speed_study(
         for ax in axes:
             ax.axvline(motor_limits.at_share, color="grey", linestyle="--", linewidth=0.8)
             ax.axvline(motor_limits.at_limit, color="grey", linestyle=":", linewidth=0.8)
-        top = axes[0].get_ylim()[1]
-        note = {"fontsize": 7, "va": "top", "color": "grey"}
-        axes[0].text(motor_limits.at_share, top, " planned limit", **note)
-        axes[0].text(motor_limits.at_limit, top, " motor limit", **note)
+        note = {"fontsize": 7, "va": "bottom", "ha": "right", "color": "grey", "rotation": 90}
+        place = axes[0].get_xaxis_transform()  # x in data, y in axes fraction
+        axes[0].text(motor_limits.at_share, 0.02, "planned within the margins", transform=place, **note)
+        axes[0].text(motor_limits.at_limit, 0.02, "motors at their limits", transform=place, **note)
     labels = ("max tool position error [mm]", "TV(u) of the worst joint [N m or N]")
     for ax, label in zip(axes, labels, strict=True):
         ax.set_xlabel("speed scale of the move (1 = as planned)")
