@@ -162,7 +162,7 @@ def _check_limits(robot: Robot, coordinates: np.ndarray, where: str) -> None:
     if outside.any():
         i = int(np.flatnonzero(outside)[0])
         raise InvalidReference(
-            f"{where} needs joint {robot.joint_names[i]} = {coordinates[i]:.4g}, outside its limits "
+            f"{where} needs joint {robot.joint_names[i]} = {coordinates[i]:.6g}, outside its limits "
             f"[{robot.position_lower[i]:.4g}, {robot.position_upper[i]:.4g}]"
         )
 

@@ -42,7 +42,10 @@ def plot_speed_study(
             axes[0].plot(speeds, [r["tool_max_position_error_mm"] for r in cells], label=label, **style)
             axes[1].plot(speeds, [max(r["torque_total_variation"]) for r in cells], label=label, **style)
     if tolerance_mm is not None:
-        axes[0].axhline(tolerance_mm, color="black", linewidth=0.8, label=f"tolerance {tolerance_mm:g} mm")
+        axes[0].axhline(tolerance_mm, color="black", linewidth=0.8)
+        axes[0].text(
+            0.01, tolerance_mm, f"tolerance {tolerance_mm:g} mm", transform=axes[0].get_yaxis_transform(), fontsize=7
+        )
     if motor_limits is not None:
         for ax in axes:
             ax.axvline(motor_limits.at_share, color="grey", linestyle="--", linewidth=0.8)
