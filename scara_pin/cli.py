@@ -465,11 +465,14 @@ def _scales(text: str) -> list[float]:
 
 def _speed_scales(text: str) -> list[float]:
     """``--speed-scale``: finite numbers > 0, comma-separated."""
+    from .trajectories.scaled import MAX_SPEED_SCALE
+
     values = _scales(text)
-    bad = [v for v in values if not (0 < v < float("inf"))]
+    bad = [v for v in values if not (0 < v <= MAX_SPEED_SCALE)]
     if bad:
         raise argparse.ArgumentTypeError(
-            f"speed scales must be finite numbers > 0 (1 = the move as planned), got '{text}'"
+            f"speed scales must be finite numbers > 0 and <= {MAX_SPEED_SCALE:g} (1 = the move as planned), "
+            f"got '{text}'"
         )
     return values
 

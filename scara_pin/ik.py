@@ -139,21 +139,17 @@ def solve_ik(
     """Damped least squares from ``seed`` to ``target``; the solution nearest the seed's branch.
 
     Each step is ``dq = J^T (J J^T + lambda^2 I)^-1 e`` on the task rows, with
-    ``lambda^2 = 1e-6 + |e|^2 / 2``, clipped to :data:`_MAX_STEP`. An unreachable target ends at
-    the nearest pose the arm reaches (not converged); the caller reports it.
+    ``lambda^2 = 1e-6 + |e|^2 / 2``, clipped to :data:`_MAX_STEP` and halved until it reduces the
+    error. An unreachable target ends at the nearest pose the arm reaches (not converged); the
+    caller reports it.
     """
     frame = robot.tool_frame() if frame is None else frame
     coordinates = np.array(seed, dtype=float)
-    error = np.zeros(target.rows)
+    jacobian = task_jacobian(robot, coordinates, target, frame)
+    error = task_error(target, robot.data.oMf[frame])
     iterations = 0
-    previous = math.inf
-    stalled = 0
-    while iterations < max_iterations:
+    while iterations < max_iterations and not _within(error, tolerance):
         iterations += 1
-        jacobian = task_jacobian(robot, coordinates, target, frame)
-        error = task_error(target, robot.data.oMf[frame])
-        if _within(error, tolerance):
-            break
         # Damping grows with the error (Sugihara's Levenberg-Marquardt): quick far from a target
         # the arm cannot reach, where a fixed small damping crawls along the workspace boundary.
         damping = _DAMPING + 0.5 * float(error @ error)
@@ -161,15 +157,17 @@ def solve_ik(
         largest = np.abs(step).max()
         if largest > _MAX_STEP:
             step *= _MAX_STEP / largest
-        coordinates = coordinates + step
         size = float(np.linalg.norm(error))
-        stalled = stalled + 1 if size > previous * (1 - 1e-6) else 0
-        previous = min(previous, size)
-        if stalled >= 10:  # the closest the arm gets: no point iterating on
-            break
-    if not _within(error, tolerance):  # the error where the iterations stopped, not before the last step
-        task_jacobian(robot, coordinates, target, frame)
-        error = task_error(target, robot.data.oMf[frame])
+        for _ in range(40):  # a step that does not reduce the error is halved (near a stretched arm it overshoots)
+            candidate = coordinates + step
+            candidate_jacobian = task_jacobian(robot, candidate, target, frame)
+            candidate_error = task_error(target, robot.data.oMf[frame])
+            if float(np.linalg.norm(candidate_error)) < size:
+                break
+            step = 0.5 * step
+        else:
+            break  # no step reduces the error: the nearest the arm gets
+        coordinates, jacobian, error = candidate, candidate_jacobian, candidate_error
     position_error = float(np.linalg.norm(error[:3]))
     orientation_error = float(np.linalg.norm(error[3:])) if error.size > 3 else 0.0
     return IKSolution(

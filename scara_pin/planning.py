@@ -37,6 +37,7 @@ __all__ = [
     "DEFAULT_TOOL_ANGULAR_SPEED",
     "DEFAULT_TOOL_SPEED",
     "TIME_LAWS",
+    "TOOL_LIMIT_RANGE",
     "VELOCITY_SHARE",
     "MoveCheck",
     "check_move",
@@ -59,6 +60,9 @@ DEFAULT_TOOL_ACCELERATION = 1.0
 
 DEFAULT_TOOL_ANGULAR_SPEED = 1.0
 """Default angular speed of the tool along a tool path [rad/s] (its acceleration: the same ramp time)."""
+
+TOOL_LIMIT_RANGE = (1e-6, 1e4)
+"""Allowed tool speeds [m/s, rad/s] and accelerations [m/s^2]: what a move can be timed with."""
 
 
 class MoveCheck(NamedTuple):
@@ -165,13 +169,14 @@ def tool_path_reference(
     :data:`VELOCITY_SHARE` of its velocity limit; ``time-optimal`` runs it as fast as the torque
     and velocity shares allow. ``frame``: the tool frame's index (default: the robot's tool).
     """
-    for name, value in (
-        ("tool_speed", tool_speed),
-        ("tool_acceleration", tool_acceleration),
-        ("tool_angular_speed", tool_angular_speed),
+    for name, value, unit in (
+        ("tool_speed", tool_speed, "m/s"),
+        ("tool_acceleration", tool_acceleration, "m/s^2"),
+        ("tool_angular_speed", tool_angular_speed, "rad/s"),
     ):
-        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-            raise InvalidReference(f"{name} must be a finite number > 0, got {value!r}")
+        low, high = TOOL_LIMIT_RANGE
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and low <= value <= high):
+            raise InvalidReference(f"{name} must be a number in [{low:g}, {high:g}] [{unit}], got {value!r}")
     tool_path = ToolPath(robot, start, waypoints, frame)
     if kind == "time-optimal":
         return time_optimal_reference(

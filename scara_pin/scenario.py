@@ -24,7 +24,7 @@ from . import paper
 from .controllers import CONTROLLERS, Controller
 from .errors import InvalidArgument, InvalidScenario
 from .feasibility import EFFORT_SHARE, effort_demand, time_scale_to_fit
-from .planning import TIME_LAWS, jerk_limited_reference, time_optimal_reference, tool_path_reference
+from .planning import TIME_LAWS, TOOL_LIMIT_RANGE, jerk_limited_reference, time_optimal_reference, tool_path_reference
 from .plant import PLANT_PRESETS, Integrator, PlantSpec, plant_preset
 from .robot import JointKind, Requirement, Robot, is_real_number, load_robot
 from .simulation import BatchSimulation, Simulation
@@ -517,7 +517,9 @@ def _check_reference(spec: ReferenceSpec) -> ReferenceSpec:
     for key in ("tool_speed", "tool_acceleration", "tool_angular_speed"):
         value = getattr(spec, key)
         if value is not None:
-            _check_number(f"reference.{key}", value, minimum=0.0)
+            low, high = TOOL_LIMIT_RANGE
+            if not (is_real_number(value) and math.isfinite(value) and low <= value <= high):
+                raise InvalidScenario(f"reference.{key} must be a number in [{low:g}, {high:g}], got {value!r}")
             changes[key] = float(value)
     try:
         changes["speed_scale"] = check_speed_scale(spec.speed_scale, "reference.speed_scale")

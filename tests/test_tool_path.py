@@ -128,12 +128,15 @@ def test_the_tool_law_slows_for_the_joint_velocity_limit(scara):
     ("poses", "match"),
     [
         ([], "empty path"),
-        ([Pose((0.8, 0.0))], r"tool pose 1 \[0.8, 0, 0.36\] m is out of reach: the nearest the arm gets is 300.0 mm"),
+        # Inside the bounding sphere, beyond the 0.5 m planar reach: the nearest is 10 mm short.
+        ([Pose((0.51, 0.0))], r"tool pose 1 \[0.51, 0, 0.36\] m is out of reach: the nearest the arm gets is 10.0 mm"),
         ([Pose((0.30, 0.2)), Pose((0.30, 0.2))], "segment 2 has zero length"),
         ([Pose((0.4999, 0.0))], "singular configuration .* joint joint2"),
         ([Pose((-0.2, -0.1))], "joint joint[12] = .* outside its limits"),
         ([Pose((0.3, 0.1, 0.2))], "out of reach"),  # off the 2-DOF SCARA's plane
         ([Pose((math.nan, 0.1))], "2 or 3 finite numbers"),
+        ([Pose((1e300, 0.0))], r"outside the workspace \(more than 1000 m out\)"),
+        ([Pose((0.9, 0.5))], r"outside the workspace: 1.039 m from the arm's base \[0, 0, 0.5\] m"),
     ],
 )
 def test_impossible_paths_are_named_before_the_run(scara, poses, match):

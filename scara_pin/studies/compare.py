@@ -21,6 +21,7 @@ from ..controllers import CONTROLLERS
 from ..errors import InvalidArgument
 from ..robot import is_real_number
 from ..scenario import Scenario
+from ..trajectories.scaled import MAX_SPEED_SCALE
 from .runner import DEFAULT_BATCH, batches, map_tasks, run_batch
 
 __all__ = ["compare", "grid"]
@@ -46,9 +47,12 @@ def grid(
     if bad or not mass_scales:
         raise InvalidArgument(f"mass scales must be numbers > 0, got {list(mass_scales)}")
     speeds = [base.reference.speed_scale] if speed_scales is None else list(speed_scales)
-    bad = [s for s in speeds if not (is_real_number(s) and math.isfinite(s) and s > 0)]
+    bad = [s for s in speeds if not (is_real_number(s) and math.isfinite(s) and 0 < s <= MAX_SPEED_SCALE)]
     if bad or not speeds:
-        raise InvalidArgument(f"speed scales must be finite numbers > 0 (1 = the move as planned), got {speeds}")
+        raise InvalidArgument(
+            f"speed scales must be finite numbers > 0 and <= {MAX_SPEED_SCALE:g} (1 = the move as planned), "
+            f"got {speeds}"
+        )
     cells = []
     for controller in controllers:
         for speed in speeds:

@@ -8,13 +8,18 @@ from ..errors import InvalidReference
 from ..robot import is_real_number
 from .base import Reference, Trajectory, _time, _times
 
-__all__ = ["TimeScaled", "check_speed_scale"]
+__all__ = ["MAX_SPEED_SCALE", "TimeScaled", "check_speed_scale"]
+
+MAX_SPEED_SCALE = 1e3
+"""The largest speed scale: a thousand times the planned speed (a million times its torque)."""
 
 
 def check_speed_scale(speed, what: str = "speed scale") -> float:
-    """``speed`` as a float, or InvalidReference unless it is a finite number > 0."""
-    if not is_real_number(speed) or not math.isfinite(speed) or speed <= 0:
-        raise InvalidReference(f"{what} must be a finite number > 0 (1 = the move as planned), got {speed!r}")
+    """``speed`` as a float, or InvalidReference unless it is a number in (0, :data:`MAX_SPEED_SCALE`]."""
+    if not is_real_number(speed) or not math.isfinite(speed) or not 0 < speed <= MAX_SPEED_SCALE:
+        raise InvalidReference(
+            f"{what} must be a finite number > 0 and <= {MAX_SPEED_SCALE:g} (1 = the move as planned), got {speed!r}"
+        )
     return float(speed)
 
 

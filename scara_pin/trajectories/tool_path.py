@@ -45,6 +45,8 @@ _KNOT_SPACING = 1e-3
 """Largest distance between IK knots along a segment [m, and rad of orientation]."""
 
 _MIN_KNOTS, _MAX_KNOTS = 16, 4000
+_FAR = 1e3
+"""A coordinate beyond this [m] is outside any arm's workspace (and would overflow its squares)."""
 _MIN_LENGTH = 1e-6
 """A segment shorter than this in position [m] and angle [rad] has zero length."""
 
@@ -101,6 +103,7 @@ class ToolPath:
         _check_limits(robot, start, "the start")
         self.start = start
         self.start_pose = tool_pose(robot, start, self.frame)
+        self.base, self.reach = workspace_sphere(robot, self.frame)
         height = float(self.start_pose.translation[2])
         segments = []
         coordinates = start
@@ -120,6 +123,12 @@ class ToolPath:
     def _solve(self, targets, seed: np.ndarray, length: float, angle: float, index: int) -> JointPath:
         robot, frame = self.robot, self.frame
         end = targets(1.0)
+        distance = float(np.linalg.norm(end.position - self.base))
+        if distance > self.reach * (1 + 1e-9):
+            raise InvalidReference(
+                f"tool pose {index} {_where(end)} is outside the workspace: {distance:.4g} m from the arm's base "
+                f"{_where(ToolTarget(self.base))}, which the tool reaches to at most {self.reach:.4g} m"
+            )
         direct = solve_ik(robot, end, seed, frame=frame)
         if not direct.converged:
             turn = f" and {direct.orientation_error * 1e3:.1f} mrad" if end.rows > 3 else ""
@@ -153,6 +162,30 @@ class ToolPath:
         return JointPath(u, knots)
 
 
+def workspace_sphere(robot: Robot, frame: int) -> tuple[np.ndarray, float]:
+    """A sphere holding every tool position: the first joint's origin and a bound on the reach [m].
+
+    The bound adds the lengths of the links (joint to joint, then to the tool frame) and each
+    prismatic joint's largest extension; no configuration puts the tool farther from the base.
+    """
+    model = robot.model
+    data = model.createData()
+    pin.forwardKinematics(model, data, robot.configuration(robot.neutral_coordinates()))
+    base = data.oMi[1].translation.copy()
+    chain, joint = [], model.frames[frame].parentJoint
+    while joint > 0:
+        chain.append(joint)
+        joint = model.parents[joint]
+    reach = float(np.linalg.norm(model.frames[frame].placement.translation))
+    for joint in chain:
+        if joint != chain[-1]:  # the first joint's own placement is where the base is
+            reach += float(np.linalg.norm(model.jointPlacements[joint].translation))
+        if model.joints[joint].shortname().startswith("JointModelP"):
+            index = robot.joint_names.index(model.names[joint])
+            reach += max(abs(robot.position_lower[index]), abs(robot.position_upper[index]))
+    return base, reach
+
+
 def _where(target: ToolTarget) -> str:
     return "[" + ", ".join(f"{x:.4g}" for x in target.position) + "] m"
 
@@ -173,6 +206,8 @@ def _point(value, height: float, what: str) -> np.ndarray:
         point = np.append(point, height)
     if point.shape != (3,) or not np.all(np.isfinite(point)):
         raise InvalidReference(f"{what} must be 2 or 3 finite numbers [m], got {value!r}")
+    if np.abs(point).max() > _FAR:
+        raise InvalidReference(f"{what} {value!r} is outside the workspace (more than {_FAR:g} m out)")
     return point
 
 
