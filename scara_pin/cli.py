@@ -409,7 +409,7 @@ def _write_outputs(args: argparse.Namespace, result, robot=None) -> None:
             elif option == "plot":
                 from .viz import plot_result
 
-                outputs.stage(path, lambda tmp: plot_result(result, tmp))
+                outputs.stage(path, lambda tmp: plot_result(result, tmp, robot=robot))
             else:
                 from .viz import export_html, robot_for_result
 
@@ -419,6 +419,19 @@ def _write_outputs(args: argparse.Namespace, result, robot=None) -> None:
                     export_html(result, drawn, tmp)
 
                 outputs.stage(path, page)
+    for option, path in wanted:
+        if path:
+            _wrote(path, _OUTPUT_NAMES[option])
+
+
+_OUTPUT_NAMES = {"out": "result", "csv": "time series", "plot": "figure", "html": "playback page"}
+
+
+def _wrote(path, what: str) -> None:
+    """One line on stderr saying where an output went (stdout stays the summary or the JSON)."""
+    from pathlib import Path
+
+    print(f"scara-pin: wrote {what} {Path(path).resolve()}", file=sys.stderr)
 
 
 def _live_view(args: argparse.Namespace, result, robot=None) -> None:
@@ -433,6 +446,12 @@ def _live_view(args: argparse.Namespace, result, robot=None) -> None:
     try:
         scene.show_result(result)
         print(f"meshcat: {scene.url} (localhost only; Ctrl-C to stop)", file=sys.stderr, flush=True)
+        print(
+            "meshcat: the arm follows the run, the teal ghost the reference; tool path: orange line actual, "
+            "blue dots desired",
+            file=sys.stderr,
+            flush=True,
+        )
         deadline = None if args.view_seconds is None else time.monotonic() + args.view_seconds
         while deadline is None or time.monotonic() < deadline:
             time.sleep(0.1)
@@ -512,6 +531,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         from .viz import plot_comparison
 
         plot_comparison(rows, args.plot)
+        _wrote(args.plot, "figure")
     if args.json:
         print(json.dumps(rows))
         return 0
@@ -638,20 +658,25 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
     }
     if args.out:
         write_rows(rows, args.out, settings)
+        _wrote(args.out, "rows")
     if args.plot:
         from .viz import plot_distributions
 
         plot_distributions(rows, args.plot)
+        _wrote(args.plot, "figure")
     if args.json:
         print(json.dumps({"runs": args.runs, "seed": args.seed, "rows": rows, "summary": summary}))
         return 0
     print(f"{args.runs} random plants around robot {rows[0]['robot']}, seed {args.seed}")
-    print(f"{'controller':<12}{'max|e| median':>16}{'p95':>12}{'max':>12}{'TV(u) p95':>14}   (worst joint)")
+    print(
+        f"{'controller':<12}{'max|e| median':>16}{'p95':>12}{'max':>12}{'TV(u) p95':>14}   (worst joint)"
+        f"{'tool max|e| p95 [mm]':>24}"
+    )
     for controller, metrics in summary.items():
         error, variation = metrics["max_abs_position_error"], metrics["torque_total_variation"]
         print(
             f"{controller:<12}{max(error['median']):>16.3e}{max(error['p95']):>12.3e}{max(error['max']):>12.3e}"
-            f"{max(variation['p95']):>14.0f}"
+            f"{max(variation['p95']):>14.0f}{'':>16}{metrics['tool_max_position_error_mm']['p95']:>21.3g}"
         )
     return 0
 

@@ -52,9 +52,12 @@ def test_simulate_reports_the_tool_error_in_json_and_summary(capsys):
     assert "\ntool link2: position error max " in capsys.readouterr().out
 
 
-def test_compare_rows_carry_the_tool_error(capsys):
-    assert main(["compare", "--json", "--controllers", "pd,vs-eq", "--duration", "0.3"]) == 0
-    rows = json.loads(capsys.readouterr().out)
+def test_compare_rows_carry_the_tool_error(tmp_path, capsys):
+    figure = tmp_path / "compare.png"
+    assert main(["compare", "--json", "--controllers", "pd,vs-eq", "--duration", "0.3", "--plot", str(figure)]) == 0
+    captured = capsys.readouterr()
+    assert captured.err.splitlines() == [f"scara-pin: wrote figure {figure.resolve()}"]
+    rows = json.loads(captured.out)
     assert [row["tool_frame"] for row in rows] == ["link4", "link4"]
     assert rows[1]["tool_max_position_error_mm"] < rows[0]["tool_max_position_error_mm"]
 
@@ -79,6 +82,7 @@ def test_simulate_writes_a_loadable_result(tmp_path, capsys):
         (["simulate", "--kp", "abc", "--controller", "pd"], "expected a number"),
         (["simulate", "--robot", "scara-4dof", "--lock", "elbow=1"], "unknown joint 'elbow'"),
         (["simulate", "--tool-frame", "tcp"], "unknown frame 'tcp'; frames of scara are ['base_link'"),
+        (["simulate", "--tool-frame", ""], "tool_frame must be a non-empty string"),
         (["compare", "--tool-frame", "tcp"], "unknown frame 'tcp'"),
     ],
 )
@@ -108,11 +112,36 @@ def test_simulate_writes_figure_and_page_then_view_replays(tmp_path, capsys):
     run, figure, page = tmp_path / "run.npz", tmp_path / "fig.png", tmp_path / "page.html"
     assert main(["simulate", "--duration", "0.3", "--out", str(run), "--plot", str(figure), "--html", str(page)]) == 0
     assert figure.read_bytes()[:4] == b"\x89PNG" and "MeshCat.Viewer" in page.read_text()
+    wrote = [line for line in capsys.readouterr().err.splitlines() if " wrote " in line]
+    assert wrote == [
+        f"scara-pin: wrote result {run.resolve()}",
+        f"scara-pin: wrote figure {figure.resolve()}",
+        f"scara-pin: wrote playback page {page.resolve()}",
+    ]
     replay = tmp_path / "replay.html"
     assert main(["view", str(run), "--html", str(replay)]) == 0
+    assert f"scara-pin: wrote playback page {replay.resolve()}" in capsys.readouterr().err
     assert replay.stat().st_size == pytest.approx(page.stat().st_size, rel=0.05)
     assert main(["view", str(run), "--view-seconds", "0.2"]) == 0
     assert "meshcat: http://127.0.0.1:" in capsys.readouterr().err
+
+
+def test_view_of_a_version_1_file_computes_the_tool_path(tmp_path, capsys):
+    run, page = tmp_path / "old.npz", tmp_path / "old.html"
+    assert main(["simulate", "--controller", "pd", "--duration", "0.3", "--out", str(run), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    with np.load(run) as archive:
+        arrays = {key: archive[key] for key in archive.files if not key.startswith("tool_")}
+    header = json.loads(str(arrays["header"]))
+    header["format_version"] = 1
+    del header["tool_frame"]
+    arrays["header"] = np.array(json.dumps(header))
+    np.savez(run, **arrays)
+    assert load_result(run).tool is None
+    assert main(["view", str(run), "--html", str(page)]) == 0
+    text = page.read_text()
+    assert "tool path (link4), actual" in text
+    assert f"tool error: max {summary['tool_max_position_error_mm']:.3g} mm" in text
 
 
 def test_view_of_missing_file_is_one_line(capsys):
