@@ -573,6 +573,7 @@ def _speed_study(args: argparse.Namespace, base, controllers: list[str]) -> int:
         from .viz.speed import plot_speed_study
 
         plot_speed_study(rows, args.plot, tolerance_mm=args.tolerance, motor_limits=limits)
+        _wrote(args.plot, "figure")
     if args.json:
         print(json.dumps(rows))
         return 0
