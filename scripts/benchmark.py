@@ -129,6 +129,31 @@ def real_time_factor(repeat: int) -> dict:
     }
 
 
+def reference_builds(repeat: int) -> dict:
+    """Building a reference (IK, time law, the torque check at 1 ms) against the paper run it would feed."""
+    import dataclasses
+
+    from scara_pin.scenario import load_scenario
+
+    scenario = Scenario()
+    robot = scenario.load_robot()
+    out = {"paper_run_s": best_of(lambda: scenario.build(robot).run(), 1, repeat)}
+    pick = load_scenario("scara_pick_place")
+
+    def kind(name: str) -> Scenario:
+        return dataclasses.replace(scenario, reference=dataclasses.replace(scenario.reference, kind=name))
+
+    cells = {
+        "lspb": scenario,
+        "jerk_limited": kind("jerk-limited"),
+        "time_optimal": kind("time-optimal"),
+        "pick_place_tool_path_time_optimal": pick,
+    }
+    for name, cell in cells.items():
+        out[f"{name}_s"] = best_of(lambda cell=cell: cell.trajectory(robot), 1, repeat)
+    return out
+
+
 def mujoco_paper_case(repeat: int) -> dict | None:
     """The paper's case in MuJoCo with our controller; None where MuJoCo is not installed."""
     try:
@@ -297,6 +322,7 @@ def main() -> None:
     report = {robot: controller_ticks(robot, args.repeat) for robot in ("scara", "panda")}
     report["simulation"] = real_time_factor(args.repeat)
     report["mujoco"] = mujoco_paper_case(args.repeat)
+    report["references"] = reference_builds(max(1, args.repeat // 2))
     report["batch"] = batch_speed(args.batch_size, args.repeat)
     report["montecarlo_cli"] = montecarlo_cli(args.cli_runs)
     if not args.no_study:
@@ -323,6 +349,12 @@ def main() -> None:
     print(
         f"The tool's error (forward kinematics of every logged tick, actual and desired) costs "
         f"{sim['tool_path_over_run']:.3f}x the paper run it measures"
+    )
+    builds = report["references"]
+    run = builds["paper_run_s"]
+    print(
+        "Building a reference, as a share of the paper run (1.91 s simulated) it feeds: "
+        + ", ".join(f"{k[:-2].replace('_', ' ')} {v / run:.2f}x" for k, v in builds.items() if k != "paper_run_s")
     )
     mj = report["mujoco"]
     if mj is None:

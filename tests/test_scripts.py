@@ -38,6 +38,7 @@ def test_benchmark_reports_ratios_and_accuracy():
     )
     assert report["study"]["pool_2_runs_per_s"] > 0
     assert report["simulation"]["tool_path_over_run"] > 0
+    assert all(report["references"][k] > 0 for k in ("lspb_s", "time_optimal_s", "pick_place_tool_path_time_optimal_s"))
     assert report["batch"]["batch_size"] == 3
     assert all(report["batch"][p]["batch_per_member_s"] > 0 for p in ("ideal", "realistic"))
     assert report["montecarlo_cli"]["runs"] == 2 and report["montecarlo_cli"]["single_runs_s"] > 0
