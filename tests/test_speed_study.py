@@ -211,3 +211,13 @@ def test_simulate_reports_a_time_optimal_moves_duration(capsys):
     assert main(["simulate", "--kind", "time-optimal", "--controller", "vs-eq", "--hold", "0.05"]) == 0
     # The paper's endpoints, joint 1 at 90 % of 3 rad/s or half its 333 N m: 0.8136 s (TOPP-RA).
     assert "reference: time-optimal move, 0.8136 s" in capsys.readouterr().out
+
+
+def test_a_tuned_scenario_file_keeps_its_tool_path(tmp_path):
+    from scara_pin.studies.tune import scenario_toml, write_scenario
+
+    scenario = Scenario(reference=dataclasses.replace(PICK, kind="quintic", speed_scale=1.5), controller="vs-eq")
+    path = write_scenario(tmp_path / "tuned.toml", scenario_toml(scenario, {"k1": [12.0, 9.0]}))
+    again = load_scenario(path)
+    assert again.reference == scenario.reference
+    assert again.gains == {"k1": (12.0, 9.0)}

@@ -211,8 +211,7 @@ def scenario_toml(base: Scenario, gains: dict[str, Any], comment: str = "") -> s
     locked = base.locked_joints
     if locked is not None:
         lines.append(f"locked_joints = {_toml_value(dict(locked) if isinstance(locked, dict) else list(locked))}")
-    spec = base.reference
-    reference = {k: v for k, v in dataclasses.asdict(spec).items() if v is not None}
+    reference = {k: v for k, v in base.as_dict()["reference"].items() if v is not None}  # plain data
     lines.append("\n[reference]")
     lines += [f"{k} = {_toml_value(v)}" for k, v in reference.items()]
     if base.plant:
