@@ -139,7 +139,58 @@ def _scenario_from_args(args: argparse.Namespace):
         if value is not None:
             gains[name] = value
     changes["gains"] = gains
+    reference = _reference_from_args(args, scenario.reference)
+    if reference != scenario.reference:
+        changes["reference"] = reference
     return dataclasses.replace(scenario, **changes)
+
+
+def _reference_from_args(args: argparse.Namespace, reference):
+    """The scenario's ``[reference]`` changed by ``--kind``, ``--start``, ``--tool-pose`` and the tool speeds."""
+    import dataclasses
+
+    changes: dict = {}
+    for option in ("kind", "tool_speed", "tool_acceleration", "speed_scale"):
+        value = getattr(args, option, None)
+        if value is not None:
+            changes[option] = value
+    start = getattr(args, "start", None)
+    if start is not None:
+        changes["start"] = tuple(start) if isinstance(start, list) else (start,)
+    poses = getattr(args, "tool_pose", None)
+    if poses:
+        changes["tool_path"] = tuple({"position": pose} for pose in poses)
+        changes["goal"] = changes["waypoints"] = None
+    return dataclasses.replace(reference, **changes) if changes else reference
+
+
+def _point(text: str) -> list[float]:
+    """``--tool-pose X,Y[,Z]`` [m]."""
+    values = _numbers(text)
+    if not isinstance(values, list) or len(values) not in (2, 3):
+        raise argparse.ArgumentTypeError(f"a tool pose is X,Y or X,Y,Z [m], got '{text}'")
+    return values
+
+
+def _add_reference_options(parser: argparse.ArgumentParser, *, speed: bool) -> None:
+    from .planning import TIME_LAWS
+
+    group = parser.add_argument_group("the move (a tool path: --start and one --tool-pose per line segment)")
+    group.add_argument("--kind", choices=list(TIME_LAWS), help="the time law of the move [default: lspb]")
+    group.add_argument("--start", type=_numbers, metavar="Q,Q,...", help="start joint coordinates [rad or m]")
+    group.add_argument(
+        "--tool-pose",
+        action="append",
+        type=_point,
+        metavar="X,Y[,Z]",
+        help="a tool position to move to in a straight line [m] (repeatable; X,Y keeps the start's height)",
+    )
+    group.add_argument("--tool-speed", type=float, metavar="M/S", help="the tool's cruise speed on a tool path [m/s]")
+    group.add_argument("--tool-acceleration", type=float, metavar="M/S2", help="the tool's acceleration [m/s^2]")
+    if speed:
+        group.add_argument(
+            "--speed-scale", type=float, metavar="S", help="run the move S times as fast as planned [default: 1]"
+        )
 
 
 _PLANT_OPTIONS = {
@@ -217,6 +268,9 @@ def _format_summary(result, metrics, tool=None) -> str:
     scale = result.metadata.get("reference_time_scale", 1.0)
     if scale != 1.0:
         lines.insert(1, f"default move slowed x{scale:.2f} to fit the effort limits")
+    move = _move_note(result)
+    if move:
+        lines.insert(1, move)
     for violation in result.joint_limit_violations:
         lines.append(_violation_line(violation))
     return "\n".join(lines)
@@ -229,6 +283,18 @@ def _tool_line(tool) -> str:
         f"orientation error max {tool.max_orientation_error_mrad:.3g} mrad, "
         f"rms {tool.rms_orientation_error_mrad:.3g} mrad, final {tool.final_orientation_error_mrad:.3g} mrad"
     )
+
+
+def _move_note(result) -> str:
+    """A line on a move other than a plain joint LSPB or quintic: its kind, path and duration."""
+    reference = result.metadata.get("scenario", {}).get("reference") or {}
+    duration = result.metadata.get("reference_duration")
+    kind, speed = reference.get("kind", "lspb"), reference.get("speed_scale", 1.0)
+    path = reference.get("tool_path")
+    if duration is None or (kind in ("lspb", "quintic") and not path and speed == 1.0):
+        return ""
+    what = f"{kind} move" + (f" along a tool path of {len(path)} segments" if path else "")
+    return f"reference: {what}, {duration:.4g} s" + (f" (x{speed:g} the planned speed)" if speed != 1.0 else "")
 
 
 def _plant_note(result) -> str:
@@ -431,6 +497,20 @@ def _scales(text: str) -> list[float]:
     return values if isinstance(values, list) else [values]
 
 
+def _speed_scales(text: str) -> list[float]:
+    """``--speed-scale``: finite numbers > 0, comma-separated."""
+    from .trajectories.scaled import MAX_SPEED_SCALE
+
+    values = _scales(text)
+    bad = [v for v in values if not (0 < v <= MAX_SPEED_SCALE)]
+    if bad:
+        raise argparse.ArgumentTypeError(
+            f"speed scales must be finite numbers > 0 and <= {MAX_SPEED_SCALE:g} (1 = the move as planned), "
+            f"got '{text}'"
+        )
+    return values
+
+
 def _add_study_scenario_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", metavar="SCENARIO.toml", help="a TOML scenario; options given here override it")
     parser.add_argument("--robot", help="catalog name or URDF path [default: scara]")
@@ -446,6 +526,7 @@ def _add_study_scenario_options(parser: argparse.ArgumentParser) -> None:
         "--tool-frame", metavar="FRAME", help="frame whose task-space error is reported [default: the robot's tool]"
     )
     _add_plant_options(parser)
+    _add_reference_options(parser, speed=False)
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
@@ -458,6 +539,8 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         _check_outputs(argparse.Namespace(plot=args.plot))
     base = _scenario_from_args(args)
     controllers = args.controllers or list(CONTROLLERS)
+    if args.speed_scales is not None:
+        return _speed_study(args, base, controllers)
     rows = compare(base, controllers, args.mass_scales, batch=args.batch)
     if args.plot:
         from .viz import plot_comparison
@@ -483,6 +566,57 @@ def _cmd_compare(args: argparse.Namespace) -> int:
             f"{row['controller']:<12}{row['mass_scale']:>6g}  {errors:<{error_width}}{variation:<{variation_width}}"
             f"{saturated:>5.0%}{row['tool_max_position_error_mm']:>18.3g}{row['tool_max_orientation_error_mrad']:>8.3g}"
         )
+    return 0
+
+
+def _speed_study(args: argparse.Namespace, base, controllers: list[str]) -> int:
+    """``compare --speed-scale``: the grid over speeds, its table, the fastest speed within the tolerance."""
+    import json
+
+    from .studies import compare
+    from .studies.speed import fastest_within, motor_speed_limits
+
+    if not (args.tolerance > 0 and args.tolerance < float("inf")):
+        from .errors import InvalidArgument
+
+        raise InvalidArgument(f"--tolerance must be a finite number > 0 [mm], got {args.tolerance}")
+    robot = base.load_robot()
+    limits = motor_speed_limits(base, robot)
+    rows = compare(base, controllers, args.mass_scales, batch=args.batch, speed_scales=args.speed_scales)
+    fastest = fastest_within(rows, args.tolerance)
+    if args.plot:
+        from .viz.speed import plot_speed_study
+
+        plot_speed_study(rows, args.plot, tolerance_mm=args.tolerance, motor_limits=limits)
+        _wrote(args.plot, "figure")
+    if args.json:
+        print(json.dumps(rows))
+        return 0
+    first = rows[0]
+    print(
+        f"robot {first['robot']}, plant {first['plant']}, control period {first['control_period'] * 1e3:g} ms; "
+        f"the move ({base.reference.kind}) takes {limits.duration:.3g} s at speed x1"
+    )
+    print(
+        f"the motors allow it up to speed x{limits.at_share:.3g} within {limits.share:.0%} of each joint's effort "
+        f"and 90 % of its velocity limit (the rest left to the controller; bound by the {limits.binding}), "
+        f"x{limits.at_limit:.3g} at 100 %"
+    )
+    print(
+        f"{'controller':<12}{'speed':>6}{'mass':>6}{'move [s]':>10}{'tool max|e| [mm]':>18}{'[mrad]':>9}"
+        f"{'worst joint max|e|':>20}{'worst TV(u)':>13}{'sat':>6}"
+    )
+    for row in rows:
+        print(
+            f"{row['controller']:<12}{row['speed_scale']:>6g}{row['mass_scale']:>6g}{row['reference_duration']:>10.3g}"
+            f"{row['tool_max_position_error_mm']:>18.3g}{row['tool_max_orientation_error_mrad']:>9.3g}"
+            f"{max(row['max_abs_position_error']):>20.3e}{max(row['torque_total_variation']):>13.0f}"
+            f"{max(row['saturated_fraction']):>6.0%}"
+        )
+    print(f"fastest tested speed keeping the tool within {args.tolerance:g} mm (every slower one too):")
+    for entry in fastest:
+        speed = "none of the tested speeds" if entry["fastest_speed"] is None else f"x{entry['fastest_speed']:g}"
+        print(f"  {entry['controller']:<12} mass x{entry['mass_scale']:g}: {speed}")
     return 0
 
 
@@ -661,6 +795,7 @@ def _add_simulate_options(parser: argparse.ArgumentParser) -> None:
         "--tool-frame", metavar="FRAME", help="frame whose task-space error is reported [default: the robot's tool]"
     )
     _add_plant_options(parser)
+    _add_reference_options(parser, speed=True)
     gains = parser.add_argument_group("gains (a number, or one per joint comma-separated)")
     _add_gain_options(gains, lambda text, owners, flag: f"{'/'.join(owners)}: {text}")
     out = parser.add_argument_group("outputs")
@@ -708,6 +843,21 @@ def build_parser() -> argparse.ArgumentParser:
         default=DEFAULT_BATCH,
         metavar="B",
         help=f"cells per lockstep batch [default: {DEFAULT_BATCH}]",
+    )
+    compare.add_argument(
+        "--speed-scale",
+        dest="speed_scales",
+        type=_speed_scales,
+        default=None,
+        metavar="S,S,...",
+        help="the speed study: run the move at these scales of its time law (1 = as planned)",
+    )
+    compare.add_argument(
+        "--tolerance",
+        type=float,
+        default=1.0,
+        metavar="MM",
+        help="the speed study's tolerance of the tool's position error [mm] [default: 1]",
     )
     compare.add_argument("--json", action="store_true", help="print a JSON list of rows")
     compare.add_argument("--plot", metavar="FIG.png", help="the controllers side by side (PNG, SVG or PDF)")
