@@ -15,6 +15,7 @@ CASES = {
     "paper": {},
     "realistic": {"controller": "vs-implicit", "plant": {"preset": "realistic"}},
     "ur5": {"robot": "ur5", "controller": "vs-eq"},
+    "time-optimal": {"controller": "sta", "reference": {"kind": "time-optimal"}},
 }
 
 
