@@ -24,7 +24,7 @@ from . import paper
 from .controllers import CONTROLLERS, Controller
 from .errors import InvalidArgument, InvalidScenario
 from .feasibility import EFFORT_SHARE, effort_demand, time_scale_to_fit
-from .plant import PLANT_PRESETS, Integrator, PlantSpec, plant_preset
+from .plant import PLANT_PRESETS, Integrator, PlantSpec, check_plant_field, plant_preset
 from .robot import JointKind, Requirement, Robot, is_real_number, load_robot
 from .simulation import BatchSimulation, Simulation
 from .trajectories import LSPB, Piecewise, Quintic, Trajectory
@@ -160,12 +160,14 @@ class Scenario:
         if unknown:
             raise InvalidScenario(f"unknown keys {unknown} in [plant]; allowed: {sorted(fields)}")
         preset = self.plant.get("preset", "ideal")
-        if preset not in PLANT_PRESETS:
-            raise InvalidScenario(f"unknown plant preset {preset!r}; known: {', '.join(PLANT_PRESETS)}")
-        try:  # the types of every plant value, checked now rather than at build
-            PlantSpec(**{k: _plain(v) for k, v in self.plant.items() if k != "preset"})
-        except (InvalidArgument, TypeError) as exc:
-            raise InvalidScenario(f"[plant]: {exc}") from None
+        if not isinstance(preset, str) or preset not in PLANT_PRESETS:
+            raise InvalidScenario(f"[plant] preset must be one of {', '.join(PLANT_PRESETS)}; got {preset!r}")
+        for key, value in self.plant.items():  # each value's type and range now, rather than at build
+            if key != "preset":
+                try:
+                    check_plant_field(key, _plain(value))
+                except InvalidArgument as exc:
+                    raise InvalidScenario(f"[plant] {exc}") from None
 
     def with_controller(self, controller: str, **changes) -> Scenario:
         """This scenario with another controller: its gains stay only if the controller does."""
@@ -183,9 +185,18 @@ class Scenario:
         return tuple(needs)
 
     def plant_spec(self, robot: Robot) -> PlantSpec:
-        """The plant for ``robot``: the preset, changed by the ``[plant]`` table and ``mass_scale``."""
+        """The plant for ``robot``: the preset, changed by the ``[plant]`` table and ``mass_scale``.
+
+        Every field of the table replaces the preset's, but for the ``friction`` and ``payload``
+        tables, whose keys change the preset's table key by key (``friction = {coulomb = 5}`` on
+        the realistic preset keeps its breakaway, viscous and Stribeck values).
+        """
         changes = {k: _plain(v) for k, v in self.plant.items() if k != "preset"}
         spec = plant_preset(self.plant.get("preset", "ideal"), robot)
+        for key in ("friction", "payload"):
+            preset_table = getattr(spec, key)
+            if isinstance(changes.get(key), Mapping) and isinstance(preset_table, Mapping):
+                changes[key] = {**preset_table, **changes[key]}
         try:
             spec = spec.with_changes(**changes)
             if self.mass_scale != 1.0:

@@ -269,6 +269,11 @@ def test_plant_spec_builds_only_what_is_asked(scara):
         ({"friction": "lots"}, 'friction must be a table or "urdf"'),
         ({"sensor_noise": 1e-3}, "sensor_noise needs encoder_counts"),
         ({"payload": {"center": [0, 0, 0]}}, "payload must be a table with a mass"),
+        ({"friction": {"coulomb": [-1.0, 0.0]}}, r"friction.coulomb must be .*>= 0 \[N m or N\], each finite"),
+        ({"friction": {"kinetic": 1.0}}, r"unknown friction keys \['kinetic'\]"),
+        ({"encoder_counts": 0}, "encoder_counts must be a number or a list of numbers > 0"),
+        ({"payload": {"mass": -1.0}}, "payload.mass must be a finite number >= 0"),
+        ({"armature": [1.0, -1.0]}, "armature must be .* >= 0"),
     ],
 )
 def test_bad_plant_specs(spec, match):
@@ -279,13 +284,10 @@ def test_bad_plant_specs(spec, match):
 @pytest.mark.parametrize(
     "spec, match",
     [
-        ({"friction": {"coulomb": [-1.0, 0.0]}}, "friction coulomb must be finite and >= 0"),
         ({"friction": {"coulomb": 2.0, "static": 1.0}}, "must be >= coulomb"),
-        ({"friction": {"kinetic": 1.0}}, r"unknown plant friction keys \['kinetic'\]"),
         ({"actuator_lag": [1e-3]}, "actuator time_constant must be a scalar or have 2 entries"),
-        ({"encoder_counts": 0}, "sensor counts must be finite and > 0"),
-        ({"payload": {"mass": -1.0}}, "payload mass must be a finite number >= 0"),
-        ({"armature": [1.0, -1.0]}, "armature must be 2 finite numbers >= 0"),
+        ({"armature": [1.0, 1.0, 1.0]}, r"armature must be a number or 2 numbers, got \[1.0, 1.0, 1.0\]"),
+        ({"link_mass_scales": [1.0]}, "mass_scales must be 4 finite numbers > 0"),
     ],
 )
 def test_bad_plant_values_are_named_at_build(scara, spec, match):

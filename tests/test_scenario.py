@@ -9,6 +9,7 @@ import pytest
 
 from scara_pin import InvalidGain, InvalidReference, InvalidScenario, UnknownJoint
 from scara_pin.metrics import tracking_metrics
+from scara_pin.plant import REALISTIC_SCARA
 from scara_pin.scenario import Scenario, load_scenario, scenario_from_dict, shipped_scenarios
 
 
@@ -134,8 +135,9 @@ def test_plant_table_reads_presets_and_changes(tmp_path):
     path = write(tmp_path, "[plant]\npreset = 'realistic'\ndelay_ticks = 0\nfriction = { coulomb = [2.0, 1.0] }\n")
     scenario = load_scenario(path)
     spec = scenario.plant_spec(scenario.load_robot())
-    assert spec.delay_ticks == 0 and spec.friction == {"coulomb": (2.0, 1.0)}
+    assert spec.delay_ticks == 0 and spec.friction["coulomb"] == (2.0, 1.0)
     assert spec.actuator_lag == (1.1e-3, 1.4e-3)  # the rest of the preset stays
+    assert spec.friction["static"] == REALISTIC_SCARA.friction["static"]  # and the rest of its friction table
     simulation = scenario.build()
     assert simulation.effects.friction is not None and simulation.effects.delay_line is None
     assert simulation.metadata["plant"]["encoder_counts"] == 400000
@@ -149,8 +151,8 @@ def test_mass_scale_multiplies_the_plant_presets():
 @pytest.mark.parametrize(
     "text, match",
     [
-        ("[plant]\npreset = 'lab'\n", "unknown plant preset 'lab'; known: ideal, realistic"),
-        ("[plant]\ndelay_ticks = -1\n", r"\[plant\]: plant delay_ticks must be a whole number >= 0"),
+        ("[plant]\npreset = 'lab'\n", r"\[plant\] preset must be one of ideal, realistic; got 'lab'"),
+        ("[plant]\ndelay_ticks = -1\n", r"\[plant\] delay_ticks must be a whole number >= 0"),
         ("[plant]\nlag = 1e-3\n", r"unknown keys \['lag'\] in \[plant\]"),
         ("plant = 3\n", "plant must be a table"),
     ],
@@ -168,3 +170,82 @@ def test_the_shipped_tuned_scenario_runs_on_its_plant():
     metrics = tracking_metrics(scenario.build().run())
     assert np.all(metrics.max_abs_position_error < 1e-2)  # measured 5.9e-3 / 8.2e-3 rad
     assert np.all(metrics.torque_total_variation < 2000.0)  # measured 754 / 263; the start's (25): ~2e4
+
+
+# One value per PlantSpec field, each unlike the realistic preset's (a new field must get one here).
+PRESET_OVERRIDES = {
+    "mass_scale": 1.3,
+    "link_mass_scales": [1.1, 1.0, 0.9, 1.2],
+    "link_inertia_scales": [0.9, 1.2, 1.1, 1.0],
+    "payload": {"mass": 2.0, "center": [0.0, 0.0, 0.05]},
+    "armature": [0.5, 0.2],
+    "friction": {"coulomb": [5.0, 2.0]},
+    "actuator_lag": [2e-3, 3e-3],
+    "encoder_counts": 4096,
+    "sensor_noise": 2e-5,
+    "velocity_cutoff": 50.0,
+    "delay_ticks": 2,
+    "seed": 7,
+}
+
+
+def test_every_plant_field_has_an_override_case():
+    assert set(PRESET_OVERRIDES) == {field.name for field in dataclasses.fields(REALISTIC_SCARA)}
+
+
+@pytest.mark.parametrize("field", sorted(PRESET_OVERRIDES))
+def test_a_plant_field_changes_the_preset_and_nothing_else(field):
+    """Issue 18: `preset = "realistic"` with any one field changed is that preset with that field changed."""
+    value = PRESET_OVERRIDES[field]
+    scenario = scenario_from_dict({"hold": 0.1, "plant": {"preset": "realistic", field: value}})
+    robot = scenario.load_robot()
+    spec = scenario.plant_spec(robot)
+    preset = dataclasses.asdict(REALISTIC_SCARA)
+    got = dataclasses.asdict(spec)
+    for name in preset:
+        if name != field:
+            assert got[name] == preset[name], name
+    if field == "friction":  # a table changes the preset's table key by key
+        assert spec.friction["coulomb"] == (5.0, 2.0) and spec.friction["static"] == preset["friction"]["static"]
+    elif isinstance(value, list):
+        assert got[field] == tuple(value)
+    elif isinstance(value, dict):
+        assert dict(got[field]) == {k: tuple(v) if isinstance(v, list) else v for k, v in value.items()}
+    else:
+        assert got[field] == value
+    assert got[field] != preset[field]
+    plant = spec.build(robot)  # and the plant builds
+    assert plant.encoder is not None and plant.actuator is not None
+
+
+@pytest.mark.parametrize(
+    "plant, match",
+    [
+        ({"friction": {"coupled": "no"}}, r"\[plant\] friction.coupled must be true or false, got 'no'"),
+        ({"armature": True}, r"\[plant\] armature must be a number or a list of numbers >= 0"),
+        ({"friction": 5}, r"\[plant\] friction must be a table of .* or \"urdf\", got 5"),
+        ({"link_mass_scales": ["a", 1.0]}, r"\[plant\] link_mass_scales must be a list of numbers > 0"),
+        ({"link_inertia_scales": {"a": 1}}, r"\[plant\] link_inertia_scales must be a list of numbers > 0"),
+        ({"payload": {"mass": 1.0, "center": "tool"}}, r"\[plant\] payload.center must be a list of 3 numbers"),
+        ({"payload": {"mass": "1"}}, r"\[plant\] payload.mass must be a finite number >= 0"),
+        ({"payload": {"mass": 1.0, "inertia": [1.0, 1.0, -1.0]}}, r"payload.inertia must be 3 finite and >= 0"),
+        ({"actuator_lag": float("nan")}, r"\[plant\] actuator_lag must be .* each finite"),
+        ({"encoder_counts": [4096, "x"]}, r"\[plant\] encoder_counts must be a number or a list of numbers > 0"),
+        ({"seed": -1}, r"\[plant\] seed must be a whole number >= 0, got -1"),
+        ({"delay_ticks": 1.5}, r"\[plant\] delay_ticks must be a whole number >= 0"),
+        ({"velocity_cutoff": [100.0]}, r"\[plant\] velocity_cutoff must be a finite number > 0 \[Hz\]"),
+        ({"preset": ["realistic"]}, r"\[plant\] preset must be one of ideal, realistic"),
+        ({"friction": {"viscous": True}}, r"\[plant\] friction.viscous must be a number or a list"),
+    ],
+)
+def test_hostile_plant_tables_are_one_line_naming_file_and_key(tmp_path, plant, match):
+    with pytest.raises(InvalidScenario, match=match) as info:
+        scenario_from_dict({"plant": plant}, origin="lab.toml")
+    message = str(info.value)
+    assert message.startswith("lab.toml: ") and "\n" not in message
+
+
+def test_velocity_cutoff_and_noise_need_an_encoder_on_the_ideal_plant():
+    scenario = Scenario(plant={"velocity_cutoff": 50.0})
+    with pytest.raises(InvalidScenario, match="velocity_cutoff needs encoder_counts"):
+        scenario.plant_spec(scenario.load_robot())

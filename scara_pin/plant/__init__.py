@@ -1,10 +1,20 @@
 """The simulated plant: the rigid body, and the effects the controller's model leaves out."""
 
 from .effects import ActuatorLag, ComputationDelay, Encoder, JointFriction, project_box_velocity, shrink
-from .plant import PLANT_PRESETS, REALISTIC_SCARA, Plant, PlantSpec, plant_preset, realistic_rule
+from .plant import (
+    FRICTION_KEYS,
+    PLANT_PRESETS,
+    REALISTIC_SCARA,
+    Plant,
+    PlantSpec,
+    check_plant_field,
+    plant_preset,
+    realistic_rule,
+)
 from .rigid_body import Integrator, RigidBodyPlant
 
 __all__ = [
+    "FRICTION_KEYS",
     "PLANT_PRESETS",
     "REALISTIC_SCARA",
     "ActuatorLag",
@@ -15,6 +25,7 @@ __all__ = [
     "Plant",
     "PlantSpec",
     "RigidBodyPlant",
+    "check_plant_field",
     "plant_preset",
     "project_box_velocity",
     "realistic_rule",

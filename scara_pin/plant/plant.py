@@ -25,7 +25,16 @@ from ..robot import Robot, is_real_number
 from .effects import ActuatorLag, ComputationDelay, Encoder, JointFriction
 from .rigid_body import Integrator, RigidBodyPlant
 
-__all__ = ["PLANT_PRESETS", "REALISTIC_SCARA", "Plant", "PlantSpec", "plant_preset", "realistic_rule"]
+__all__ = [
+    "FRICTION_KEYS",
+    "PLANT_PRESETS",
+    "REALISTIC_SCARA",
+    "Plant",
+    "PlantSpec",
+    "check_plant_field",
+    "plant_preset",
+    "realistic_rule",
+]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -63,18 +72,14 @@ class PlantSpec:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        if not (is_real_number(self.mass_scale) and math.isfinite(self.mass_scale) and self.mass_scale > 0):
-            raise InvalidArgument(f"plant mass_scale must be a finite number > 0, got {self.mass_scale!r}")
-        if isinstance(self.delay_ticks, bool) or not isinstance(self.delay_ticks, int) or self.delay_ticks < 0:
-            raise InvalidArgument(f"plant delay_ticks must be a whole number >= 0, got {self.delay_ticks!r}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int):
-            raise InvalidArgument(f"plant seed must be an integer, got {self.seed!r}")
-        if isinstance(self.friction, str) and self.friction != "urdf":
-            raise InvalidArgument(f'plant friction must be a table or "urdf", got {self.friction!r}')
-        if self.payload is not None and (not isinstance(self.payload, Mapping) or "mass" not in self.payload):
-            raise InvalidArgument(f"plant payload must be a table with a mass, got {self.payload!r}")
-        if self.sensor_noise is not None and self.encoder_counts is None:
-            raise InvalidArgument("plant sensor_noise needs encoder_counts (the encoder that is noisy)")
+        for field in dataclasses.fields(self):
+            try:
+                check_plant_field(field.name, getattr(self, field.name))
+            except InvalidArgument as exc:
+                raise InvalidArgument(f"plant {exc}") from None
+        for needs_encoder in ("sensor_noise", "velocity_cutoff"):
+            if getattr(self, needs_encoder) is not None and self.encoder_counts is None:
+                raise InvalidArgument(f"plant {needs_encoder} needs encoder_counts (it acts on the encoder's readings)")
 
     @property
     def ideal(self) -> bool:
@@ -110,6 +115,9 @@ class PlantSpec:
             if payload:
                 raise InvalidArgument(f"unknown plant payload keys {sorted(payload)}; allowed: mass, center, inertia")
         if self.armature is not None:
+            if _is_sequence(self.armature) and len(self.armature) != body.nv:
+                count = body.nv
+                raise InvalidArgument(f"plant armature must be a number or {count} numbers, got {list(self.armature)}")
             body = body.with_armature(self.armature)
         return body
 
@@ -120,10 +128,6 @@ class PlantSpec:
         if self.friction == "urdf":
             friction = JointFriction.from_urdf(body)
         elif isinstance(self.friction, Mapping):
-            allowed = {"viscous", "coulomb", "static", "stribeck_velocity", "coupled"}
-            unknown = sorted(set(self.friction) - allowed)
-            if unknown:
-                raise InvalidArgument(f"unknown plant friction keys {unknown}; allowed: {sorted(allowed)}")
             friction = JointFriction(body, **self.friction)
         if friction is not None and not friction.active:
             friction = None
@@ -136,6 +140,110 @@ class PlantSpec:
             )
         delay = ComputationDelay(self.delay_ticks, body.nv) if self.delay_ticks else None
         return Plant(body, integrator=integrator, friction=friction, actuator=lag, encoder=encoder, delay=delay)
+
+
+def _is_sequence(value) -> bool:
+    return isinstance(value, (list, tuple, np.ndarray))
+
+
+def _check_numbers(key: str, value, *, minimum: float, strict: bool, scalar: bool = True, unit: str = "") -> None:
+    """``value`` is a finite number (if ``scalar``) or a non-empty list of them, each >= (``strict``: >) ``minimum``."""
+    relation = ">" if strict else ">="
+    what = ("a number or a list of numbers" if scalar else "a list of numbers") + f" {relation} {minimum:g}"
+    units = f" [{unit}]" if unit else ""
+    items = [value] if scalar and is_real_number(value) else list(value) if _is_sequence(value) else None
+    if not items or not all(is_real_number(x) for x in items):
+        raise InvalidArgument(f"{key} must be {what}{units}, got {value!r}")
+    if not all(math.isfinite(x) and (x > minimum if strict else x >= minimum) for x in items):
+        raise InvalidArgument(f"{key} must be {what}{units}, each finite, got {value!r}")
+
+
+def _check_whole(key: str, value) -> None:
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or value < 0:
+        raise InvalidArgument(f"{key} must be a whole number >= 0, got {value!r}")
+
+
+def _check_payload(value) -> None:
+    if not isinstance(value, Mapping) or "mass" not in value:
+        raise InvalidArgument(f"payload must be a table with a mass [kg] (optionally center, inertia), got {value!r}")
+    unknown = sorted(set(value) - {"mass", "center", "inertia"})
+    if unknown:
+        raise InvalidArgument(f"unknown payload keys {unknown}; allowed: mass, center, inertia")
+    mass = value["mass"]
+    if not (is_real_number(mass) and math.isfinite(mass) and mass >= 0):
+        raise InvalidArgument(f"payload.mass must be a finite number >= 0 [kg], got {mass!r}")
+    for key, minimum, unit in (("center", -math.inf, "m"), ("inertia", 0.0, "kg m^2")):
+        if key in value:
+            item = value[key]
+            if not (_is_sequence(item) and len(item) == 3 and all(is_real_number(x) for x in item)):
+                raise InvalidArgument(f"payload.{key} must be a list of 3 numbers [{unit}], got {item!r}")
+            if not all(math.isfinite(x) and x >= minimum for x in item):
+                relation = "finite" if minimum == -math.inf else "finite and >= 0"
+                raise InvalidArgument(f"payload.{key} must be 3 {relation} numbers [{unit}], got {item!r}")
+
+
+FRICTION_KEYS = ("viscous", "coulomb", "static", "stribeck_velocity", "coupled")
+"""The keys of a friction table (see :class:`~scara_pin.plant.effects.JointFriction`)."""
+
+
+def _check_friction(value) -> None:
+    if isinstance(value, str):
+        if value != "urdf":
+            raise InvalidArgument(f'friction must be a table or "urdf", got {value!r}')
+        return
+    if not isinstance(value, Mapping):
+        raise InvalidArgument(f'friction must be a table of {list(FRICTION_KEYS)} or "urdf", got {value!r}')
+    unknown = sorted(set(value) - set(FRICTION_KEYS))
+    if unknown:
+        raise InvalidArgument(f"unknown friction keys {unknown}; allowed: {list(FRICTION_KEYS)}")
+    for key, item in value.items():
+        if key == "coupled":
+            if not isinstance(item, (bool, np.bool_)):
+                raise InvalidArgument(f"friction.coupled must be true or false, got {item!r}")
+        else:
+            strict = key == "stribeck_velocity"
+            unit = "rad/s or m/s" if strict else "N m s/rad or N s/m" if key == "viscous" else "N m or N"
+            _check_numbers(f"friction.{key}", item, minimum=0.0, strict=strict, unit=unit)
+
+
+def check_plant_field(name: str, value) -> None:
+    """Check one :class:`PlantSpec` field's value alone (cross-field rules are the spec's).
+
+    Raises:
+        InvalidArgument: an unknown field, or a value of the wrong type or range; the message
+            starts with the field's name (``friction.coupled must be true or false, got 'no'``).
+    """
+    if name not in _FIELD_CHECKS:
+        raise InvalidArgument(f"unknown plant field {name!r}; allowed: {sorted(_FIELD_CHECKS)}")
+    if value is None and name not in ("mass_scale", "delay_ticks", "seed"):
+        return
+    _FIELD_CHECKS[name](value)
+
+
+def _check_cutoff(value) -> None:
+    if not (is_real_number(value) and math.isfinite(value) and value > 0):
+        raise InvalidArgument(f"velocity_cutoff must be a finite number > 0 [Hz], got {value!r}")
+
+
+def _mass_scale(value) -> None:
+    if not (is_real_number(value) and math.isfinite(value) and value > 0):
+        raise InvalidArgument(f"mass_scale must be a finite number > 0, got {value!r}")
+
+
+_FIELD_CHECKS = {
+    "mass_scale": _mass_scale,
+    "link_mass_scales": lambda v: _check_numbers("link_mass_scales", v, minimum=0.0, strict=True, scalar=False),
+    "link_inertia_scales": lambda v: _check_numbers("link_inertia_scales", v, minimum=0.0, strict=True, scalar=False),
+    "payload": _check_payload,
+    "armature": lambda v: _check_numbers("armature", v, minimum=0.0, strict=False, unit="kg m^2 or kg"),
+    "friction": _check_friction,
+    "actuator_lag": lambda v: _check_numbers("actuator_lag", v, minimum=0.0, strict=False, unit="s"),
+    "encoder_counts": lambda v: _check_numbers("encoder_counts", v, minimum=0.0, strict=True),
+    "sensor_noise": lambda v: _check_numbers("sensor_noise", v, minimum=0.0, strict=False, unit="rad or m"),
+    "velocity_cutoff": lambda v: _check_cutoff(v),
+    "delay_ticks": lambda v: _check_whole("delay_ticks", v),
+    "seed": lambda v: _check_whole("seed", v),
+}
 
 
 class Plant:
