@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -347,3 +349,155 @@ def test_coupled_projection_is_the_unique_solution(scara, rng):
         )
         cases += bool(np.any(np.sign(v) * np.sign(free) < 0))  # a joint dragged against its free motion
     assert cases > 5
+
+
+# Effects at their extremes: 0, tiny, the step (or the level where the effect just acts) and huge.
+EXTREME_STEP = 1e-3
+EXTREME_TORQUE = np.array([30.0, -12.0])
+
+
+def lag_impulse(time_constant: float, command: float, duration: float) -> float:
+    """``int_0^D tau dt`` of ``T tau' = u - tau`` from rest, to 40 digits (decimal: no cancellation)."""
+    import decimal
+
+    with decimal.localcontext() as context:
+        context.prec = 40
+        u, d = decimal.Decimal(command), decimal.Decimal(duration)
+        if time_constant == 0:
+            return float(u * d)
+        t = decimal.Decimal(time_constant)
+        x = d / t
+        if x < 1e-3:  # d - t (1 - e^(-x)) = t (x^2/2 - x^3/6 + ...): by the series (40 digits would cancel too)
+            return float(u * t * sum((-1) ** k * x**k / math.factorial(k) for k in range(2, 9)))
+        return float(u * (d - t * (1 - (-x).exp())))
+
+
+@pytest.mark.parametrize("time_constant", [0.0, 1e-300, EXTREME_STEP, 0.05, 1e300, 1e308])
+def test_actuator_lag_delivers_the_exact_impulse_from_no_lag_to_a_lag_longer_than_the_run(scara, time_constant):
+    """A lag of 1e300 s: the torque never arrives (1 - exp(-h/T) rounded to 0 made it arrive at once)."""
+    from scara_pin.plant import ActuatorLag
+
+    lag = ActuatorLag(scara, time_constant)
+    decay, mean = lag.coefficients(EXTREME_STEP)
+    ticks = 100
+    applied = np.array([lag.step(EXTREME_TORQUE, decay, mean) for _ in range(ticks)])
+    impulse = applied.sum(axis=0) * EXTREME_STEP
+    expected = [lag_impulse(time_constant, u, ticks * EXTREME_STEP) for u in EXTREME_TORQUE]
+    np.testing.assert_allclose(impulse, expected, rtol=1e-12, atol=1e-280)
+    assert np.all(np.isfinite(lag.torque))
+
+
+def test_a_lag_longer_than_the_run_leaves_the_arm_exactly_at_rest(scara):
+    plant = PlantSpec(actuator_lag=1e300).build(scara)
+    q0 = scara.configuration([0.3, -0.4])
+    q, v = q0, np.zeros(2)
+    plant.reset(q)
+    for _ in range(50):
+        q, v = plant.advance(q, v, EXTREME_TORQUE, EXTREME_STEP, 1)
+    assert np.array_equal(q, q0) and np.array_equal(v, np.zeros(2))
+
+
+@pytest.mark.parametrize("ticks", [0, 1, 7, 40, 41, 10**12])
+def test_delay_passes_each_torque_on_after_its_ticks_even_past_the_run(ticks):
+    """A delay of 1e12 ticks allocates nothing up front and no torque comes out during a 40-tick run."""
+    from scara_pin.plant import ComputationDelay
+
+    delay = ComputationDelay(ticks, 2)
+    out = np.array([delay.push(np.full(2, k + 1.0)) for k in range(40)])
+    expected = np.array([np.full(2, k - ticks + 1.0) if k >= ticks else np.zeros(2) for k in range(40)])
+    assert np.array_equal(out, expected)
+
+
+def test_a_delay_longer_than_the_run_runs_with_no_torque_acting():
+    result = Scenario(hold=0.0, duration=0.05, plant={"delay_ticks": 10**12}).build().run()
+    assert np.abs(result.tau).max() > 1.0  # the law asked for torque ...
+    assert np.array_equal(result.v, np.zeros_like(result.v))  # ... and none arrived
+
+
+def step_from_rest(robot, spec, torque=EXTREME_TORQUE, ticks=5):
+    plant = spec.build(robot)
+    q0 = robot.configuration([0.3, -0.4])
+    q, v = q0, np.zeros(robot.nv)
+    plant.reset(q)
+    for _ in range(ticks):
+        q, v = plant.advance(q, v, torque, EXTREME_STEP, 1)
+    return robot.coordinates(q) - robot.coordinates(q0), v
+
+
+@pytest.mark.parametrize("level", [0.0, 1e-300, 0.99, 1.01, 1e300])
+def test_coulomb_friction_from_none_through_breakaway_to_huge(scara, level):
+    """``level`` times the applied torque per joint: above 1 the impulse h u is inside the box (sticks)."""
+    _free_q, free_v = step_from_rest(scara, PlantSpec())
+    dq, v = step_from_rest(scara, PlantSpec(friction={"coulomb": (level * np.abs(EXTREME_TORQUE)).tolist()}))
+    if level > 1.0:  # stuck: no velocity; the position creeps by the RK4 combination only (issue 18, item 6)
+        assert np.array_equal(v, np.zeros(2)) and np.abs(dq).max() < 1e-8
+    elif level <= 1e-300:
+        np.testing.assert_allclose(v, free_v, rtol=1e-13)
+    else:  # sliding under 1 % of the torque: h H^-1 (u - F) = 0.01 v_free to first order in h
+        np.testing.assert_allclose(v, (1.0 - level) * free_v, rtol=1e-2)
+
+
+@pytest.mark.parametrize("viscous", [1e-300, 1e300])
+def test_viscous_friction_tiny_and_huge(scara, viscous):
+    _free_q, free_v = step_from_rest(scara, PlantSpec())
+    _dq, v = step_from_rest(scara, PlantSpec(friction={"viscous": viscous}))
+    if viscous < 1:
+        np.testing.assert_allclose(v, free_v, rtol=1e-13)
+    else:  # v = (H + h b)^-1 H v_free: of order 1/b
+        assert np.all(np.isfinite(v)) and np.abs(v).max() < 1e-290
+
+
+@pytest.mark.parametrize("counts", [1, 4096, 1e300, 1.7e308])
+def test_encoder_from_one_count_a_turn_to_more_than_a_double_resolves(scara, counts):
+    """At 1.7e308 counts a turn, 7 rad is more counts than a double holds: the reading is the position."""
+    from scara_pin.plant import Encoder
+
+    position = np.array([7.0, -2.9])
+    measured, _ = Encoder(scara, counts=counts).measure(position, EXTREME_STEP)
+    resolution = 2 * np.pi / counts
+    np.testing.assert_allclose(measured, position, rtol=0, atol=max(resolution / 2, 4e-16))
+    if counts == 1:  # one count a turn: 7 rad reads one turn, -2.9 (inside (-pi, pi)) reads 0
+        assert np.array_equal(measured, [2 * np.pi, 0.0])
+
+
+@pytest.mark.parametrize("noise", [0.0, 1e-300, 1e-4, 1e3])
+def test_sensor_noise_from_none_to_huge_is_the_stated_gaussian(scara, noise):
+    from scara_pin.plant import Encoder
+
+    encoder = Encoder(scara, counts=1e300, noise=noise, seed=4)
+    position = np.array([0.3, -0.4])
+    readings = np.array([encoder.measure(position, EXTREME_STEP)[0] for _ in range(4000)]) - position
+    assert np.all(np.isfinite(readings))
+    if noise < 1e-100:  # none, or below a double's spacing at these positions
+        assert np.all(np.abs(readings) <= 1e-16)
+    else:  # the sample standard deviation of 4000 draws: within 5 % (about 4.5 of its own sigmas)
+        np.testing.assert_allclose(readings.std(axis=0), noise, rtol=0.05)
+
+
+@pytest.mark.parametrize("armature", [0.0, 1e-300, 1.0, 1e300])
+def test_armature_from_none_to_huge_adds_to_the_inertia(scara, armature):
+    """One short step from rest: v = h (H + A)^-1 u to first order in h (the velocity terms are O(h^2))."""
+    q0 = scara.configuration([0.3, -0.4])
+    inertia = scara.mass_matrix(q0) + armature * np.eye(2)
+    _, v = step_from_rest(scara, PlantSpec(armature=armature), ticks=1)
+    expected = EXTREME_STEP * np.linalg.solve(inertia, EXTREME_TORQUE)
+    assert np.all(np.isfinite(v))
+    np.testing.assert_allclose(v, expected, rtol=1e-3, atol=1e-300)
+
+
+@pytest.mark.parametrize("mass", [0.0, 1e-300, 5.0, 1e30])
+def test_payload_from_none_to_huge_adds_its_mass_at_the_tool(scara, mass):
+    q0 = scara.configuration([0.3, -0.4])
+    body = PlantSpec(payload={"mass": mass}).rigid_body(scara)
+    _, v = step_from_rest(scara, PlantSpec(payload={"mass": mass}), ticks=1)
+    assert np.all(np.isfinite(v))
+    # The payload's share of H, independently: m J' J of the tool's linear Jacobian.
+    import pinocchio as pin
+
+    data = scara.model.createData()
+    pin.computeJointJacobians(scara.model, data, q0)
+    pin.updateFramePlacements(scara.model, data)
+    jacobian = pin.getFrameJacobian(scara.model, data, scara.tool_frame(), pin.LOCAL_WORLD_ALIGNED)[:3]
+    inertia = scara.mass_matrix(q0) + mass * jacobian.T @ jacobian
+    np.testing.assert_allclose(body.mass_matrix(q0), inertia, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(v, EXTREME_STEP * np.linalg.solve(inertia, EXTREME_TORQUE), rtol=1e-3, atol=1e-300)

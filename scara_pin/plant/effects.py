@@ -24,6 +24,7 @@ sticks from rest stays exactly where it was.
 
 from __future__ import annotations
 
+import collections
 import copy
 import math
 from collections.abc import Sequence
@@ -224,9 +225,14 @@ class ActuatorLag:
 
     def _compute_coefficients(self, h: float) -> tuple[np.ndarray, np.ndarray]:
         lag = self.time_constant
-        with np.errstate(divide="ignore", invalid="ignore"):
-            decay = np.where(lag > 0, np.exp(-h / np.where(lag > 0, lag, 1.0)), 0.0)
-            mean = np.where(lag > 0, lag / h * (1.0 - decay), 0.0)
+        # expm1, not 1 - exp: a lag far longer than the step leaves 1 - e^(-h/T) ~ h/T, which the
+        # subtraction rounds to 0 (then the mean weight would be 0, as if there were no lag).
+        with np.errstate(divide="ignore", over="ignore", under="ignore"):
+            ratio = np.where(lag > 0, h / np.where(lag > 0, lag, 1.0), np.inf)  # 0 lag: no memory of tau0
+            decay = np.exp(-ratio)
+            # ratio 0 (h/T underflowed): the torque does not move within the step, the weight is 1.
+            mean = np.where(ratio > 0, -np.expm1(-ratio) / np.where(ratio > 0, ratio, 1.0), 1.0)
+            mean = np.where(lag > 0, mean, 0.0)
         return decay, mean
 
     def step(self, command: np.ndarray, decay: np.ndarray, mean: np.ndarray) -> np.ndarray:
@@ -289,13 +295,19 @@ class Encoder:
 
     def reset(self, position=None) -> None:
         """Restart the noise generator and the velocity estimate (at rest at ``position``)."""
+        self._fine = bool(np.any(self.resolution < 1e-290))  # counts so fine that rounding may overflow
         self._rngs = [np.random.default_rng(seed) for seed in self._seeds]
         self._last: np.ndarray | None = None if position is None else self.quantise(np.asarray(position, float))
         self._velocity = np.zeros_like(self.noise)  # the filter starts at rest
 
     def quantise(self, position: np.ndarray) -> np.ndarray:
-        """Positions rounded to the encoder's counts."""
-        return np.round(position / self.resolution) * self.resolution
+        """Positions rounded to the encoder's counts (exact where a count is below a double's spacing)."""
+        if not self._fine:
+            return np.round(position / self.resolution) * self.resolution
+        # Past ~1e290 counts the division may overflow; there the reading is the position itself.
+        with np.errstate(over="ignore", invalid="ignore"):
+            counted = np.round(position / self.resolution) * self.resolution
+        return np.where(np.isfinite(counted), counted, position)
 
     def _filter_weight(self, period: float) -> float | np.ndarray:
         """The low-pass weight ``exp(-2 pi fc T)`` (a column of them, one per member, for a batch), kept per period."""
@@ -344,14 +356,16 @@ class ComputationDelay:
 
     def reset(self) -> None:
         """Empty the buffer (zero torque for the first ``ticks`` ticks)."""
-        self._buffer = [np.zeros(self._nv) for _ in range(self.ticks)]
-        self._index = 0
+        # Only the torques pushed so far are kept: a delay longer than the run (1e12 ticks) costs
+        # what the run's ticks cost, and no torque ever comes out.
+        self._buffer: collections.deque[np.ndarray] = collections.deque()
 
     def push(self, torque: np.ndarray) -> np.ndarray:
         """Store this tick's torque; return the one that acts now."""
         if self.ticks == 0:
             return torque
-        out = self._buffer[self._index]
-        self._buffer[self._index] = torque
-        self._index = (self._index + 1) % self.ticks
-        return out
+        buffer = self._buffer
+        buffer.append(torque)
+        if len(buffer) > self.ticks:
+            return buffer.popleft()
+        return np.zeros(self._nv)
