@@ -72,16 +72,78 @@ def test_run_seeds_are_distinct_and_depend_only_on_the_study_seed():
     assert run_seeds(12, 8) != seeds[:8]
 
 
-def test_drawn_plants_stay_in_their_documented_ranges():
-    base = Scenario(plant={"preset": "realistic"})
-    coulomb = np.array(base.plant_spec(base.load_robot()).friction["coulomb"])
-    for seed in run_seeds(3, 20):
-        plant = draw_plant(base, seed)
-        scales = np.array(plant["link_mass_scales"]) / 1.0
-        assert np.all((scales >= RANGES["link_mass_scale"][0]) & (scales <= RANGES["link_mass_scale"][1]))
-        ratio = np.array(plant["friction"]["coulomb"]) / coulomb
-        assert np.allclose(ratio, ratio[0]) and RANGES["friction_scale"][0] <= ratio[0] <= RANGES["friction_scale"][1]
-        assert 0.0 <= plant["payload"]["mass"] <= 0.1 * 34.4 + 1e-9  # links 1-4 of Table A1: 34.4 kg
+# What the module docstring and the README say is drawn, written out (not read from RANGES).
+DOCUMENTED_DRAWS = {
+    "link_mass_scale": (0.8, 1.2),
+    "link_inertia_scale": (0.8, 1.2),
+    "payload_fraction": (0.0, 0.1),
+    "friction_scale": (0.5, 1.5),
+}
+# A base plant unlike any preset: its own link scales, payload, lag, encoder, friction and delay.
+BASE_PLANT = {
+    "preset": "realistic",
+    "link_mass_scales": [1.1, 0.9, 1.05, 1.0],
+    "payload": {"mass": 2.0, "center": [0.0, 0.0, 0.05], "inertia": [0.01, 0.01, 0.02]},
+    "actuator_lag": [3e-3, 4e-3],
+    "encoder_counts": 4096,
+    "sensor_noise": 1e-5,
+    "friction": {"coulomb": [6.0, 3.0]},
+    "delay_ticks": 2,
+    "armature": [0.1, 0.05],
+}
+
+
+@pytest.fixture(scope="module")
+def draws():
+    """400 drawn plants around BASE_PLANT, as ratios to the base (the drawn factors themselves)."""
+    base = Scenario(plant=BASE_PLANT)
+    robot = base.load_robot()
+    spec = base.plant_spec(robot)
+    moving_mass = float(sum(inertia.mass for inertia in robot.model.inertias[1:]))
+    out = {name: [] for name in DOCUMENTED_DRAWS}
+    for seed in run_seeds(3, 400):
+        plant = Scenario(plant=draw_plant(base, seed, robot)).plant_spec(robot)
+        out["link_mass_scale"] += (np.array(plant.link_mass_scales) / np.array(spec.link_mass_scales)).tolist()
+        out["link_inertia_scale"] += (np.array(plant.link_inertia_scales) / np.array(spec.link_mass_scales)).tolist()
+        out["payload_fraction"].append((plant.payload["mass"] - spec.payload["mass"]) / moving_mass)
+        ratios = {key: np.array(plant.friction[key]) / np.array(spec.friction[key]) for key in ("coulomb", "viscous")}
+        scale = ratios["coulomb"][0]
+        assert np.allclose(ratios["coulomb"], scale) and np.allclose(ratios["viscous"], scale)
+        out["friction_scale"].append(ratios["coulomb"][0])
+        # What is not drawn is the base's, unchanged.
+        for field in ("actuator_lag", "encoder_counts", "sensor_noise", "delay_ticks", "armature", "mass_scale"):
+            assert getattr(plant, field) == getattr(spec, field), field
+        assert plant.payload["center"] == spec.payload["center"] and plant.payload["inertia"] == spec.payload["inertia"]
+        assert plant.seed == seed % 2**31
+    return {name: np.array(values) for name, values in out.items()}
+
+
+def test_the_draws_are_the_documented_ones():
+    assert RANGES == DOCUMENTED_DRAWS
+
+
+@pytest.mark.parametrize("name", sorted(DOCUMENTED_DRAWS))
+def test_each_documented_draw_is_uniform_on_its_range_around_the_base_plant(draws, name):
+    """A draw dropped (all ratios 1), narrowed, widened or shifted fails: its values against U(low, high)."""
+    from scipy import stats
+
+    low, high = DOCUMENTED_DRAWS[name]
+    values = draws[name]
+    assert values.min() >= low and values.max() <= high
+    assert values.min() < low + 0.02 * (high - low) and values.max() > high - 0.02 * (high - low)
+    assert stats.kstest(values, stats.uniform(low, high - low).cdf).pvalue > 1e-3
+
+
+def test_mass_and_inertia_are_drawn_independently(draws):
+    assert abs(np.corrcoef(draws["link_mass_scale"], draws["link_inertia_scale"])[0, 1]) < 0.1
+
+
+def test_a_study_uses_the_base_plants_payload():
+    """The bug: each drawn plant replaced the base's payload, so rows were the same with and without it."""
+    light = montecarlo(SHORT, ["ct"], 2, 5)
+    heavy = montecarlo(Scenario(hold=0.1, plant={"payload": {"mass": 8.0}}), ["ct"], 2, 5)
+    for a, b in zip(light, heavy, strict=True):
+        assert max(b["max_abs_position_error"]) > 1.5 * max(a["max_abs_position_error"])
 
 
 @pytest.fixture(scope="module")

@@ -10,6 +10,13 @@ inertia times 0.8-1.2 (model error of +-20 %, inside the +-30 % the gains cover)
 the tool of 0-10 % of the arm's moving mass; and the friction of the base plant (the preset's,
 e.g. ``realistic``) times 0.5-1.5, or, on an ideal base, no friction.
 
+The draws compose with the base plant the scenario configures (its preset and ``[plant]`` table,
+the plant flags): the drawn link scales multiply the base's, the drawn payload mass is added to
+the base's payload at its centre (at the tool frame when there is none; the base's own inertia
+is kept), the friction scale multiplies the base's friction (``"urdf"`` friction included), and
+the base's actuator lag, encoder, noise, velocity filter, delay, armature and mass scale stay as
+they are. The one thing replaced is the sensor noise seed: each run's own.
+
 Runs are grouped into tasks of ``batch`` runs (default :data:`~scara_pin.studies.runner.DEFAULT_BATCH`);
 a task runs each controller on its runs' plants as one lockstep batch
 (:class:`~scara_pin.simulation.BatchSimulation`), whose members are bit for bit the runs alone, so
@@ -23,7 +30,7 @@ import csv
 import io
 import json
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -76,9 +83,13 @@ def draw_plant(base: Scenario, run_seed: int, robot=None) -> dict[str, Any]:
     base_inertias = base_masses if spec.link_inertia_scales is None else np.asarray(spec.link_inertia_scales)
     plant["link_mass_scales"] = tuple((mass_scales * base_masses).tolist())
     plant["link_inertia_scales"] = tuple((inertia_scales * base_inertias).tolist())
-    plant["payload"] = {"mass": payload}
-    if isinstance(spec.friction, dict):
-        plant["friction"] = {key: _scaled(key, value, friction_scale, robot.nv) for key, value in spec.friction.items()}
+    base_payload = dict(spec.payload or {})
+    plant["payload"] = {**base_payload, "mass": float(base_payload.get("mass", 0.0)) + payload}
+    friction = spec.friction
+    if friction == "urdf":  # the URDF's <dynamics damping friction>, scaled like any other table
+        friction = {"viscous": tuple(robot.joint_damping.tolist()), "coulomb": tuple(robot.joint_friction.tolist())}
+    if isinstance(friction, Mapping):
+        plant["friction"] = {key: _scaled(key, value, friction_scale, robot.nv) for key, value in friction.items()}
     plant["seed"] = run_seed % 2**31
     return plant
 
