@@ -406,7 +406,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     if args.plot:
         _check_outputs(argparse.Namespace(plot=args.plot))
     base = _scenario_from_args(args)
-    controllers = args.controllers or list(CONTROLLERS)
+    controllers = list(CONTROLLERS) if args.controllers is None else args.controllers
     rows = compare(base, controllers, args.mass_scales, batch=args.batch)
     if args.plot:
         from .viz import plot_comparison
@@ -438,20 +438,15 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
     import json
 
     from .controllers import CONTROLLERS
-    from .errors import InvalidArgument
     from .studies import close_executor, executor_for
-    from .studies.montecarlo import montecarlo, summarise, write_rows
+    from .studies.montecarlo import check_rows_output, montecarlo, summarise, write_rows
 
-    if args.out:
-        if not args.out.lower().endswith((".csv", ".parquet")):
-            raise InvalidArgument(f"--out must end in .csv or .parquet, got '{args.out}'")
-        from .files import check_writable
-
-        check_writable(args.out, "--out")
+    if args.out:  # its format, its writer and its folder, before the study
+        check_rows_output(args.out, "--out")
     if args.plot:
         _check_outputs(argparse.Namespace(plot=args.plot))
     base = _scenario_from_args(args)
-    controllers = args.controllers or list(CONTROLLERS)
+    controllers = list(CONTROLLERS) if args.controllers is None else args.controllers
     executor = executor_for(args.workers, args.scheduler) if (args.scheduler or args.workers != 1) else None
     bar = None
     if not args.json and sys.stderr.isatty():

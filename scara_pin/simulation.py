@@ -52,6 +52,12 @@ class Simulation:
         initial_velocity: start joint velocity; default zero.
         metadata: extra facts saved with the result (scenario, command line ...).
         warnings: findings to show before the run (a scenario's: URDF, effort, gain coverage).
+        allow_period_mismatch: run a law that predicts over its own control period (``vs-implicit``,
+            ``sta``) at another period; refused unless this says so.
+
+    Raises:
+        InvalidArgument: a value of the wrong type or range, or a controller built for another
+            control period than ``control_period`` (unless ``allow_period_mismatch``).
     """
 
     _batch: int | None = None
@@ -70,11 +76,13 @@ class Simulation:
         initial_velocity=None,
         metadata: dict | None = None,
         warnings: list[str] | None = None,
+        allow_period_mismatch: bool = False,
     ) -> None:
         Integrator.parse(integrator)  # checked even where a given Plant brings its own
         effects = _as_plant(plant, integrator, "plant")
         plant = effects.robot
         self._configure(effects, controller, reference, duration, control_period, plant_substeps)
+        _check_period(controller, self.control_period, allow_period_mismatch)
         self.initial_q, self.initial_v = _initial_state(plant, reference, initial_position, initial_velocity)
         self.metadata = _with_robot(metadata, plant)
         self.warnings = list(warnings or [])
@@ -306,13 +314,16 @@ class BatchSimulation(Simulation):
         initial_velocity=None,
         metadata: dict | Sequence[dict] | None = None,
         warnings: list[str] | None = None,
+        allow_period_mismatch: bool = False,
     ) -> None:
         if isinstance(plants, (Robot, Plant)) or not isinstance(plants, Sequence) or not plants:
             raise InvalidArgument("plants must be a non-empty sequence of Robot or Plant objects")
+        Integrator.parse(integrator)
         members = [_as_plant(plant, integrator, f"batch member {index}") for index, plant in enumerate(plants)]
         effects = Plant.stack(members)
         self._batch = effects.batch
         self._configure(effects, controller, reference, duration, control_period, plant_substeps)
+        _check_period(controller, self.control_period, allow_period_mismatch)
         for index, member in enumerate(members):
             if member.robot.joint_names != self.plant.joint_names:
                 raise InvalidArgument(f"batch member {index} has joints {list(member.robot.joint_names)}")
@@ -372,6 +383,19 @@ class _Logs:
         self.times = times
         self.reference = reference
         self.wall_time = 0.0
+
+
+def _check_period(controller: Controller, control_period: float, allowed) -> None:
+    """Refuse a law that predicts over one period (it has a ``control_period``) run at another."""
+    if not isinstance(allowed, (bool, np.bool_)):
+        raise InvalidArgument(f"allow_period_mismatch must be true or false, got {allowed!r}")
+    told = getattr(controller, "control_period", None)
+    if told is not None and told != control_period and not allowed:
+        raise InvalidArgument(
+            f"controller '{controller.name}' predicts over a control period of {told:g} s but the simulation "
+            f"runs at {control_period:g} s: build it with control_period={control_period:g} "
+            "(or pass allow_period_mismatch=True to study the mismatch)"
+        )
 
 
 def _as_plant(plant, integrator: Integrator | str, what: str) -> Plant:

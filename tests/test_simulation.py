@@ -236,3 +236,21 @@ def test_a_robot_given_as_the_plant_takes_the_chosen_integrator(scara, batched):
     assert result.integrator == "euler"
     np.testing.assert_allclose(result.v[1], v1, rtol=1e-13, atol=1e-15)
     np.testing.assert_allclose(result.q[1], result.q[0] + h * v1, rtol=1e-13, atol=1e-15)
+
+
+@pytest.mark.parametrize("name", ["vs-implicit", "sta"])
+def test_a_law_told_one_control_period_is_refused_at_another_unless_told(scara, name):
+    from scara_pin.controllers import CONTROLLERS
+    from scara_pin.simulation import BatchSimulation
+
+    scenario = Scenario(controller=name, control_period=2e-3)
+    reference = scenario.trajectory(scara)
+    controller = scenario.build_controller(scara, reference)
+    assert controller.control_period == 2e-3 and name in CONTROLLERS
+    with pytest.raises(InvalidArgument, match=rf"controller '{name}' predicts over a control period of 0.002 s"):
+        Simulation(scara, controller, reference, duration=0.05, control_period=1e-3)
+    with pytest.raises(InvalidArgument, match="allow_period_mismatch=True"):
+        BatchSimulation([scara, scara], controller, reference, duration=0.05, control_period=1e-3)
+    told = Simulation(scara, controller, reference, duration=0.05, control_period=1e-3, allow_period_mismatch=True)
+    assert told.run().t[-1] == pytest.approx(0.05)
+    Simulation(scara, controller, reference, duration=0.05, control_period=2e-3)  # its own period: fine

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import re
+import sys
 
 import numpy as np
 import pytest
@@ -12,6 +14,7 @@ from scara_pin.cli import main
 from scara_pin.scenario import Scenario
 from scara_pin.studies import compare, executor_for
 from scara_pin.studies.montecarlo import RANGES, draw_plant, montecarlo, run_seeds, summarise
+from scara_pin.studies.tune import tune
 
 METRIC_KEYS = {
     "max_abs_position_error",
@@ -281,3 +284,66 @@ def test_compare_rows_do_not_depend_on_the_batch():
     grouped = compare(base, ["vs", "pid"], [0.9, 1.2, 1.0], batch=2)
     assert numbers(one) == numbers(grouped)
     assert [row["mass_scale"] for row in grouped] == [0.9, 1.2, 1.0] * 2
+
+
+def no_work(*args, **kwargs):
+    raise AssertionError("the study started work before refusing its input")
+
+
+@pytest.mark.parametrize(
+    "call, match",
+    [
+        (lambda: montecarlo(SHORT, [], 2, 0), "controllers is empty: name at least one of"),
+        (lambda: montecarlo(SHORT, "vs", 2, 0), "controllers must be a list of names"),
+        (lambda: montecarlo(SHORT, ["vs", "vs"], 2, 0), r"controllers \['vs'\] given more than once"),
+        (lambda: montecarlo(SHORT, ["vs"], 1e9, 0), "runs must be a whole number >= 1, got 1000000000.0"),
+        (lambda: montecarlo(SHORT, ["vs"], 10**9, 0), "the study keeps 1000000000 rows, about .* GiB, more than half"),
+        (lambda: montecarlo(SHORT, ["vs"], 2, -1), "seed must be a whole number >= 0, got -1"),
+        (lambda: montecarlo(SHORT, ["vs"], 2, 0, batch=0), "batch must be a whole number >= 1"),
+        (lambda: montecarlo(Scenario(duration=1e7), ["vs"], 2, 0), "their logs need .* GiB"),
+        (lambda: compare(SHORT, ["vs"], [float("inf")]), "mass scales must be a non-empty list of finite numbers > 0"),
+        (lambda: compare(SHORT, ["vs"], "1.0"), "mass scales must be a list"),
+        (lambda: compare(SHORT, [], [1.0]), "controllers is empty"),
+        (lambda: tune(SHORT, population=1), "population must be a whole number >= 2, got 1"),
+        (lambda: tune(SHORT, seed=-3), "seed must be a whole number >= 0, got -3"),
+        (lambda: tune(SHORT, seed=1.5), "seed must be a whole number >= 0, got 1.5"),
+        (lambda: tune(SHORT, train_plants=True), "train_plants must be a whole number >= 1, got True"),
+        (lambda: tune(Scenario(duration=1e7)), "their logs need .* GiB"),
+    ],
+)
+def test_study_inputs_are_refused_before_any_work(monkeypatch, call, match):
+    for name in ("compare", "montecarlo", "tune"):
+        monkeypatch.setattr(sys.modules[f"scara_pin.studies.{name}"], "map_tasks", no_work)
+    with pytest.raises(InvalidArgument, match=match) as info:
+        call()
+    assert isinstance(info.value, ValueError)
+
+
+@pytest.mark.parametrize(
+    "argv, match",
+    [
+        (["montecarlo", "--controllers", ""], "controllers is empty"),
+        (["compare", "--controllers", ","], "controllers is empty"),
+        (["montecarlo", "--runs", "1e9"], "argument --runs: invalid int value: '1e9'"),
+        (["montecarlo", "--runs", "1000000000", "--workers", "1"], "the study keeps 8000000000 rows"),
+        (["montecarlo", "--seed", "-1", "--workers", "1"], "seed must be a whole number >= 0"),
+        (["montecarlo", "--out", "rows.parquet"], r"Parquet needs pyarrow; pip install pyarrow"),
+        (["montecarlo", "--out", "rows.xlsx"], r"--out must end in .csv or .parquet"),
+        (["montecarlo", "--sensor-seed", "-1", "--workers", "1"], r"\[plant\] seed must be a whole number >= 0"),
+        (["montecarlo", "--delay", "1e12"], "argument --delay: invalid int value"),
+        (["montecarlo", "--payload-mass", "heavy"], "expected a number or comma-separated numbers"),
+        (["tune", "--population", "1", "--workers", "1"], "population must be a whole number >= 2"),
+        (["tune", "--seed", "-2", "--workers", "1"], "seed must be a whole number >= 0"),
+        (["compare", "--mass-scale", "inf"], "finite numbers > 0"),
+    ],
+)
+def test_study_command_lines_are_refused_in_one_line_before_any_work(tmp_path, monkeypatch, capsys, argv, match):
+    pytest.importorskip("cma")
+    for name in ("compare", "montecarlo", "tune"):
+        monkeypatch.setattr(sys.modules[f"scara_pin.studies.{name}"], "map_tasks", no_work)
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("scara-pin: error: "), err
+    assert re.search(match, err), err
+    assert list(tmp_path.iterdir()) == []

@@ -10,14 +10,14 @@ lockstep batches of up to ``batch`` cells (the rows are those of the cells run a
 from __future__ import annotations
 
 import concurrent.futures
+import math
 from collections.abc import Sequence
 from typing import Any
 
-from ..controllers import CONTROLLERS
 from ..errors import InvalidArgument
 from ..robot import is_real_number
 from ..scenario import Scenario
-from .runner import DEFAULT_BATCH, batches, map_tasks, run_batch
+from .runner import DEFAULT_BATCH, batches, check_controllers, check_count, check_study_size, map_tasks, run_batch
 
 __all__ = ["compare", "grid"]
 
@@ -26,14 +26,14 @@ def grid(base: Scenario, controllers: Sequence[str], mass_scales: Sequence[float
     """The scenarios of the grid, controller-major.
 
     Raises:
-        InvalidArgument: an unknown controller or a mass scale that is not a number > 0.
+        InvalidArgument: no, unknown or repeated controllers, or a mass scale that is not a finite number > 0.
     """
-    unknown = [name for name in controllers if name not in CONTROLLERS]
-    if unknown or not controllers:
-        raise InvalidArgument(f"unknown controllers {unknown}; known: {', '.join(CONTROLLERS)}")
-    bad = [m for m in mass_scales if not (is_real_number(m) and m > 0)]
+    controllers = check_controllers(controllers)
+    if isinstance(mass_scales, str) or not isinstance(mass_scales, Sequence):
+        raise InvalidArgument(f"mass scales must be a list of finite numbers > 0, got {mass_scales!r}")
+    bad = [m for m in mass_scales if not (is_real_number(m) and math.isfinite(m) and m > 0)]
     if bad or not mass_scales:
-        raise InvalidArgument(f"mass scales must be numbers > 0, got {list(mass_scales)}")
+        raise InvalidArgument(f"mass scales must be a non-empty list of finite numbers > 0, got {list(mass_scales)}")
     cells = []
     for controller in controllers:
         for mass in mass_scales:
@@ -48,9 +48,15 @@ def compare(
     executor: concurrent.futures.Executor | None = None,
     batch: int = DEFAULT_BATCH,
 ) -> list[dict[str, Any]]:
-    """Run the grid; one row per cell, in the grid's order (a controller's cells in batches of ``batch``)."""
+    """Run the grid; one row per cell, in the grid's order (a controller's cells in batches of ``batch``).
+
+    Every input is checked before any run (see :func:`grid`; each controller's scenario builds, and
+    the batches' logs and the rows fit in memory).
+    """
     cells = grid(base, controllers, mass_scales)
     per_controller = len(mass_scales)
+    check_count("batch", batch)
+    check_study_size(cells[::per_controller], min(batch, per_controller), len(cells))
     tasks = [
         group
         for start in range(0, len(cells), per_controller)

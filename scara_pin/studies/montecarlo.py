@@ -36,13 +36,12 @@ from typing import Any
 
 import numpy as np
 
-from ..controllers import CONTROLLERS
 from ..errors import InvalidArgument, MissingDependency
 from ..files import atomic_write
 from ..scenario import Scenario
-from .runner import DEFAULT_BATCH, batches, map_tasks, run_batch
+from .runner import DEFAULT_BATCH, batches, check_controllers, check_count, check_study_size, map_tasks, run_batch
 
-__all__ = ["DEFAULT_BATCH", "RANGES", "draw_plant", "montecarlo", "summarise", "write_rows"]
+__all__ = ["DEFAULT_BATCH", "RANGES", "check_rows_output", "draw_plant", "montecarlo", "summarise", "write_rows"]
 
 RANGES = {
     "link_mass_scale": (0.8, 1.2),
@@ -132,16 +131,18 @@ def montecarlo(
 ) -> list[dict[str, Any]]:
     """Every controller on ``runs`` random plants; rows in (run, controller) order.
 
+    Every input is checked before any run: the controllers (a non-empty list of distinct names),
+    the counts, the seed (>= 0), every controller's scenario (it builds), and the memory the
+    batches' logs and the rows need.
+
     Raises:
-        InvalidArgument: unknown controllers, ``runs`` or ``batch`` not a whole number >= 1.
+        InvalidArgument: any of these.
     """
-    unknown = [name for name in controllers if name not in CONTROLLERS]
-    if unknown or not controllers:
-        raise InvalidArgument(f"unknown controllers {unknown}; known: {', '.join(CONTROLLERS)}")
-    if isinstance(runs, bool) or not isinstance(runs, int) or runs < 1:
-        raise InvalidArgument(f"runs must be a whole number >= 1, got {runs!r}")
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise InvalidArgument(f"seed must be a whole number >= 0, got {seed!r}")
+    controllers = check_controllers(controllers)
+    check_count("runs", runs)
+    check_count("seed", seed, minimum=0)
+    check_count("batch", batch)
+    check_study_size([base.with_controller(name) for name in controllers], min(batch, runs), runs * len(controllers))
     seeds = list(enumerate(run_seeds(seed, runs)))
     data = base.as_dict()
     tasks = [(data, list(controllers), group) for group in batches(seeds, batch)]
@@ -176,6 +177,31 @@ def _flat(rows: Sequence[dict[str, Any]]) -> tuple[list[str], list[list[Any]]]:
     columns = ["controller", "run", "run_seed"] + [f"{m}_{j}" for m in METRICS for j in joints]
     table = [[row["controller"], row["run"], row["run_seed"], *(x for m in METRICS for x in row[m])] for row in rows]
     return columns, table
+
+
+ROW_FORMATS = (".csv", ".parquet")
+"""The file formats of :func:`write_rows`, by extension."""
+
+
+def check_rows_output(path: str | Path, option: str = "--out") -> Path:
+    """Before the study: ``path`` has a known extension, its writer is installed, its folder takes a file.
+
+    Raises:
+        InvalidArgument: another extension, or a path that cannot be written.
+        MissingDependency: Parquet without pyarrow.
+    """
+    from ..files import check_writable
+
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in ROW_FORMATS:
+        raise InvalidArgument(f"{option} must end in .csv or .parquet, got '{path}'")
+    if suffix == ".parquet":
+        try:
+            import pyarrow.parquet  # noqa: F401
+        except ImportError:
+            raise MissingDependency("Parquet needs pyarrow; pip install pyarrow (or write .csv)") from None
+    return check_writable(path, option)
 
 
 def write_rows(rows: Sequence[dict[str, Any]], path: str | Path, settings: dict[str, Any]) -> Path:

@@ -23,6 +23,9 @@ from ..errors import InvalidArgument, MissingDependency
 __all__ = [
     "DEFAULT_BATCH",
     "batches",
+    "check_controllers",
+    "check_count",
+    "check_study_size",
     "close_executor",
     "executor_for",
     "map_tasks",
@@ -76,6 +79,70 @@ def run_batch(datas: Sequence[dict[str, Any]], robot=None) -> list[dict[str, Any
 
     cells = [scenario_from_dict(data, origin="study scenario") for data in datas]
     return [summary_row(result, tracking_metrics(result)) for result in build_batch(cells, robot).run()]
+
+
+def check_controllers(controllers) -> list[str]:
+    """The study's controllers: a non-empty list of distinct registered names.
+
+    Raises:
+        InvalidArgument: not a list of names, empty (it never means "all"), unknown or repeated names.
+    """
+    from ..controllers import CONTROLLERS
+
+    known = ", ".join(CONTROLLERS)
+    if isinstance(controllers, str) or not isinstance(controllers, Sequence):
+        raise InvalidArgument(f"controllers must be a list of names from {known}; got {controllers!r}")
+    names = list(controllers)
+    if not names:
+        raise InvalidArgument(f"controllers is empty: name at least one of {known}")
+    unknown = [name for name in names if not isinstance(name, str) or name not in CONTROLLERS]
+    if unknown:
+        raise InvalidArgument(f"unknown controllers {unknown}; known: {known}")
+    repeated = sorted({name for name in names if names.count(name) > 1})
+    if repeated:
+        raise InvalidArgument(f"controllers {repeated} given more than once")
+    return names
+
+
+def check_count(name: str, value, minimum: int = 1) -> int:
+    """A whole number >= ``minimum`` (never a bool or a float), or InvalidArgument naming ``name``."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise InvalidArgument(f"{name} must be a whole number >= {minimum}, got {value!r}")
+    return value
+
+
+ROW_BYTES = 4096
+"""Memory a study's row takes beyond its per-joint lists, [bytes] (a row of the 2-joint SCARA is
+about 2.5 kB as Python objects); :data:`ROW_JOINT_BYTES` more per joint."""
+
+ROW_JOINT_BYTES = 1024
+
+
+def check_study_size(cells: Sequence[Any], members: int, rows: int) -> None:
+    """Before any work: every cell builds (its checks, its gains), and its batches and rows fit in memory.
+
+    Args:
+        cells: one scenario per distinct simulation set-up of the study (e.g. one per controller).
+        members: the largest lockstep batch a task runs.
+        rows: the rows the study keeps.
+
+    Raises:
+        InvalidArgument: a batch's logs or the rows need more than half of this machine's memory
+            (the message gives the sizes); or any error a cell's build raises.
+    """
+    from ..simulation import _physical_memory, _tick_count
+
+    robot = cells[0].load_robot()
+    for cell in cells:
+        simulation = cell.build(robot)
+        _tick_count(simulation.duration, simulation.control_period, robot, members)
+    needed = rows * (ROW_BYTES + ROW_JOINT_BYTES * robot.nv)
+    available = _physical_memory()
+    if needed > 0.5 * available:
+        raise InvalidArgument(
+            f"the study keeps {rows} rows, about {needed / 2**30:.3g} GiB, more than half of this machine's "
+            f"{available / 2**30:.3g} GiB: fewer runs or controllers"
+        )
 
 
 def batches(items: Sequence[Any], size: int) -> list[list[Any]]:

@@ -33,7 +33,7 @@ from ..files import atomic_write
 from ..scenario import Scenario
 from ..tuning import dynamics_envelope
 from .montecarlo import draw_plant
-from .runner import DEFAULT_BATCH, batches, map_tasks, run_batch
+from .runner import DEFAULT_BATCH, batches, check_count, check_study_size, map_tasks, run_batch
 
 __all__ = ["TuneResult", "scenario_toml", "tune"]
 
@@ -120,7 +120,8 @@ def tune(
 
     Raises:
         MissingDependency: the ``cma`` package is not installed.
-        InvalidArgument: counts that are not whole numbers >= 1, a controller without per-joint gains.
+        InvalidArgument: counts that are not whole numbers >= 1 (population >= 2), a seed < 0, a
+            scenario that does not build, sizes past the memory, a controller without per-joint gains.
     """
     try:
         import cma
@@ -130,11 +131,15 @@ def tune(
         ("train_plants", train_plants),
         ("test_plants", test_plants),
         ("iterations", iterations),
-        ("population", population),
         ("batch", batch),
     ):
-        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-            raise InvalidArgument(f"{name} must be a whole number >= 1, got {value!r}")
+        check_count(name, value)
+    check_count("population", population, minimum=2)  # CMA-ES ranks candidates: one cannot be ranked
+    check_count("seed", seed, minimum=0)
+    if not isinstance(base, Scenario):
+        raise InvalidArgument(f"base must be a Scenario, got {type(base).__name__}")
+    # The rows of one generation (the largest set kept at once) and a batch's logs, before any run.
+    check_study_size([base], min(batch, max(train_plants, test_plants)), population * train_plants + 2 * test_plants)
     robot = base.load_robot()
     reference = base.trajectory(robot)
     start = {k: v for k, v in base.build_controller(robot, reference).parameters().items() if k != "name"}
