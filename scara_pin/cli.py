@@ -438,7 +438,7 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
     import json
 
     from .controllers import CONTROLLERS
-    from .studies import close_executor, executor_for
+    from .studies import close_executor
     from .studies.montecarlo import check_rows_output, montecarlo, summarise, write_rows
 
     if args.out:  # its format, its writer and its folder, before the study
@@ -447,7 +447,7 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
         _check_outputs(argparse.Namespace(plot=args.plot))
     base = _scenario_from_args(args)
     controllers = list(CONTROLLERS) if args.controllers is None else args.controllers
-    executor = executor_for(args.workers, args.scheduler) if (args.scheduler or args.workers != 1) else None
+    executor = _study_executor(args)
     bar = None
     if not args.json and sys.stderr.isatty():
         try:
@@ -466,6 +466,11 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
             batch=args.batch,
             progress=None if bar is None else bar.update,
         )
+    except BaseException:
+        if executor is not None:  # cancel what waits and stop what runs: one Ctrl-C is enough
+            close_executor(executor, cancel=True)
+            executor = None
+        raise
     finally:
         if bar is not None:
             bar.close()
@@ -501,10 +506,19 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _study_executor(args: argparse.Namespace):
+    """The executor ``--workers``, ``--scheduler`` and ``--cluster-timeout`` ask for (None: this process)."""
+    from .studies import executor_for
+
+    if args.scheduler is None and args.workers == 1:
+        return None
+    return executor_for(args.workers, args.scheduler, cluster_timeout=args.cluster_timeout)
+
+
 def _cmd_tune(args: argparse.Namespace) -> int:
     import json
 
-    from .studies import close_executor, executor_for
+    from .studies import close_executor
     from .studies.tune import scenario_toml, tune, write_scenario
 
     if args.out:
@@ -516,7 +530,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
             raise InvalidArgument(f"--out must end in .toml, got '{args.out}'")
         check_writable(args.out, "--out")
     base = _scenario_from_args(args)
-    executor = executor_for(args.workers, args.scheduler) if (args.scheduler or args.workers != 1) else None
+    executor = _study_executor(args)
 
     def report(iteration: int, cost: float) -> None:
         if not args.json:
@@ -534,6 +548,11 @@ def _cmd_tune(args: argparse.Namespace) -> int:
             progress=report,
             batch=args.batch,
         )
+    except BaseException:
+        if executor is not None:
+            close_executor(executor, cancel=True)
+            executor = None
+        raise
     finally:
         if executor is not None:
             close_executor(executor)
@@ -606,6 +625,18 @@ def _add_simulate_options(parser: argparse.ArgumentParser) -> None:
     _add_visual_options(parser, live_flag=True)
 
 
+def _add_cluster_timeout(parser: argparse.ArgumentParser) -> None:
+    from .studies.runner import CLUSTER_TIMEOUT
+
+    parser.add_argument(
+        "--cluster-timeout",
+        type=float,
+        default=CLUSTER_TIMEOUT,
+        metavar="S",
+        help=f"give up reaching the scheduler, or waiting with no worker, after S s [default: {CLUSTER_TIMEOUT:g}]",
+    )
+
+
 class _OneLineParser(argparse.ArgumentParser):
     """Usage errors as one line on stderr and exit code 2."""
 
@@ -653,6 +684,7 @@ def build_parser() -> argparse.ArgumentParser:
     study.add_argument("--seed", type=int, default=0, metavar="S", help="the study's seed [default: 0]")
     study.add_argument("--workers", type=int, default=None, metavar="K", help="local processes [default: all cores]")
     study.add_argument("--scheduler", metavar="ADDRESS", help="run on this Dask scheduler (tcp://host:8786)")
+    _add_cluster_timeout(study)
     study.add_argument(
         "--batch",
         type=int,
@@ -674,6 +706,7 @@ def build_parser() -> argparse.ArgumentParser:
     tuner.add_argument("--population", type=int, default=8, metavar="N", help="candidates per generation [default: 8]")
     tuner.add_argument("--workers", type=int, default=None, metavar="K", help="local processes [default: all cores]")
     tuner.add_argument("--scheduler", metavar="ADDRESS", help="run on this Dask scheduler")
+    _add_cluster_timeout(tuner)
     tuner.add_argument(
         "--batch",
         type=int,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 __all__ = [
+    "ClusterError",
     "DivergenceError",
     "IncompleteModel",
     "InvalidArgument",
@@ -64,3 +65,7 @@ class DivergenceError(ScaraPinError, RuntimeError):
 
 class MissingDependency(ScaraPinError, ImportError):
     """An optional dependency is not installed; the message gives the pip line."""
+
+
+class ClusterError(ScaraPinError, ConnectionError):
+    """A study's cluster cannot be reached, or lost what the study needs (its workers, its scheduler)."""

@@ -347,3 +347,226 @@ def test_study_command_lines_are_refused_in_one_line_before_any_work(tmp_path, m
     assert err.count("\n") == 1 and err.startswith("scara-pin: error: "), err
     assert re.search(match, err), err
     assert list(tmp_path.iterdir()) == []
+
+
+# ---------------------------------------------------------------- clusters that fail
+def free_port() -> int:
+    """A loopback port nothing listens on (bound, then released)."""
+    import socket
+
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+@pytest.mark.parametrize(
+    "address, match",
+    [
+        ("closed", r"cannot reach the Dask scheduler at tcp://127.0.0.1:\d+ within 2 s"),
+        ("no-such-host.invalid:8786", "cannot reach the Dask scheduler at tcp://no-such-host.invalid:8786 within 2 s"),
+        ("", "--scheduler must be an address like tcp://host:8786"),
+        ("tcp://127.0.0.1:notaport", "is not an address like tcp://host:8786"),
+        ("http://127.0.0.1:8786", "unknown scheme 'http'"),
+        ("tcp://127.0.0.1:99999", "needs a host and a port in 1-65535"),
+    ],
+)
+def test_a_scheduler_that_cannot_be_reached_is_one_line_within_the_timeout(capsys, address, match):
+    import time
+
+    pytest.importorskip("distributed")
+    if address == "closed":
+        address = f"tcp://127.0.0.1:{free_port()}"
+    start = time.monotonic()
+    assert main(["montecarlo", "--scheduler", address, "--cluster-timeout", "2", "--runs", "1"]) == 2
+    assert time.monotonic() - start < 2 + 5
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and re.search(match, err), err
+
+
+class Cluster:
+    """A Dask scheduler and no-nanny workers as processes of their own on loopback, stopped by PID."""
+
+    def __init__(self, workers: int) -> None:
+        import subprocess
+
+        self.address = f"tcp://127.0.0.1:{free_port()}"
+        port = self.address.rsplit(":", 1)[1]
+        self.processes: list[subprocess.Popen] = []
+        quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
+        self.scheduler = self._start(
+            ["distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port", port, "--no-dashboard"], quiet
+        )
+        worker = ["distributed.cli.dask_worker", self.address, "--no-nanny", "--nthreads", "1", "--no-dashboard"]
+        self.workers = [self._start([*worker, "--host", "127.0.0.1"], quiet) for _ in range(workers)]
+        from distributed import Client
+
+        self.client = Client(self.address, timeout=30, set_as_default=False)
+        self.client.wait_for_workers(workers, timeout=60)
+
+    def _start(self, module_and_args, quiet):
+        import subprocess
+
+        process = subprocess.Popen([sys.executable, "-m", *module_and_args], **quiet)
+        self.processes.append(process)
+        return process
+
+    def wait_until_busy(self, timeout: float = 60.0) -> None:
+        """Until a task of the study runs on a worker."""
+        import time
+
+        deadline = time.monotonic() + timeout
+        while not any(self.client.processing().values()):
+            assert time.monotonic() < deadline, "the study never started on the cluster"
+            time.sleep(0.02)
+
+    def kill(self, process) -> None:
+        import signal
+
+        process.send_signal(signal.SIGKILL)
+        process.wait(timeout=10)
+
+    def close(self) -> None:
+        self.client.close(timeout=5)
+        for process in self.processes:
+            if process.poll() is None:
+                self.kill(process)
+
+
+@pytest.fixture
+def cluster_of(request):
+    pytest.importorskip("distributed")
+    made = []
+
+    def make(workers):
+        made.append(Cluster(workers))
+        return made[-1]
+
+    yield make
+    for cluster in made:
+        cluster.close()
+
+
+def study(tmp_path, *argv):
+    import subprocess
+
+    return subprocess.Popen(
+        [sys.executable, "-m", "scara_pin.cli", "montecarlo", "--controllers", "vs", "--hold", "0.1", *argv],
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def test_a_worker_lost_mid_study_is_retried_on_the_others(tmp_path, cluster_of):
+    """Dask's own resilience: the killed worker's task runs again elsewhere; the rows are the serial ones."""
+    cluster = cluster_of(2)
+    proc = study(tmp_path, "--scheduler", cluster.address, "--runs", "6", "--batch", "1", "--duration", "4", "--json")
+    try:
+        cluster.wait_until_busy()
+        cluster.kill(cluster.workers[0])
+        out, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, err
+    rows = json.loads(out)["rows"]
+    assert numbers(rows) == numbers(montecarlo(Scenario(hold=0.1, duration=4.0), ["vs"], 6, 0))
+
+
+def test_a_study_whose_workers_are_all_lost_ends_in_one_line_and_writes_nothing(tmp_path, cluster_of):
+    import time
+
+    cluster = cluster_of(1)
+    out = tmp_path / "rows.csv"
+    proc = study(
+        tmp_path,
+        "--scheduler",
+        cluster.address,
+        "--cluster-timeout",
+        "3",
+        "--runs",
+        "8",
+        "--batch",
+        "1",
+        "--duration",
+        "20",
+        "--out",
+        str(out),
+    )
+    try:
+        cluster.wait_until_busy()
+        lost = time.monotonic()
+        cluster.kill(cluster.workers[0])
+        _, err = proc.communicate(timeout=60)
+        elapsed = time.monotonic() - lost
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 2, err
+    assert err.count("\n") == 1 and "has had no worker for 3 s (lost worker(s) ['tcp://127.0.0.1:" in err, err
+    assert "tasks unfinished; nothing was written" in err
+    assert 3.0 <= elapsed < 3.0 + 10.0
+    assert list(tmp_path.iterdir()) == []
+
+
+def children_of(pid: int) -> list[int]:
+    """The PIDs whose parent is ``pid`` (from /proc)."""
+    from pathlib import Path
+
+    out = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            out.append(int(stat.parent.name))
+    return out
+
+
+def running(pid: int) -> bool:
+    """The process exists and is not a zombie (a zombie has ended: only its parent's wait is missing)."""
+    from pathlib import Path
+
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+@pytest.mark.parametrize("where", ["local pool", "cluster without workers"])
+def test_one_sigint_ends_a_study_at_once_and_writes_nothing(tmp_path, cluster_of, where):
+    import signal
+    import time
+
+    out = tmp_path / "rows.csv"
+    common = ["--runs", "16", "--batch", "1", "--duration", "30", "--out", str(out)]
+    if where == "local pool":
+        proc = study(tmp_path, "--workers", "2", *common)
+        deadline = time.monotonic() + 60
+        while len(children_of(proc.pid)) < 2:  # the pool's processes (and the resource tracker) are up
+            assert time.monotonic() < deadline and proc.poll() is None
+            time.sleep(0.05)
+        time.sleep(3.0)  # the workers have imported and are running tasks
+        children = children_of(proc.pid)
+    else:
+        cluster = cluster_of(1)
+        proc = study(tmp_path, "--scheduler", cluster.address, "--cluster-timeout", "600", *common)
+        cluster.wait_until_busy()
+        cluster.kill(cluster.workers[0])  # the study now waits for a worker (the issue's hang)
+        time.sleep(1.0)
+        children = []
+    try:
+        start = time.monotonic()
+        proc.send_signal(signal.SIGINT)  # once
+        _, err = proc.communicate(timeout=30)
+        assert time.monotonic() - start < 15
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, err
+    assert err == "scara-pin: interrupted; nothing was written\n"
+    assert list(tmp_path.iterdir()) == []
+    time.sleep(0.5)
+    assert [pid for pid in children if running(pid)] == []

@@ -13,18 +13,23 @@ results in the tasks' order, whatever order they finish in.
 from __future__ import annotations
 
 import concurrent.futures
+import math
 import multiprocessing
+import numbers
 import os
-from collections.abc import Callable, Iterator, Sequence
+import time
+from collections.abc import Callable, Sequence
 from typing import Any
 
-from ..errors import InvalidArgument, MissingDependency
+from ..errors import ClusterError, InvalidArgument, MissingDependency
 
 __all__ = [
+    "CLUSTER_TIMEOUT",
     "DEFAULT_BATCH",
     "batches",
     "check_controllers",
     "check_count",
+    "check_scheduler_address",
     "check_study_size",
     "close_executor",
     "executor_for",
@@ -156,26 +161,71 @@ def batches(items: Sequence[Any], size: int) -> list[list[Any]]:
     return [list(items[start : start + size]) for start in range(0, len(items), size)]
 
 
-def executor_for(workers: int | None = None, scheduler: str | None = None) -> concurrent.futures.Executor:
+CLUSTER_TIMEOUT = 20.0
+"""[s] How long a study waits to reach a Dask scheduler, and for a worker when its cluster has none
+(the workers were lost, or none ever joined), before it ends with one line (``--cluster-timeout``)."""
+
+
+def check_scheduler_address(address) -> str:
+    """A Dask scheduler address: ``[scheme://]host:port`` with a known scheme and a port in 1-65535.
+
+    Raises:
+        InvalidArgument: empty, malformed, an unknown scheme or port (the message says which).
+    """
+    from distributed.comm.addressing import parse_address, parse_host_port
+    from distributed.comm.registry import backends
+
+    if not isinstance(address, str) or not address.strip():
+        raise InvalidArgument(f"--scheduler must be an address like tcp://host:8786, got {address!r}")
+    address = address.strip()
+    try:
+        scheme, location = parse_address(address, strict=False)
+        host, port = parse_host_port(location)
+    except (ValueError, TypeError) as exc:
+        raise InvalidArgument(f"--scheduler '{address}' is not an address like tcp://host:8786: {exc}") from None
+    if scheme not in backends:
+        raise InvalidArgument(f"--scheduler '{address}': unknown scheme '{scheme}'; known: {', '.join(backends)}")
+    if not host or not 0 < int(port) < 65536:
+        raise InvalidArgument(f"--scheduler '{address}' needs a host and a port in 1-65535")
+    return address if "://" in address else f"tcp://{address}"
+
+
+def executor_for(
+    workers: int | None = None, scheduler: str | None = None, *, cluster_timeout: float = CLUSTER_TIMEOUT
+) -> concurrent.futures.Executor:
     """A process pool of ``workers`` (default: all cores), or a Dask cluster's executor.
 
     Args:
         workers: local processes, >= 1.
         scheduler: the address of an existing Dask scheduler (``tcp://host:8786``); then the
             study runs on that cluster's workers through ``Client.get_executor()``.
+        cluster_timeout: [s] > 0: the time allowed to reach the scheduler, and later (in
+            :func:`map_tasks`) for a worker to be there while tasks wait.
 
     Raises:
         MissingDependency: a scheduler is given but Dask's distributed is not installed.
-        InvalidArgument: ``workers`` is not a whole number >= 1.
+        InvalidArgument: ``workers`` is not a whole number >= 1, a malformed address or timeout.
+        ClusterError: the scheduler cannot be reached within ``cluster_timeout``.
     """
     if scheduler is not None:
         try:
             from distributed import Client
         except ImportError:
             raise MissingDependency("Dask distributed is not installed; pip install 'scara_pin[study]'") from None
-        client = Client(scheduler, set_as_default=False)
+        number = isinstance(cluster_timeout, numbers.Real) and not isinstance(cluster_timeout, bool)
+        if not (number and math.isfinite(cluster_timeout) and cluster_timeout > 0):
+            raise InvalidArgument(f"cluster timeout must be a finite number > 0 [s], got {cluster_timeout!r}")
+        address = check_scheduler_address(scheduler)
+        try:
+            client = Client(address, set_as_default=False, timeout=cluster_timeout)
+        except (OSError, TimeoutError, ValueError) as exc:
+            reason = " ".join(str(exc).split()) or type(exc).__name__
+            raise ClusterError(
+                f"cannot reach the Dask scheduler at {address} within {cluster_timeout:g} s: {reason}"
+            ) from None
         executor = client.get_executor()
         executor._scara_pin_client = client  # type: ignore[attr-defined]  # closed with the executor
+        executor._scara_pin_timeout = float(cluster_timeout)  # type: ignore[attr-defined]
         return executor
     count = (os.cpu_count() or 1) if workers is None else workers
     if isinstance(count, bool) or not isinstance(count, int) or count < 1:
@@ -198,6 +248,17 @@ def map_tasks(
     """``[function(task) for task in tasks]``, computed on ``executor`` (here, in order, if None).
 
     ``progress(index)`` is called as each task finishes, with the task's index.
+
+    On a Dask cluster a worker lost mid-study is Dask's to recover from: its tasks run again on
+    the others (a task that took down ``distributed.scheduler.allowed-failures`` workers is given
+    up). When the cluster has had no worker for the executor's cluster timeout while tasks wait,
+    or the scheduler is lost, the study ends with a :class:`~scara_pin.errors.ClusterError`
+    naming the lost workers and the unfinished tasks. Any failure or interrupt cancels every
+    task not finished.
+
+    Raises:
+        ClusterError: a local worker process died, Dask gave a task up, or the cluster lost its
+            workers or its scheduler.
     """
     if executor is None:
         out = []
@@ -208,11 +269,19 @@ def map_tasks(
         return out
     futures = {executor.submit(function, task): index for index, task in enumerate(tasks)}
     results: list[Any] = [None] * len(tasks)
+    watch = _ClusterWatch(executor)
+    pending = set(futures)
     try:
-        for future in _as_completed(futures):
-            results[futures[future]] = future.result()
-            if progress is not None:
-                progress(futures[future])
+        while pending:
+            done, pending = concurrent.futures.wait(
+                pending, timeout=watch.poll, return_when=concurrent.futures.FIRST_COMPLETED
+            )
+            for future in done:
+                results[futures[future]] = _result(future, futures[future], len(tasks), watch)
+                if progress is not None:
+                    progress(futures[future])
+            if pending:
+                watch.check(len(pending), len(tasks))
     except BaseException:
         for future in futures:
             future.cancel()
@@ -220,13 +289,87 @@ def map_tasks(
     return results
 
 
-def _as_completed(futures) -> Iterator[concurrent.futures.Future]:
-    return concurrent.futures.as_completed(futures)
+def _result(future: concurrent.futures.Future, index: int, count: int, watch: _ClusterWatch) -> Any:
+    """The task's result; the executor's own failures (a dead process, a task Dask gave up) as one line."""
+    from concurrent.futures.process import BrokenProcessPool
+
+    try:
+        from distributed import KilledWorker
+    except ImportError:  # no Dask: no Dask failure to name
+        KilledWorker = ()  # type: ignore[assignment,misc]
+    try:
+        return future.result()
+    except BrokenProcessPool:
+        raise ClusterError(
+            f"a local worker process died (killed, or out of memory) while the study ran task {index + 1} of "
+            f"{count}; nothing was written"
+        ) from None
+    except KilledWorker as exc:  # the task was running on every worker that died under it
+        raise ClusterError(
+            f"Dask gave up task {index + 1} of {count} after the workers running it died "
+            f"({' '.join(str(exc).split())}); nothing was written"
+        ) from None
+    except concurrent.futures.CancelledError:  # not by us: the cluster dropped it
+        where = f"the Dask cluster at {watch.address}" if watch.client is not None else "the executor"
+        raise ClusterError(f"{where} cancelled task {index + 1} of {count}; nothing was written") from None
 
 
-def close_executor(executor: concurrent.futures.Executor) -> None:
-    """Shut ``executor`` down (and its Dask client, for a cluster's)."""
-    executor.shutdown(wait=True)
+class _ClusterWatch:
+    """What a Dask study watches while it waits: are there workers, which were lost, is the scheduler there."""
+
+    def __init__(self, executor: concurrent.futures.Executor) -> None:
+        self.client = getattr(executor, "_scara_pin_client", None)
+        self.timeout = float(getattr(executor, "_scara_pin_timeout", CLUSTER_TIMEOUT))
+        self.poll = None if self.client is None else min(1.0, self.timeout / 4)
+        self.address = None if self.client is None else self.client.scheduler.address
+        self.seen: set[str] = set()
+        self.lost: set[str] = set()
+        self.idle_since: float | None = None
+
+    def check(self, pending: int, count: int) -> None:
+        """Raise ClusterError when the cluster has had no worker for the timeout, or lost its scheduler."""
+        if self.client is None:
+            return
+        try:
+            workers = set(self.client.scheduler_info(n_workers=-1)["workers"])
+        except (OSError, TimeoutError) as exc:
+            raise ClusterError(f"lost the Dask scheduler at {self.address} ({exc}); nothing was written") from None
+        self.lost |= self.seen - workers
+        self.seen |= workers
+        if workers:
+            self.idle_since = None
+            return
+        now = time.monotonic()
+        if self.idle_since is None:
+            self.idle_since = now
+        elif now - self.idle_since >= self.timeout:
+            lost = f"lost worker(s) {sorted(self.lost)}" if self.lost else "no worker ever joined"
+            raise ClusterError(
+                f"the Dask cluster at {self.address} has had no worker for {self.timeout:g} s ({lost}): "
+                f"{pending} of {count} tasks unfinished; nothing was written"
+            )
+
+
+def close_executor(executor: concurrent.futures.Executor, *, cancel: bool = False) -> None:
+    """Shut ``executor`` down (and its Dask client, for a cluster's).
+
+    ``cancel``: after a failure or an interrupt: cancel what waits and stop what runs at once (a
+    local pool's processes are terminated) instead of waiting for it.
+    """
     client = getattr(executor, "_scara_pin_client", None)
-    if client is not None:
-        client.close()
+    try:
+        if not cancel:
+            executor.shutdown(wait=True)
+        elif isinstance(executor, concurrent.futures.ProcessPoolExecutor):
+            processes = list((getattr(executor, "_processes", None) or {}).values())
+            executor.shutdown(wait=False, cancel_futures=True)
+            for process in processes:  # our own children, by their handles
+                if process.is_alive():
+                    process.terminate()
+            for process in processes:
+                process.join(timeout=5)
+        else:
+            executor.shutdown(wait=False)
+    finally:
+        if client is not None:
+            client.close(timeout=min(5.0, getattr(executor, "_scara_pin_timeout", 5.0)))
