@@ -6,6 +6,7 @@ Structure Position Control of an Industrial Robotic Manipulator".
 
 from .catalog import CATALOG, known_robot_names
 from .errors import (
+    ClusterError,
     DivergenceError,
     IncompleteModel,
     InvalidArgument,
@@ -25,6 +26,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "CATALOG",
+    "ClusterError",
     "DivergenceError",
     "IncompleteModel",
     "InvalidArgument",
