@@ -312,6 +312,11 @@ class Scenario:
         spec = self.plant_spec(robot)
         controller = self.build_controller(robot, reference, spec.delay_ticks)
         warnings = [*robot.warnings(), *plan.findings, *self.coverage_findings(controller, reference)]
+        options = self._simulation_options(reference)
+        if spec.delay_ticks * self.control_period >= options["duration"]:
+            warnings.append(
+                f"the plant's delay of {spec.delay_ticks} ticks is as long as the run or longer: no torque will act"
+            )
         plant = spec.build(robot, integrator=self.integrator)
         return Simulation(
             plant,
@@ -319,7 +324,7 @@ class Scenario:
             reference,
             metadata={"scenario": self.as_dict(), "reference_time_scale": plan.time_scale, "plant": spec.as_dict()},
             warnings=warnings,
-            **self._simulation_options(reference),
+            **options,
         )
 
     def _simulation_options(self, reference: Trajectory) -> dict[str, Any]:

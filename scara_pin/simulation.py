@@ -84,8 +84,8 @@ class Simulation:
         self._configure(effects, controller, reference, duration, control_period, plant_substeps)
         _check_period(controller, self.control_period, allow_period_mismatch)
         self.initial_q, self.initial_v = _initial_state(plant, reference, initial_position, initial_velocity)
-        self.metadata = _with_robot(metadata, plant)
-        self.warnings = list(warnings or [])
+        self.metadata = _with_robot(_checked_metadata(metadata), plant)
+        self.warnings = _checked_warnings(warnings)
 
     def _configure(self, effects: Plant, controller, reference, duration, control_period, plant_substeps) -> None:
         """Check and keep what a single run and a batch have alike (the plant's rigid body checked its robot)."""
@@ -331,12 +331,17 @@ class BatchSimulation(Simulation):
         self.initial_q = np.repeat(q[None], len(members), axis=0)
         self.initial_v = np.repeat(v[None], len(members), axis=0)
         self.members = members
-        dicts = [metadata] * len(members) if metadata is None or isinstance(metadata, dict) else list(metadata)
+        if metadata is None or isinstance(metadata, dict):
+            dicts = [metadata] * len(members)
+        elif isinstance(metadata, Sequence) and not isinstance(metadata, str):
+            dicts = [_checked_metadata(m) for m in metadata]
+        else:
+            raise InvalidArgument(f"metadata must be a dict or one dict per plant, got {type(metadata).__name__}")
         if len(dicts) != len(members):
             raise InvalidArgument(f"metadata: {len(dicts)} dicts for {len(members)} plants")
         self.member_metadata = [_with_robot(m, member.robot) for m, member in zip(dicts, members, strict=True)]
         self.metadata = self.member_metadata[0]
-        self.warnings = list(warnings or [])
+        self.warnings = _checked_warnings(warnings)
 
     @property
     def batch(self) -> int:
@@ -383,6 +388,20 @@ class _Logs:
         self.times = times
         self.reference = reference
         self.wall_time = 0.0
+
+
+def _checked_metadata(metadata) -> dict | None:
+    if metadata is not None and not isinstance(metadata, dict):
+        raise InvalidArgument(f"metadata must be a dict, got {type(metadata).__name__}")
+    return metadata
+
+
+def _checked_warnings(warnings) -> list[str]:
+    if warnings is None:
+        return []
+    if isinstance(warnings, str) or not isinstance(warnings, Sequence) or not all(isinstance(w, str) for w in warnings):
+        raise InvalidArgument(f"warnings must be a list of strings, got {warnings!r}")
+    return list(warnings)
 
 
 def _check_period(controller: Controller, control_period: float, allowed) -> None:

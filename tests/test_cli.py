@@ -296,3 +296,36 @@ def test_parquet_without_pyarrow_says_how_to_get_it(tmp_path, capsys, monkeypatc
     assert main(argv) == 2
     assert "pip install pyarrow" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    "argv, match",
+    [
+        (["--sensor-seed", "-1", "--encoder-counts", "4096"], "[plant] seed must be a whole number >= 0, got -1"),
+        (["--delay", "1e12"], "argument --delay: invalid int value: '1e12'"),
+        (["--friction-coulomb", "nan"], "[plant] friction.coulomb must be a number or a list of numbers >= 0"),
+        (["--actuator-lag=-1e-3"], "[plant] actuator_lag must be a number or a list of numbers >= 0 [s]"),
+        (["--armature", "1,2,3"], "plant armature must be a number or 2 numbers, got [1.0, 2.0, 3.0]"),
+        (["--payload-mass=-2"], "[plant] payload.mass must be a finite number >= 0 [kg]"),
+        (["--velocity-cutoff", "50"], "velocity_cutoff needs encoder_counts"),
+        (["--encoder-counts", "0"], "[plant] encoder_counts must be a number or a list of numbers > 0"),
+        (["--plant", "realistic", "--friction-coulomb", "20"], "must be >= coulomb"),
+    ],
+)
+def test_bad_plant_flags_are_one_line_before_the_run(argv, match, capsys):
+    assert main(["simulate", "--duration", "0.05", *argv]) == 2
+    one_error_line(capsys, match)
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["--plant", "realistic", "--sensor-noise", "2e-5"],  # issue 18: the preset has the encoder
+        ["--plant", "realistic", "--velocity-cutoff", "50"],
+        ["--plant", "realistic", "--friction-coulomb", "5,2"],  # the preset's breakaway and viscous stay
+        ["--plant", "realistic", "--sensor-seed", "3", "--delay", "2", "--payload-mass", "1.5"],
+    ],
+)
+def test_plant_flags_change_a_preset(argv, capsys):
+    assert main(["simulate", "--duration", "0.05", "--json", *argv]) == 0
+    assert json.loads(capsys.readouterr().out)["controller"] == "vs"

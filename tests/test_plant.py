@@ -409,7 +409,9 @@ def test_delay_passes_each_torque_on_after_its_ticks_even_past_the_run(ticks):
 
 
 def test_a_delay_longer_than_the_run_runs_with_no_torque_acting():
-    result = Scenario(hold=0.0, duration=0.05, plant={"delay_ticks": 10**12}).build().run()
+    simulation = Scenario(hold=0.0, duration=0.05, plant={"delay_ticks": 10**12}).build()
+    assert "delay of 1000000000000 ticks is as long as the run or longer: no torque will act" in simulation.warnings[-1]
+    result = simulation.run()
     assert np.abs(result.tau).max() > 1.0  # the law asked for torque ...
     assert np.array_equal(result.v, np.zeros_like(result.v))  # ... and none arrived
 

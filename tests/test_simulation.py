@@ -254,3 +254,25 @@ def test_a_law_told_one_control_period_is_refused_at_another_unless_told(scara, 
     told = Simulation(scara, controller, reference, duration=0.05, control_period=1e-3, allow_period_mismatch=True)
     assert told.run().t[-1] == pytest.approx(0.05)
     Simulation(scara, controller, reference, duration=0.05, control_period=2e-3)  # its own period: fine
+
+
+@pytest.mark.parametrize(
+    "options, match",
+    [
+        ({"metadata": "run 1"}, "metadata must be a dict or one dict per plant, got str"),
+        ({"metadata": [{}, "x"]}, "metadata must be a dict, got str"),
+        ({"warnings": "careful"}, "warnings must be a list of strings"),
+        ({"allow_period_mismatch": "yes"}, "allow_period_mismatch must be true or false"),
+        ({"integrator": "leapfrog"}, "leapfrog"),
+        ({"duration": float("nan")}, "duration must be a finite number > 0"),
+    ],
+)
+def test_batch_simulation_inputs_are_refused_at_construction(scara, options, match):
+    from scara_pin.simulation import BatchSimulation
+
+    reference = LSPB([0, 0], [1.0, 0.5], max_velocity=2.0, acceleration=4.0, robot=scara)
+    controller = PDController(scara, kp=[50.0, 20.0], kd=[5.0, 2.0])
+    arguments = {"duration": 0.05, **options}
+    with pytest.raises(InvalidArgument, match=match) as info:
+        BatchSimulation([scara, scara.with_mass_scale(1.2)], controller, reference, **arguments)
+    assert isinstance(info.value, ValueError)
