@@ -267,9 +267,9 @@ def map_tasks(
             if progress is not None:
                 progress(index)
         return out
+    watch = _ClusterWatch(executor)  # the workers there before any task could take one down
     futures = {executor.submit(function, task): index for index, task in enumerate(tasks)}
     results: list[Any] = [None] * len(tasks)
-    watch = _ClusterWatch(executor)
     pending = set(futures)
     try:
         while pending:
@@ -325,15 +325,20 @@ class _ClusterWatch:
         self.seen: set[str] = set()
         self.lost: set[str] = set()
         self.idle_since: float | None = None
+        if self.client is not None:  # the workers there at the start (one lost before the first look is named)
+            self.seen = self._workers()
+
+    def _workers(self) -> set[str]:
+        try:
+            return set(self.client.scheduler_info(n_workers=-1)["workers"])  # type: ignore[union-attr]
+        except (OSError, TimeoutError) as exc:
+            raise ClusterError(f"lost the Dask scheduler at {self.address} ({exc}); nothing was written") from None
 
     def check(self, pending: int, count: int) -> None:
         """Raise ClusterError when the cluster has had no worker for the timeout, or lost its scheduler."""
         if self.client is None:
             return
-        try:
-            workers = set(self.client.scheduler_info(n_workers=-1)["workers"])
-        except (OSError, TimeoutError) as exc:
-            raise ClusterError(f"lost the Dask scheduler at {self.address} ({exc}); nothing was written") from None
+        workers = self._workers()
         self.lost |= self.seen - workers
         self.seen |= workers
         if workers:
@@ -343,7 +348,7 @@ class _ClusterWatch:
         if self.idle_since is None:
             self.idle_since = now
         elif now - self.idle_since >= self.timeout:
-            lost = f"lost worker(s) {sorted(self.lost)}" if self.lost else "no worker ever joined"
+            lost = f"lost worker(s) {sorted(self.lost)}" if self.lost else "no worker seen by the study"
             raise ClusterError(
                 f"the Dask cluster at {self.address} has had no worker for {self.timeout:g} s ({lost}): "
                 f"{pending} of {count} tasks unfinished; nothing was written"
