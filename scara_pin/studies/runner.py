@@ -117,8 +117,9 @@ def check_count(name: str, value, minimum: int = 1) -> int:
 
 
 ROW_BYTES = 4096
-"""Memory a study's row takes beyond its per-joint lists, [bytes] (a row of the 2-joint SCARA is
-about 2.5 kB as Python objects); :data:`ROW_JOINT_BYTES` more per joint."""
+"""Memory allowed per study row [bytes], plus :data:`ROW_JOINT_BYTES` per joint: about twice what a
+row takes as Python objects (measured 4.2 kB for the 2-joint SCARA, 5.6 kB for the 7-joint Panda),
+for the copies the summary and the outputs make."""
 
 ROW_JOINT_BYTES = 1024
 
