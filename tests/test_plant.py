@@ -503,3 +503,23 @@ def test_payload_from_none_to_huge_adds_its_mass_at_the_tool(scara, mass):
     inertia = scara.mass_matrix(q0) + mass * jacobian.T @ jacobian
     np.testing.assert_allclose(body.mass_matrix(q0), inertia, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(v, EXTREME_STEP * np.linalg.solve(inertia, EXTREME_TORQUE), rtol=1e-3, atol=1e-300)
+
+
+@pytest.mark.parametrize("cutoff", [1e-300, 1e-12, 100.0, 1e300])
+def test_velocity_filter_from_a_cutoff_far_below_the_rate_to_far_above(scara, cutoff):
+    """On a ramp the filtered difference is ``w (1 - a^k)``, ``a = exp(-2 pi fc T)``: 40-digit truth."""
+    import decimal
+
+    from scara_pin.plant import Encoder
+
+    rate = np.array([0.5, -0.25])
+    encoder = Encoder(scara, counts=1e300, velocity_cutoff=cutoff)
+    encoder.reset(np.zeros(2))
+    times = np.arange(1, 51) * EXTREME_STEP
+    estimates = np.array([encoder.measure(rate * t, EXTREME_STEP)[1] for t in times])
+    with decimal.localcontext() as context:
+        context.prec = 40
+        x = decimal.Decimal(2 * math.pi * cutoff * EXTREME_STEP)
+        rise = [float(1 - (-x * k).exp()) if x * k > decimal.Decimal("1e-20") else float(x * k) for k in range(1, 51)]
+    expected = np.array(rise)[:, None] * rate
+    np.testing.assert_allclose(estimates, expected, rtol=1e-9, atol=0)

@@ -275,7 +275,7 @@ class Encoder:
         self.seed = int(seed)
         self._seeds = [self.seed]
         self._cutoffs: list[float] | None = None  # a batch's, per member
-        self._weights: dict[float, float | np.ndarray] = {}
+        self._weights: dict[float, tuple[float | np.ndarray, float | np.ndarray]] = {}
         self.reset()
 
     @classmethod
@@ -309,14 +309,21 @@ class Encoder:
             counted = np.round(position / self.resolution) * self.resolution
         return np.where(np.isfinite(counted), counted, position)
 
-    def _filter_weight(self, period: float) -> float | np.ndarray:
-        """The low-pass weight ``exp(-2 pi fc T)`` (a column of them, one per member, for a batch), kept per period."""
+    def _filter_weight(self, period: float) -> tuple[float | np.ndarray, float | np.ndarray]:
+        """``(a, 1 - a)`` with ``a = exp(-2 pi fc T)`` (columns, one row per member, for a batch), kept per period.
+
+        ``1 - a`` by expm1: at a cutoff far below the sampling rate the subtraction would cancel.
+        """
         weight = self._weights.get(period)
         if weight is None:
+            cutoffs = [float(self.velocity_cutoff or 0.0)] if self._cutoffs is None else self._cutoffs
+            exponents = [-2.0 * math.pi * cutoff * period for cutoff in cutoffs]
+            keep = [math.exp(x) for x in exponents]
+            take = [-math.expm1(x) for x in exponents]
             if self._cutoffs is None:
-                weight = math.exp(-2.0 * math.pi * float(self.velocity_cutoff or 0.0) * period)
+                weight = (keep[0], take[0])
             else:
-                weight = np.array([[math.exp(-2.0 * math.pi * cutoff * period)] for cutoff in self._cutoffs])
+                weight = (np.array(keep)[:, None], np.array(take)[:, None])
             self._weights[period] = weight
         return weight
 
@@ -334,8 +341,8 @@ class Encoder:
         else:
             velocity = (measured - self._last) / period
             if self.velocity_cutoff is not None:
-                a = self._filter_weight(period)
-                velocity = a * self._velocity + (1.0 - a) * velocity
+                keep, take = self._filter_weight(period)
+                velocity = keep * self._velocity + take * velocity
         self._last = measured
         self._velocity = velocity
         return measured, velocity
