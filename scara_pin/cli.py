@@ -520,7 +520,14 @@ def _study_executor(args: argparse.Namespace):
 
     if args.scheduler is None and args.workers == 1:
         return None
-    return executor_for(args.workers, args.scheduler, cluster_timeout=args.cluster_timeout)
+    executor = executor_for(args.workers, args.scheduler, cluster_timeout=args.cluster_timeout)
+    if args.scheduler is not None:  # the command's failures are its one line, not Dask's logged tracebacks
+        import logging
+
+        for name in list(logging.root.manager.loggerDict):
+            if name == "distributed" or name.startswith("distributed."):
+                logging.getLogger(name).setLevel(logging.CRITICAL + 1)
+    return executor
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:

@@ -570,3 +570,38 @@ def test_one_sigint_ends_a_study_at_once_and_writes_nothing(tmp_path, cluster_of
     assert list(tmp_path.iterdir()) == []
     time.sleep(0.5)
     assert [pid for pid in children if running(pid)] == []
+
+
+def test_a_study_whose_scheduler_is_lost_ends_in_one_line_and_writes_nothing(tmp_path, cluster_of):
+    import time
+
+    cluster = cluster_of(1)
+    out = tmp_path / "rows.csv"
+    proc = study(
+        tmp_path,
+        "--scheduler",
+        cluster.address,
+        "--cluster-timeout",
+        "3",
+        "--runs",
+        "8",
+        "--batch",
+        "1",
+        "--duration",
+        "20",
+        "--out",
+        str(out),
+    )
+    try:
+        cluster.wait_until_busy()
+        lost = time.monotonic()
+        cluster.kill(cluster.scheduler)
+        _, err = proc.communicate(timeout=90)
+        elapsed = time.monotonic() - lost
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 2, err
+    assert err.count("\n") == 1 and f"lost the Dask scheduler at {cluster.address}" in err, err
+    assert "nothing was written" in err and elapsed < 3.0 + 10.0, (err, elapsed)
+    assert list(tmp_path.iterdir()) == []

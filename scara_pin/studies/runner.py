@@ -253,7 +253,7 @@ def map_tasks(
     On a Dask cluster a worker lost mid-study is Dask's to recover from: its tasks run again on
     the others (a task that took down ``distributed.scheduler.allowed-failures`` workers is given
     up). When the cluster has had no worker for the executor's cluster timeout while tasks wait,
-    or the scheduler is lost, the study ends with a :class:`~scara_pin.errors.ClusterError`
+    or its scheduler has been lost for that time, the study ends with a :class:`~scara_pin.errors.ClusterError`
     naming the lost workers and the unfinished tasks. Any failure or interrupt cancels every
     task not finished.
 
@@ -311,6 +311,11 @@ def _result(future: concurrent.futures.Future, index: int, count: int, watch: _C
             f"({' '.join(str(exc).split())}); nothing was written"
         ) from None
     except concurrent.futures.CancelledError:  # not by us: the cluster dropped it
+        if watch.client is not None and watch.client.status != "running":
+            raise ClusterError(
+                f"lost the Dask scheduler at {watch.address} while task {index + 1} of {count} waited; "
+                "nothing was written"
+            ) from None
         where = f"the Dask cluster at {watch.address}" if watch.client is not None else "the executor"
         raise ClusterError(f"{where} cancelled task {index + 1} of {count}; nothing was written") from None
 
@@ -326,6 +331,7 @@ class _ClusterWatch:
         self.seen: set[str] = set()
         self.lost: set[str] = set()
         self.idle_since: float | None = None
+        self.disconnected_since: float | None = None
         if self.client is not None:  # the workers there at the start (one lost before the first look is named)
             self.seen = self._workers()
 
@@ -339,13 +345,23 @@ class _ClusterWatch:
         """Raise ClusterError when the cluster has had no worker for the timeout, or lost its scheduler."""
         if self.client is None:
             return
+        now = time.monotonic()
+        if self.client.status != "running":  # reconnecting to a scheduler that went away
+            if self.disconnected_since is None:
+                self.disconnected_since = now
+            elif now - self.disconnected_since >= self.timeout:
+                raise ClusterError(
+                    f"lost the Dask scheduler at {self.address} for {self.timeout:g} s: {pending} of {count} tasks "
+                    "unfinished; nothing was written"
+                )
+            return
+        self.disconnected_since = None
         workers = self._workers()
         self.lost |= self.seen - workers
         self.seen |= workers
         if workers:
             self.idle_since = None
             return
-        now = time.monotonic()
         if self.idle_since is None:
             self.idle_since = now
         elif now - self.idle_since >= self.timeout:
