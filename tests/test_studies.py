@@ -505,7 +505,7 @@ def test_a_study_whose_workers_are_all_lost_ends_in_one_line_and_writes_nothing(
             proc.kill()
     assert proc.returncode == 2, err
     assert err.count("\n") == 1 and "has had no worker for 3 s (lost worker(s) ['tcp://127.0.0.1:" in err, err
-    assert "tasks unfinished; nothing was written" in err
+    assert re.search(r"\]\): \d+ of 8 tasks unfinished\n$", err), err
     assert 3.0 <= elapsed < 3.0 + 10.0
     assert list(tmp_path.iterdir()) == []
 
@@ -603,5 +603,5 @@ def test_a_study_whose_scheduler_is_lost_ends_in_one_line_and_writes_nothing(tmp
             proc.kill()
     assert proc.returncode == 2, err
     assert err.count("\n") == 1 and f"lost the Dask scheduler at {cluster.address}" in err, err
-    assert "nothing was written" in err and elapsed < 3.0 + 10.0, (err, elapsed)
+    assert elapsed < 3.0 + 10.0, (err, elapsed)
     assert list(tmp_path.iterdir()) == []

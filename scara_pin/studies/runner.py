@@ -302,22 +302,19 @@ def _result(future: concurrent.futures.Future, index: int, count: int, watch: _C
         return future.result()
     except BrokenProcessPool:
         raise ClusterError(
-            f"a local worker process died (killed, or out of memory) while the study ran task {index + 1} of "
-            f"{count}; nothing was written"
+            f"a local worker process died (killed, or out of memory) while the study ran task {index + 1} of {count}"
         ) from None
     except KilledWorker as exc:  # the task was running on every worker that died under it
         raise ClusterError(
-            f"Dask gave up task {index + 1} of {count} after the workers running it died "
-            f"({' '.join(str(exc).split())}); nothing was written"
+            f"Dask gave up task {index + 1} of {count} after the workers running it died ({' '.join(str(exc).split())})"
         ) from None
     except concurrent.futures.CancelledError:  # not by us: the cluster dropped it
         if watch.client is not None and watch.client.status != "running":
             raise ClusterError(
-                f"lost the Dask scheduler at {watch.address} while task {index + 1} of {count} waited; "
-                "nothing was written"
+                f"lost the Dask scheduler at {watch.address} while task {index + 1} of {count} waited"
             ) from None
         where = f"the Dask cluster at {watch.address}" if watch.client is not None else "the executor"
-        raise ClusterError(f"{where} cancelled task {index + 1} of {count}; nothing was written") from None
+        raise ClusterError(f"{where} cancelled task {index + 1} of {count}") from None
 
 
 class _ClusterWatch:
@@ -339,7 +336,7 @@ class _ClusterWatch:
         try:
             return set(self.client.scheduler_info(n_workers=-1)["workers"])  # type: ignore[union-attr]
         except (OSError, TimeoutError) as exc:
-            raise ClusterError(f"lost the Dask scheduler at {self.address} ({exc}); nothing was written") from None
+            raise ClusterError(f"lost the Dask scheduler at {self.address} ({exc})") from None
 
     def check(self, pending: int, count: int) -> None:
         """Raise ClusterError when the cluster has had no worker for the timeout, or lost its scheduler."""
@@ -352,7 +349,7 @@ class _ClusterWatch:
             elif now - self.disconnected_since >= self.timeout:
                 raise ClusterError(
                     f"lost the Dask scheduler at {self.address} for {self.timeout:g} s: {pending} of {count} tasks "
-                    "unfinished; nothing was written"
+                    "unfinished"
                 )
             return
         self.disconnected_since = None
@@ -368,7 +365,7 @@ class _ClusterWatch:
             lost = f"lost worker(s) {sorted(self.lost)}" if self.lost else "no worker seen by the study"
             raise ClusterError(
                 f"the Dask cluster at {self.address} has had no worker for {self.timeout:g} s ({lost}): "
-                f"{pending} of {count} tasks unfinished; nothing was written"
+                f"{pending} of {count} tasks unfinished"
             )
 
 
