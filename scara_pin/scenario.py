@@ -25,7 +25,7 @@ from .controllers import CONTROLLERS, Controller
 from .errors import InvalidArgument, InvalidScenario
 from .feasibility import EFFORT_SHARE, effort_demand, time_scale_to_fit
 from .loop import ControlLoop, SimulatedDriver, switching_gain_findings
-from .plant import PLANT_PRESETS, Integrator, PlantSpec, check_plant_field, plant_preset
+from .plant import PLANT_PRESETS, PRESET_FIELDS, Integrator, PlantSpec, check_plant_field, plant_preset
 from .robot import JointKind, Requirement, Robot, is_real_number, load_robot
 from .simulation import BatchSimulation, Simulation
 from .trajectories import LSPB, Piecewise, Quintic, Trajectory
@@ -169,6 +169,12 @@ class Scenario:
                     check_plant_field(key, _plain(value))
                 except InvalidArgument as exc:
                     raise InvalidScenario(f"[plant] {exc}") from None
+        has_encoder = self.plant.get("encoder_counts") is not None or "encoder_counts" in PRESET_FIELDS[preset]
+        for needs_encoder in ("sensor_noise", "velocity_cutoff"):
+            if self.plant.get(needs_encoder) is not None and not has_encoder:
+                raise InvalidScenario(
+                    f"[plant] {needs_encoder} needs encoder_counts (the {preset} preset has no encoder)"
+                )
 
     def with_controller(self, controller: str, **changes) -> Scenario:
         """This scenario with another controller: its gains stay only if the controller does."""

@@ -245,7 +245,22 @@ def test_hostile_plant_tables_are_one_line_naming_file_and_key(tmp_path, plant, 
     assert message.startswith("lab.toml: ") and "\n" not in message
 
 
-def test_velocity_cutoff_and_noise_need_an_encoder_on_the_ideal_plant():
-    scenario = Scenario(plant={"velocity_cutoff": 50.0})
-    with pytest.raises(InvalidScenario, match="velocity_cutoff needs encoder_counts"):
-        scenario.plant_spec(scenario.load_robot())
+@pytest.mark.parametrize("field", ["sensor_noise", "velocity_cutoff"])
+def test_noise_and_cutoff_need_an_encoder_on_the_ideal_plant_named_with_the_file(field):
+    with pytest.raises(InvalidScenario, match=rf"^lab.toml: \[plant\] {field} needs encoder_counts"):
+        scenario_from_dict({"plant": {field: 1e-3}}, origin="lab.toml")
+    scenario_from_dict({"plant": {field: 1e-3, "encoder_counts": 4096}})
+    scenario_from_dict({"plant": {field: 1e-3, "preset": "realistic"}})
+
+
+@pytest.mark.parametrize("robot", ["scara", "ur5", "panda", "scara-4dof"])
+def test_preset_fields_are_the_fields_the_presets_set(robot):
+    from scara_pin.plant import PLANT_PRESETS, PRESET_FIELDS, PlantSpec, plant_preset
+
+    model = Scenario(robot=robot).load_robot()
+    for name in PLANT_PRESETS:
+        spec = plant_preset(name, model)
+        changed = {
+            f.name for f in dataclasses.fields(PlantSpec) if getattr(spec, f.name) != getattr(PlantSpec(), f.name)
+        }
+        assert changed == PRESET_FIELDS[name], name

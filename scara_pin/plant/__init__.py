@@ -4,6 +4,7 @@ from .effects import ActuatorLag, ComputationDelay, Encoder, JointFriction, proj
 from .plant import (
     FRICTION_KEYS,
     PLANT_PRESETS,
+    PRESET_FIELDS,
     REALISTIC_SCARA,
     Plant,
     PlantSpec,
@@ -16,6 +17,7 @@ from .rigid_body import Integrator, RigidBodyPlant
 __all__ = [
     "FRICTION_KEYS",
     "PLANT_PRESETS",
+    "PRESET_FIELDS",
     "REALISTIC_SCARA",
     "ActuatorLag",
     "ComputationDelay",

@@ -28,6 +28,7 @@ from .rigid_body import Integrator, RigidBodyPlant
 __all__ = [
     "FRICTION_KEYS",
     "PLANT_PRESETS",
+    "PRESET_FIELDS",
     "REALISTIC_SCARA",
     "Plant",
     "PlantSpec",
@@ -425,6 +426,15 @@ def realistic_rule(robot: Robot) -> PlantSpec:
     """
     return _realistic_spec(robot.effort_limit, 1e-3)
 
+
+PRESET_FIELDS = {
+    "ideal": frozenset(),
+    "realistic": frozenset(
+        {"mass_scale", "friction", "actuator_lag", "encoder_counts", "velocity_cutoff", "delay_ticks"}
+    ),
+}
+"""The fields each preset sets, on any arm: what a ``[plant]`` table is checked against before a
+robot is loaded (a test compares it with the presets on several arms)."""
 
 PLANT_PRESETS = {"ideal": _ideal, "realistic": _realistic}
 """Plant presets by name: ``ideal`` (the controller's rigid body, measured exactly) and
