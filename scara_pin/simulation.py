@@ -399,7 +399,7 @@ def _check_period(controller: Controller, control_period: float, allowed) -> Non
     if not isinstance(allowed, (bool, np.bool_)):
         raise InvalidArgument(f"allow_period_mismatch must be true or false, got {allowed!r}")
     told = getattr(controller, "control_period", None)
-    if told is not None and told != control_period and not allowed:
+    if told is not None and not np.isclose(told, control_period, rtol=1e-9, atol=0.0) and not allowed:
         raise InvalidArgument(
             f"controller '{controller.name}' predicts over a control period of {told:g} s but the simulation "
             f"runs at {control_period:g} s: build it with control_period={control_period:g} "

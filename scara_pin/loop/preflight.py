@@ -54,7 +54,10 @@ def chatter_rate(controller: Controller, reference: Trajectory, control_period: 
     # A law told of a computation delay (vs-implicit's delay_ticks) predicts over it: its own
     # model then includes that delay.
     plant = PlantSpec(delay_ticks=int(getattr(controller, "delay_ticks", 0))).build(robot)
-    result = Simulation(plant, controller, reference, duration=duration, control_period=control_period).run()
+    # Run at the period asked for: whether the law may run at it is preflight's to decide.
+    result = Simulation(
+        plant, controller, reference, duration=duration, control_period=control_period, allow_period_mismatch=True
+    ).run()
     controller.reset()
     return torque_sweep_rate(result.tau, robot.effort_limit, result.sim_time_s)
 
