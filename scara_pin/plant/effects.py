@@ -349,7 +349,7 @@ class Encoder:
 
 
 class ComputationDelay:
-    """The torque computed at tick k acts from tick k + ticks (a ring buffer; zeros before).
+    """The torque computed at tick k acts from tick k + ticks (a queue of the torques pushed; zeros before).
 
     ``nv``: the torque's size, or its shape (``(batch, nv)`` for a batch).
     """
