@@ -26,7 +26,7 @@ from .errors import InvalidArgument, InvalidScenario
 from .feasibility import EFFORT_SHARE, effort_demand, time_scale_to_fit
 from .loop import ControlLoop, SimulatedDriver, switching_gain_findings
 from .planning import TIME_LAWS, TOOL_LIMIT_RANGE, jerk_limited_reference, time_optimal_reference, tool_path_reference
-from .plant import PLANT_PRESETS, Integrator, PlantSpec, plant_preset
+from .plant import PLANT_PRESETS, PRESET_FIELDS, Integrator, PlantSpec, check_plant_field, plant_preset
 from .robot import JointKind, Requirement, Robot, is_real_number, load_robot
 from .simulation import BatchSimulation, Simulation
 from .trajectories import LSPB, Piecewise, Quintic, Trajectory
@@ -192,12 +192,20 @@ class Scenario:
         if unknown:
             raise InvalidScenario(f"unknown keys {unknown} in [plant]; allowed: {sorted(fields)}")
         preset = self.plant.get("preset", "ideal")
-        if preset not in PLANT_PRESETS:
-            raise InvalidScenario(f"unknown plant preset {preset!r}; known: {', '.join(PLANT_PRESETS)}")
-        try:  # the types of every plant value, checked now rather than at build
-            PlantSpec(**{k: _plain(v) for k, v in self.plant.items() if k != "preset"})
-        except (InvalidArgument, TypeError) as exc:
-            raise InvalidScenario(f"[plant]: {exc}") from None
+        if not isinstance(preset, str) or preset not in PLANT_PRESETS:
+            raise InvalidScenario(f"[plant] preset must be one of {', '.join(PLANT_PRESETS)}; got {preset!r}")
+        for key, value in self.plant.items():  # each value's type and range now, rather than at build
+            if key != "preset":
+                try:
+                    check_plant_field(key, _plain(value))
+                except InvalidArgument as exc:
+                    raise InvalidScenario(f"[plant] {exc}") from None
+        has_encoder = self.plant.get("encoder_counts") is not None or "encoder_counts" in PRESET_FIELDS[preset]
+        for needs_encoder in ("sensor_noise", "velocity_cutoff"):
+            if self.plant.get(needs_encoder) is not None and not has_encoder:
+                raise InvalidScenario(
+                    f"[plant] {needs_encoder} needs encoder_counts (the {preset} preset has no encoder)"
+                )
 
     def with_controller(self, controller: str, **changes) -> Scenario:
         """This scenario with another controller: its gains stay only if the controller does."""
@@ -220,9 +228,18 @@ class Scenario:
         return tuple(needs)
 
     def plant_spec(self, robot: Robot) -> PlantSpec:
-        """The plant for ``robot``: the preset, changed by the ``[plant]`` table and ``mass_scale``."""
+        """The plant for ``robot``: the preset, changed by the ``[plant]`` table and ``mass_scale``.
+
+        Every field of the table replaces the preset's, but for the ``friction`` and ``payload``
+        tables, whose keys change the preset's table key by key (``friction = {coulomb = 5}`` on
+        the realistic preset keeps its breakaway, viscous and Stribeck values).
+        """
         changes = {k: _plain(v) for k, v in self.plant.items() if k != "preset"}
         spec = plant_preset(self.plant.get("preset", "ideal"), robot)
+        for key in ("friction", "payload"):
+            preset_table = getattr(spec, key)
+            if isinstance(changes.get(key), Mapping) and isinstance(preset_table, Mapping):
+                changes[key] = {**preset_table, **changes[key]}
         try:
             spec = spec.with_changes(**changes)
             if self.mass_scale != 1.0:
@@ -395,6 +412,11 @@ class Scenario:
         controller = self.build_controller(robot, plan.planned or reference, spec.delay_ticks)
         warnings = [*robot.warnings(), *plan.findings, *self.coverage_findings(controller, reference)]
         warnings += switching_gain_findings(controller)
+        options = self._simulation_options(reference)
+        if spec.delay_ticks * self.control_period >= options["duration"]:
+            warnings.append(
+                f"the plant's delay of {spec.delay_ticks} ticks is as long as the run or longer: no torque will act"
+            )
         plant = spec.build(robot, integrator=self.integrator)
         return Simulation(
             plant,
@@ -407,7 +429,7 @@ class Scenario:
                 "plant": spec.as_dict(),
             },
             warnings=warnings,
-            **self._simulation_options(reference),
+            **options,
         )
 
     def build_loop(self, driver=None, robot: Robot | None = None, **options) -> ControlLoop:

@@ -236,3 +236,43 @@ def test_a_robot_given_as_the_plant_takes_the_chosen_integrator(scara, batched):
     assert result.integrator == "euler"
     np.testing.assert_allclose(result.v[1], v1, rtol=1e-13, atol=1e-15)
     np.testing.assert_allclose(result.q[1], result.q[0] + h * v1, rtol=1e-13, atol=1e-15)
+
+
+@pytest.mark.parametrize("name", ["vs-implicit", "sta"])
+def test_a_law_told_one_control_period_is_refused_at_another_unless_told(scara, name):
+    from scara_pin.controllers import CONTROLLERS
+    from scara_pin.simulation import BatchSimulation
+
+    scenario = Scenario(controller=name, control_period=2e-3)
+    reference = scenario.trajectory(scara)
+    controller = scenario.build_controller(scara, reference)
+    assert controller.control_period == 2e-3 and name in CONTROLLERS
+    with pytest.raises(InvalidArgument, match=rf"controller '{name}' predicts over a control period of 0.002 s"):
+        Simulation(scara, controller, reference, duration=0.05, control_period=1e-3)
+    with pytest.raises(InvalidArgument, match="allow_period_mismatch=True"):
+        BatchSimulation([scara, scara], controller, reference, duration=0.05, control_period=1e-3)
+    told = Simulation(scara, controller, reference, duration=0.05, control_period=1e-3, allow_period_mismatch=True)
+    assert told.run().t[-1] == pytest.approx(0.05)
+    Simulation(scara, controller, reference, duration=0.05, control_period=2e-3)  # its own period: fine
+
+
+@pytest.mark.parametrize(
+    "options, match",
+    [
+        ({"metadata": "run 1"}, "metadata must be a dict or one dict per plant, got str"),
+        ({"metadata": [{}, "x"]}, "metadata must be a dict, got str"),
+        ({"warnings": "careful"}, "warnings must be a list of strings"),
+        ({"allow_period_mismatch": "yes"}, "allow_period_mismatch must be true or false"),
+        ({"integrator": "leapfrog"}, "leapfrog"),
+        ({"duration": float("nan")}, "duration must be a finite number > 0"),
+    ],
+)
+def test_batch_simulation_inputs_are_refused_at_construction(scara, options, match):
+    from scara_pin.simulation import BatchSimulation
+
+    reference = LSPB([0, 0], [1.0, 0.5], max_velocity=2.0, acceleration=4.0, robot=scara)
+    controller = PDController(scara, kp=[50.0, 20.0], kd=[5.0, 2.0])
+    arguments = {"duration": 0.05, **options}
+    with pytest.raises(InvalidArgument, match=match) as info:
+        BatchSimulation([scara, scara.with_mass_scale(1.2)], controller, reference, **arguments)
+    assert isinstance(info.value, ValueError)

@@ -17,12 +17,11 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
-from ..controllers import CONTROLLERS
 from ..errors import InvalidArgument
 from ..robot import is_real_number
 from ..scenario import Scenario
 from ..trajectories.scaled import MAX_SPEED_SCALE
-from .runner import DEFAULT_BATCH, batches, map_tasks, run_batch
+from .runner import DEFAULT_BATCH, batches, check_controllers, check_count, check_study_size, map_tasks, run_batch
 
 __all__ = ["compare", "grid"]
 
@@ -38,14 +37,14 @@ def grid(
     ``speed_scales``: ``None`` keeps the base scenario's ``reference.speed_scale``.
 
     Raises:
-        InvalidArgument: an unknown controller, or a mass or speed scale that is not a finite number > 0.
+        InvalidArgument: no, unknown or repeated controllers, or a mass or speed scale that is not a finite number > 0.
     """
-    unknown = [name for name in controllers if name not in CONTROLLERS]
-    if unknown or not controllers:
-        raise InvalidArgument(f"unknown controllers {unknown}; known: {', '.join(CONTROLLERS)}")
-    bad = [m for m in mass_scales if not (is_real_number(m) and m > 0)]
+    controllers = check_controllers(controllers)
+    if isinstance(mass_scales, str) or not isinstance(mass_scales, Sequence):
+        raise InvalidArgument(f"mass scales must be a list of finite numbers > 0, got {mass_scales!r}")
+    bad = [m for m in mass_scales if not (is_real_number(m) and math.isfinite(m) and m > 0)]
     if bad or not mass_scales:
-        raise InvalidArgument(f"mass scales must be numbers > 0, got {list(mass_scales)}")
+        raise InvalidArgument(f"mass scales must be a non-empty list of finite numbers > 0, got {list(mass_scales)}")
     speeds = [base.reference.speed_scale] if speed_scales is None else list(speed_scales)
     bad = [s for s in speeds if not (is_real_number(s) and math.isfinite(s) and 0 < s <= MAX_SPEED_SCALE)]
     if bad or not speeds:
@@ -70,9 +69,15 @@ def compare(
     batch: int = DEFAULT_BATCH,
     speed_scales: Sequence[float] | None = None,
 ) -> list[dict[str, Any]]:
-    """Run the grid; one row per cell, in the grid's order (a controller's cells at one speed in batches)."""
+    """Run the grid; one row per cell, in the grid's order (a controller's cells at one speed in batches of ``batch``).
+
+    Every input is checked before any run (see :func:`grid`; each controller's scenario builds, and
+    the batches' logs and the rows fit in memory).
+    """
     cells = grid(base, controllers, mass_scales, speed_scales)
     per_controller = len(mass_scales)
+    check_count("batch", batch)
+    check_study_size(cells[::per_controller], min(batch, per_controller), len(cells))
     tasks = [
         group
         for start in range(0, len(cells), per_controller)
