@@ -86,7 +86,7 @@ def effort_demand(robot: Robot, reference: Trajectory) -> EffortDemand:
     return EffortDemand(
         torque=magnitude[peak, columns],
         time=times[peak],
-        limit=np.asarray(robot.effort_limit, dtype=float),
+        limit=np.array(robot.working_limits().effort),
         motion=np.abs(torque - gravity).max(axis=0),
         gravity=np.abs(gravity).max(axis=0),
     )

@@ -40,7 +40,12 @@ __all__ = [
     "LinkInertial",
     "ModelProblem",
     "Requirement",
+    "PLAUSIBLE_ACCELERATION",
+    "PLAUSIBLE_VELOCITY",
+    "SENSIBLE_ACCELERATION",
+    "SENSIBLE_VELOCITY",
     "Robot",
+    "WorkingLimits",
     "gripper_joints",
     "load_robot",
     "wrap_angle",
@@ -109,6 +114,33 @@ _JOINT_KINDS = {
 }
 
 
+PLAUSIBLE_ACCELERATION = 1e6
+"""Above this acceleration [rad/s^2 or m/s^2] of a joint's own inertia, an effort limit is taken as a placeholder."""
+
+SENSIBLE_ACCELERATION = 1e4
+"""The acceleration [rad/s^2 or m/s^2] a placeholder effort limit is replaced by (about a real wrist's)."""
+
+PLAUSIBLE_VELOCITY = 100.0
+"""Above this joint speed [rad/s] (a tenth of it in m/s) a velocity limit is taken as a placeholder."""
+
+SENSIBLE_VELOCITY = 10.0
+"""The speed [rad/s] (a tenth of it in m/s) a placeholder velocity limit is replaced by."""
+
+
+class WorkingLimits(NamedTuple):
+    """The limits the defaults derive from (see :meth:`Robot.working_limits`).
+
+    Attributes:
+        effort: per joint [N m or N].
+        velocity: per joint [rad/s or m/s].
+        findings: one line per kind of limit replaced.
+    """
+
+    effort: np.ndarray
+    velocity: np.ndarray
+    findings: tuple[str, ...]
+
+
 class LinkInertial(NamedTuple):
     """A URDF link's ``<inertial>`` as written (``None`` mass: the link has none).
 
@@ -169,6 +201,7 @@ class Robot:
         self._package_dirs = list(package_dirs)
         self._link_inertials = dict(link_inertials or {})
         self._missing_limits = dict(missing_limits or {})
+        self._working: WorkingLimits | None = None
         self._lock_ids, self._lock_q = _lock_plan(full_model, locked_joints)
         self.locked_joints = {
             full_model.names[i]: float(
@@ -526,6 +559,59 @@ class Robot:
         """Rotor inertia per joint added to ``H``'s diagonal [kg m^2 or kg]."""
         return np.array(self.model.armature, dtype=float)
 
+    # ------------------------------------------------------------------------ working limits
+    def working_limits(self) -> WorkingLimits:
+        """The effort and velocity limits the defaults derive from: the URDF's, or sensible ones where those are not.
+
+        Placeholder limits (1e4 to 1e9 in humanoid and research models) would give default moves
+        of thousands of rad/s and switching gains of millions of N m. Two tests, at the neutral
+        configuration (:meth:`neutral_coordinates`), with ``h_i = (H^-1)_ii`` joint i's mobility:
+
+        * effort: ``effort_i h_i``, the acceleration the motor would give its joint with every
+          other joint held, above :data:`PLAUSIBLE_ACCELERATION`; replaced by
+          ``SENSIBLE_ACCELERATION / h_i + 2 |G_i|``.
+        * velocity: above :data:`PLAUSIBLE_VELOCITY` (rad/s; the tenth of it in m/s for a
+          prismatic joint); replaced by :data:`SENSIBLE_VELOCITY` (the tenth in m/s).
+
+        The URDF's limits stay the ones the controllers clamp to and the result reports.
+        """
+        if self._working is None:
+            self._working = self._compute_working_limits()
+        return self._working
+
+    def _compute_working_limits(self) -> WorkingLimits:
+        effort, velocity = np.array(self._effort_limit), np.array(self._velocity_limit)
+        prismatic = np.array([k is JointKind.PRISMATIC for k in self.joint_kinds])
+        unit = np.where(prismatic, 0.1, 1.0)  # m/s for rad/s
+        findings = []
+        q = self.configuration(self.neutral_coordinates())
+        try:
+            mobility = np.diag(np.linalg.inv(self.mass_matrix(q)))
+        except np.linalg.LinAlgError:  # singular dynamics: completeness() says so
+            mobility = np.zeros(self.nv)
+        with np.errstate(all="ignore"):
+            acceleration = effort * mobility
+        implausible = np.isfinite(effort) & np.isfinite(acceleration) & (acceleration > PLAUSIBLE_ACCELERATION)
+        if implausible.any():
+            sensible = SENSIBLE_ACCELERATION / mobility + 2.0 * np.abs(self.gravity(q))
+            names = [self.joint_names[i] for i in np.flatnonzero(implausible)]
+            findings.append(
+                f"effort limits of {names} ({_listing(effort[implausible])}) would accelerate their joints at up to "
+                f"{acceleration[implausible].max():.3g} rad/s^2, far above the {PLAUSIBLE_ACCELERATION:g} a motor "
+                f"gives (placeholders?): the default move and gains use {_listing(sensible[implausible])} instead"
+            )
+            effort = np.where(implausible, sensible, effort)
+        fast = np.isfinite(velocity) & (velocity > PLAUSIBLE_VELOCITY * unit)
+        if fast.any():
+            names = [self.joint_names[i] for i in np.flatnonzero(fast)]
+            findings.append(
+                f"velocity limits of {names} ({_listing(velocity[fast])}) are far above the {PLAUSIBLE_VELOCITY:g} rad/s "
+                f"({0.1 * PLAUSIBLE_VELOCITY:g} m/s) an arm joint reaches (placeholders?): the default move uses "
+                f"{SENSIBLE_VELOCITY:g} rad/s ({0.1 * SENSIBLE_VELOCITY:g} m/s) instead"
+            )
+            velocity = np.where(fast, SENSIBLE_VELOCITY * unit, velocity)
+        return WorkingLimits(_read_only(effort), _read_only(velocity), tuple(findings))
+
     # ----------------------------------------------------------------------- completeness
     def completeness(self) -> list[ModelProblem]:
         """What the model lacks, each finding with what it blocks (see :class:`Requirement`).
@@ -610,8 +696,9 @@ class Robot:
             raise IncompleteModel(f"{self.source}: cannot run: " + "; ".join(blocking))
 
     def warnings(self) -> list[str]:
-        """The non-blocking findings of :meth:`completeness`, one line each."""
-        return [f"{p.item}: {p.message}" for p in self.completeness() if not p.blocking]
+        """The non-blocking findings of :meth:`completeness` and of :meth:`working_limits`, one line each."""
+        findings = [f"{p.item}: {p.message}" for p in self.completeness() if not p.blocking]
+        return findings + list(self.working_limits().findings)
 
 
 def _inertial_findings(inertial: LinkInertial) -> list[str]:
@@ -636,6 +723,10 @@ def _inertial_findings(inertial: LinkInertial) -> list[str]:
                 f"principal moments {moments.round(12).tolist()} break the triangle inequality (I1 + I2 >= I3)"
             )
     return findings
+
+
+def _listing(values) -> str:
+    return ", ".join(f"{x:.3g}" for x in values)
 
 
 def is_real_number(value) -> bool:

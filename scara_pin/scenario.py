@@ -28,7 +28,15 @@ from .plant import PLANT_PRESETS, Integrator, PlantSpec, plant_preset
 from .robot import JointKind, Requirement, Robot, is_real_number, load_robot
 from .simulation import BatchSimulation, Simulation
 from .trajectories import LSPB, Piecewise, Quintic, Trajectory
-from .tuning import MODEL_ERROR, default_gains, is_paper_scara, switching_coverage
+from .tuning import (
+    MODEL_ERROR,
+    TOLERANCE_SHARE,
+    default_gains,
+    friction_allowance,
+    is_paper_scara,
+    switching_coverage,
+    tracking_tolerance,
+)
 
 __all__ = [
     "ReferencePlan",
@@ -276,15 +284,52 @@ class Scenario:
         return cls(robot, **gains)
 
     def coverage_findings(self, controller: Controller, reference: Trajectory) -> list[str]:
-        """Joints whose switching gain cannot cover what the law cannot predict (sliding mode only)."""
+        """What the gains or the motors cannot cover, before the run, for every law.
+
+        Sliding mode with a switching gain: joints whose ``u0`` is below what the law cannot predict
+        (the model error and the friction allowance, :func:`scara_pin.tuning.switching_coverage`).
+        Every other law: joints whose effort, less gravity and the reference's own torque, leaves no
+        room for the friction allowance (:func:`scara_pin.tuning.friction_allowance`).
+        """
         if self.controller not in ("vs", "vs-eq", "vs-implicit"):
-            return []
+            robot = controller.robot
+            demand = effort_demand(robot, reference)
+            friction = friction_allowance(robot.working_limits().effort, _peak_speed(reference))
+            short = friction + demand.torque - 0.9 * demand.limit
+            return [
+                f"joint {robot.joint_names[i]}: the friction allowance {friction[i]:.4g} on top of the "
+                f"{demand.torque[i]:.4g} the reference needs exceeds 90% of its effort limit {demand.limit[i]:.4g}"
+                for i in np.flatnonzero(short > 0)
+            ]
         u0 = controller.parameters()["switching_gain"]
         coverage = switching_coverage(self.controller, controller.robot, reference, u0, self.model_error)
         return [
             f"joint {controller.robot.joint_names[i]}: switching gain {coverage.switching_gain[i]:.4g} is below the "
-            f"{coverage.unpredicted[i]:.4g} the law cannot predict under a {self.model_error:.0%} model error"
+            f"{coverage.unpredicted[i]:.4g} the law cannot predict under a {self.model_error:.0%} model error "
+            "and the friction allowance"
             for i in np.flatnonzero(~coverage.covered)
+        ]
+
+    def tolerance(self, controller: Controller, reference: Trajectory) -> tuple[np.ndarray | None, list[str]]:
+        """The tracking tolerance the gains promise per joint, and the joints where it is a large part of the move.
+
+        See :func:`scara_pin.tuning.tracking_tolerance`; a joint whose tolerance exceeds
+        :data:`scara_pin.tuning.TOLERANCE_SHARE` of its move is reported.
+        """
+        robot = controller.robot
+        tolerance = tracking_tolerance(
+            self.controller, robot, reference, controller.parameters(), self.control_period, self.model_error
+        )
+        if tolerance is None:
+            return None, []
+        samples = reference.sample_many(np.linspace(0.0, reference.duration, 201)).q
+        move = np.abs(samples - samples[0]).max(axis=0)
+        return tolerance, [
+            f"joint {robot.joint_names[i]}: the gains promise |e| <= {tolerance[i]:.3g} only, "
+            f"{tolerance[i] / move[i]:.0%} of its {move[i]:.3g} move (its effort limit and friction are large "
+            f"against its inertia at a {self.control_period * 1e3:g} ms period)"
+            for i in np.flatnonzero(tolerance > TOLERANCE_SHARE * move)
+            if move[i] > 0
         ]
 
     def build(self, robot: Robot | None = None) -> Simulation:
@@ -300,13 +345,19 @@ class Scenario:
         reference = plan.trajectory
         spec = self.plant_spec(robot)
         controller = self.build_controller(robot, reference, spec.delay_ticks)
-        warnings = [*robot.warnings(), *plan.findings, *self.coverage_findings(controller, reference)]
+        tolerance, loose = self.tolerance(controller, reference)
+        warnings = [*robot.warnings(), *plan.findings, *self.coverage_findings(controller, reference), *loose]
         plant = spec.build(robot, integrator=self.integrator)
         return Simulation(
             plant,
             controller,
             reference,
-            metadata={"scenario": self.as_dict(), "reference_time_scale": plan.time_scale, "plant": spec.as_dict()},
+            metadata={
+                "scenario": self.as_dict(),
+                "reference_time_scale": plan.time_scale,
+                "plant": spec.as_dict(),
+                "tracking_tolerance": None if tolerance is None else tolerance.tolist(),
+            },
             warnings=warnings,
             **self._simulation_options(reference),
         )
@@ -431,6 +482,11 @@ def _check_gains(controller: str, gains) -> dict[str, Any]:
     return out
 
 
+def _peak_speed(reference: Trajectory) -> np.ndarray:
+    """Largest ``|v_d|`` per joint along ``reference`` (201 samples)."""
+    return np.abs(reference.sample_many(np.linspace(0.0, reference.duration, 201)).v).max(axis=0)
+
+
 def default_reference(robot: Robot) -> dict[str, Any]:
     """A safe point-to-point move derived from the URDF's limits.
 
@@ -445,7 +501,7 @@ def default_reference(robot: Robot) -> dict[str, Any]:
     span = np.where(continuous, 2 * np.pi, np.minimum(upper - lower, 2 * np.pi))
     direction = np.where(np.arange(robot.nv) % 2 == 0, 1.0, -1.0)
     goal = start + direction * DEFAULT_TRAVEL_FRACTION * span
-    velocity = np.asarray(robot.velocity_limit)
+    velocity = robot.working_limits().velocity
     return {
         "start": start.tolist(),
         "goal": goal.tolist(),

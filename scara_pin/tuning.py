@@ -57,12 +57,20 @@ from .trajectories import Trajectory
 __all__ = [
     "DEFAULT_BANDWIDTH",
     "DYNAMICS_SAMPLES",
+    "FRICTION_BREAKAWAY_SHARE",
+    "FRICTION_VISCOUS_SHARE",
     "MODEL_ERROR",
     "Coverage",
     "DynamicsEnvelope",
+    "TOLERANCE_FLOOR",
+    "TOLERANCE_SHARE",
     "boundary_layer_contraction",
+    "check_gravity_room",
+    "layer_bound",
+    "tracking_tolerance",
     "default_gains",
     "dynamics_envelope",
+    "friction_allowance",
     "is_paper_scara",
     "rule_gains",
     "sampled_loop_gain",
@@ -75,6 +83,12 @@ DEFAULT_BANDWIDTH = 20.0
 
 DYNAMICS_SAMPLES = 41
 """Instants of the reference, evenly spaced from start to end, at which the rules sample the dynamics."""
+
+FRICTION_BREAKAWAY_SHARE = 0.045
+"""Breakaway friction the sliding-mode rules cover, as a share of each joint's effort limit."""
+
+FRICTION_VISCOUS_SHARE = 0.02
+"""Viscous friction the rules cover, as a share of the effort limit per rad/s (per m/s) of speed."""
 
 _LOOP_GAIN = 1.0
 _SURFACE_RATE_PER_SAMPLE = 0.05
@@ -91,6 +105,7 @@ class DynamicsEnvelope(NamedTuple):
         inverse_inertias: ``H(q)^-1`` at each sample, shape (samples, nv, nv).
         feedforward_torque: ``tau_ff_i``.
         max_gravity: largest ``|G_i(q_d)|``.
+        peak_velocity: largest ``|v_d,i|`` along the reference [rad/s or m/s].
     """
 
     inertia_diagonal: np.ndarray
@@ -98,6 +113,7 @@ class DynamicsEnvelope(NamedTuple):
     inverse_inertias: np.ndarray
     feedforward_torque: np.ndarray
     max_gravity: np.ndarray
+    peak_velocity: np.ndarray
 
 
 def dynamics_envelope(robot: Robot, reference: Trajectory) -> DynamicsEnvelope:
@@ -107,6 +123,7 @@ def dynamics_envelope(robot: Robot, reference: Trajectory) -> DynamicsEnvelope:
     inverses = []
     feedforward = np.zeros(robot.nv)
     gravity = np.zeros(robot.nv)
+    speed = np.zeros(robot.nv)
     for coords, velocity, acceleration in zip(samples.q, samples.v, samples.a, strict=True):
         q = robot.configuration(coords)
         inertia = robot.mass_matrix(q)
@@ -116,9 +133,10 @@ def dynamics_envelope(robot: Robot, reference: Trajectory) -> DynamicsEnvelope:
         tau = pin.rnea(robot.model, robot.data, q, velocity, acceleration) - g
         feedforward = np.maximum(feedforward, np.abs(tau))
         gravity = np.maximum(gravity, np.abs(g))
+        speed = np.maximum(speed, np.abs(velocity))
     inverse_inertias = np.array(inverses)
     mobility = np.max(np.diagonal(inverse_inertias, axis1=1, axis2=2), axis=0)
-    return DynamicsEnvelope(inertia_diagonal, mobility, inverse_inertias, feedforward, gravity)
+    return DynamicsEnvelope(inertia_diagonal, mobility, inverse_inertias, feedforward, gravity, speed)
 
 
 def sampled_loop_gain(envelope: DynamicsEnvelope, velocity_gain: np.ndarray, control_period: float) -> float:
@@ -136,6 +154,21 @@ def sampled_loop_gain(envelope: DynamicsEnvelope, velocity_gain: np.ndarray, con
 def is_paper_scara(robot: Robot) -> bool:
     """True for the paper's 2-DOF SCARA (catalog name ``scara``)."""
     return robot.name == "scara" and robot.joint_names == ("joint1", "joint2") and robot.source == "generated"
+
+
+def check_gravity_room(robot: Robot, envelope: DynamicsEnvelope) -> np.ndarray:
+    """The effort room ``0.9 effort - max|G|`` per joint, the working effort (:meth:`Robot.working_limits`).
+
+    Raises:
+        IncompleteModel: some joint cannot hold the arm against gravity within 90 % of its effort.
+    """
+    room = 0.9 * robot.working_limits().effort - envelope.max_gravity
+    if np.any(room <= 0):
+        weak = [robot.joint_names[i] for i in np.flatnonzero(room <= 0)]
+        raise IncompleteModel(
+            f"{robot.name}: joints {weak} cannot hold the arm against gravity within 90% of their effort limit"
+        )
+    return room
 
 
 def default_gains(
@@ -156,6 +189,7 @@ def default_gains(
     """
     if controller in ("vs", "vs-implicit") and is_paper_scara(robot):
         return {key: list(value) for key, value in PAPER_GAINS.items()}
+    check_gravity_room(robot, dynamics_envelope(robot, reference))  # every law, whatever its rule
     return rule_gains(controller, robot, reference, control_period, model_error)
 
 
@@ -184,18 +218,14 @@ def rule_gains(
     if controller in ("vs", "vs-eq"):
         k1 = np.full(robot.nv, _SURFACE_RATE_PER_SAMPLE / control_period)
         k2 = np.ones(robot.nv)
-        effort = np.asarray(robot.effort_limit)
-        room = 0.9 * effort - envelope.max_gravity
-        if np.any(room <= 0):
-            weak = [robot.joint_names[i] for i in np.flatnonzero(room <= 0)]
-            raise IncompleteModel(
-                f"{robot.name}: joints {weak} cannot hold the arm against gravity within 90% of their effort limit"
-            )
+        effort = robot.working_limits().effort
+        room = check_gravity_room(robot, envelope)
+        friction = friction_allowance(effort, envelope.peak_velocity)
         if controller == "vs":
             wanted = 2.0 * envelope.feedforward_torque + model_error * envelope.max_gravity
         else:
             wanted = model_error * (envelope.feedforward_torque + envelope.max_gravity)
-        u0 = np.minimum(wanted + 0.05 * effort, room)
+        u0 = np.minimum(wanted + friction + 0.05 * effort, room)
         velocity_gain = 1.0 / envelope.mobility
         velocity_gain *= _LOOP_GAIN / sampled_loop_gain(envelope, velocity_gain, control_period)
         eps = u0 * k2 / velocity_gain
@@ -224,7 +254,7 @@ def _super_twisting_rule(robot: Robot, reference: Trajectory, control_period: fl
     """
     times = np.arange(0.0, reference.duration + STA_RATE_WINDOW, STA_RATE_WINDOW / 4)
     samples = reference.sample_many(times)
-    motion, gravity = [], []
+    motion, gravity, mobility = [], [], []
     data = robot.model.createData()
     for coords, velocity, acceleration in zip(samples.q, samples.v, samples.a, strict=True):
         q = robot.configuration(coords)
@@ -232,18 +262,76 @@ def _super_twisting_rule(robot: Robot, reference: Trajectory, control_period: fl
         g = pin.computeGeneralizedGravity(robot.model, data, q)
         coriolis = pin.nonLinearEffects(robot.model, data, q, velocity) - g
         motion.append(acceleration + inverse @ coriolis)
+        mobility.append(np.diag(inverse))
         gravity.append(inverse @ g)
     lag = 4  # samples per window
     motion_array, gravity_array = np.array(motion), np.array(gravity)
     rate = np.abs(motion_array[lag:] - motion_array[:-lag]).max(axis=0)
     gravity_rate = np.abs(gravity_array[lag:] - gravity_array[:-lag]).max(axis=0)
-    bound = np.maximum(((1 + model_error) * rate + model_error * gravity_rate) / STA_RATE_WINDOW, 1.0)
+    # Friction: an acceleration of up to F h (the allowance through the worst mobility), which
+    # appears within a window when the joint breaks away or reverses.
+    effort = robot.working_limits().effort
+    friction = friction_allowance(effort, np.abs(samples.v).max(axis=0)) * np.max(mobility, axis=0)
+    bound = np.maximum(((1 + model_error) * rate + model_error * gravity_rate + friction) / STA_RATE_WINDOW, 1.0)
     return {
         "k1": [_SURFACE_RATE_PER_SAMPLE / control_period] * robot.nv,
         "k2": [1.0] * robot.nv,
         "alpha": (1.5 * np.sqrt(bound)).tolist(),
         "beta": (1.1 * bound).tolist(),
     }
+
+
+TOLERANCE_FLOOR = 0.01
+"""The smallest tracking tolerance the rules state [rad or m]: below it a realistic plant's sensing,
+delay and breakaway friction move the error by up to about 6e-3 on the catalog arms."""
+
+TOLERANCE_SHARE = 0.25
+"""A stated tolerance above this share of a joint's move is reported before the run."""
+
+
+def layer_bound(
+    controller: str,
+    robot: Robot,
+    reference: Trajectory,
+    parameters: dict,
+    control_period: float,
+    model_error: float = MODEL_ERROR,
+):
+    """The position bound of a sliding-mode law's boundary layer per joint [rad or m], or None.
+
+    * ``vs``, ``vs-eq``: ``eps / k1`` (``|sigma| <= eps`` on a run that starts on the reference).
+    * ``vs-implicit``: its layer in the predicted sigma is ``eps + (k1 T + k2) T h u0`` wide
+      (:mod:`scara_pin.controllers.implicit`, per joint), so ``(eps + (k1 T + k2) T h u0) / k1``.
+    * ``sta``: the ``vs-eq`` rule's ``eps / k1``: the same surface and sampled loop rejecting the
+      same unpredicted torque (a model-based law's), with no layer of its own.
+    """
+    if controller == "sta":
+        parameters = rule_gains("vs-eq", robot, reference, control_period, model_error)
+        controller = "vs-eq"
+    if "boundary_layer" not in parameters:
+        return None
+    k1, k2 = np.asarray(parameters["k1"], float), np.asarray(parameters["k2"], float)
+    width = np.asarray(parameters["boundary_layer"], dtype=float) * np.ones(robot.nv)
+    if controller == "vs-implicit":
+        mobility = dynamics_envelope(robot, reference).mobility
+        width = width + (k1 * control_period + k2) * control_period * mobility * np.asarray(parameters["switching_gain"])
+    return width / k1
+
+
+def tracking_tolerance(
+    controller: str,
+    robot: Robot,
+    reference: Trajectory,
+    parameters: dict,
+    control_period: float,
+    model_error: float = MODEL_ERROR,
+):
+    """The tracking tolerance a law's gains promise per joint: ``max(layer bound, TOLERANCE_FLOOR)``, or None.
+
+    See :func:`layer_bound`; None for laws without a layer bound (the classical ones).
+    """
+    bound = layer_bound(controller, robot, reference, parameters, control_period, model_error)
+    return None if bound is None else np.maximum(bound, TOLERANCE_FLOOR)
 
 
 class Coverage(NamedTuple):
@@ -260,11 +348,29 @@ class Coverage(NamedTuple):
     covered: np.ndarray
 
 
-def unpredicted_torque(controller: str, envelope: DynamicsEnvelope, model_error: float) -> np.ndarray:
-    """The torque a sliding-mode law's switched term must supply under ``model_error`` (module doc)."""
+def friction_allowance(effort, peak_velocity) -> np.ndarray:
+    """The joint friction the sliding-mode rules cover: breakaway plus viscous at the peak speed [N m or N].
+
+    ``effort (FRICTION_BREAKAWAY_SHARE + FRICTION_VISCOUS_SHARE |v|max)``: what the realistic plant
+    (:func:`scara_pin.plant.realistic_rule`) puts on a joint of that effort limit moving at the
+    reference's peak speed.
+    """
+    effort = np.asarray(effort, dtype=float)
+    return effort * (FRICTION_BREAKAWAY_SHARE + FRICTION_VISCOUS_SHARE * np.asarray(peak_velocity, dtype=float))
+
+
+def unpredicted_torque(
+    controller: str, envelope: DynamicsEnvelope, model_error: float, friction=0.0
+) -> np.ndarray:
+    """The torque a sliding-mode law's switched term must supply under ``model_error`` (module doc).
+
+    ``friction``: the joint friction to cover as well (:func:`friction_allowance`) [N m or N].
+    """
     if controller in ("vs", "vs-implicit"):
-        return (1.0 + model_error) * envelope.feedforward_torque + model_error * envelope.max_gravity
-    return model_error * (envelope.feedforward_torque + envelope.max_gravity)
+        motion = (1.0 + model_error) * envelope.feedforward_torque + model_error * envelope.max_gravity
+    else:
+        motion = model_error * (envelope.feedforward_torque + envelope.max_gravity)
+    return motion + friction
 
 
 def switching_coverage(
@@ -272,7 +378,8 @@ def switching_coverage(
 ) -> Coverage:
     """Whether ``switching_gain`` covers what ``controller`` cannot predict along ``reference``."""
     envelope = dynamics_envelope(robot, reference)
-    unpredicted = unpredicted_torque(controller, envelope, model_error)
+    friction = friction_allowance(robot.working_limits().effort, envelope.peak_velocity)
+    unpredicted = unpredicted_torque(controller, envelope, model_error, friction)
     u0 = np.asarray(switching_gain, dtype=float) * np.ones(robot.nv)
     return Coverage(unpredicted, u0, u0 >= unpredicted)
 

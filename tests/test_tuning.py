@@ -18,6 +18,7 @@ from scara_pin.tuning import (
     dynamics_envelope,
     rule_gains,
     sampled_loop_gain,
+    switching_coverage,
 )
 
 
@@ -101,7 +102,11 @@ def envelope_by_hand(robot, reference):
         feedforward.append(np.abs(robot.inverse_dynamics(q, desired.v, desired.a) - g))
         gravity.append(np.abs(g))
     inverses = np.array(inverses)
+    speed = np.max([np.abs(reference.sample(t).v) for t in times], axis=0)
     return {
+        "speed": speed,
+        # the friction allowance: breakaway 4.5 % of the effort, viscous 2 % of it per rad/s at the peak speed
+        "friction": robot.effort_limit * (0.045 + 0.02 * speed),
         "m": np.max(diagonal, axis=0),
         "h": np.max([np.diag(x) for x in inverses], axis=0),
         "tau_ff": np.max(feedforward, axis=0),
@@ -126,9 +131,9 @@ def test_sliding_mode_rule_by_hand(load, name, period, controller):
     np.testing.assert_allclose(gains["k2"], 1.0)
     room = 0.9 * effort - env["g"]
     if controller == "vs":
-        u0 = np.minimum(2.0 * env["tau_ff"] + 0.3 * env["g"] + 0.05 * effort, room)
+        u0 = np.minimum(2.0 * env["tau_ff"] + 0.3 * env["g"] + env["friction"] + 0.05 * effort, room)
     else:
-        u0 = np.minimum(0.3 * (env["tau_ff"] + env["g"]) + 0.05 * effort, room)
+        u0 = np.minimum(0.3 * (env["tau_ff"] + env["g"]) + env["friction"] + 0.05 * effort, room)
     np.testing.assert_allclose(gains["switching_gain"], u0, rtol=1e-9)
     velocity_gain = gains["switching_gain"] * gains["k2"] / gains["boundary_layer"]
     # K_i proportional to 1 / h_i, scaled so that the worst T H^-1 K has spectral radius 1.
@@ -192,8 +197,12 @@ def test_a_switching_gain_that_cannot_cover_the_model_error_is_said_before_the_r
     )
     # Gravity takes 4.9 of the 0.9 * 7 = 6.3 N m of room; a 30 % error on it alone needs 1.47.
     simulation = Scenario(robot=str(urdf), controller="vs").build()
+    robot, reference = simulation.controller.robot, simulation.reference
     (line,) = [w for w in simulation.warnings if "switching gain" in w]
-    assert line.startswith("joint shoulder: switching gain 1.395 is below the 1.6") and "30% model error" in line
+    # The friction allowance adds 7 (0.045 + 0.02 |v|max) = 0.315 + 0.14 |v|max on top.
+    cover = switching_coverage("vs", robot, reference, 1.395).unpredicted
+    assert line.startswith(f"joint shoulder: switching gain 1.395 is below the {cover[0]:.4g}")
+    assert "30% model error" in line and "friction allowance" in line
     assert not [
         w for w in Scenario(robot=str(urdf), controller="vs", model_error=0.1).build().warnings if "switching" in w
     ]
@@ -207,7 +216,7 @@ def test_super_twisting_rule_by_hand(load, name):
     gains = rule_gains("sta", robot, reference, 1e-3)
     window = 0.02
     times = np.arange(0.0, reference.duration + window, window / 4)
-    motion, gravity = [], []
+    motion, gravity, mobility, speed = [], [], [], []
     for t in times:
         desired = reference.sample(t)
         q = robot.configuration(desired.q)
@@ -215,9 +224,13 @@ def test_super_twisting_rule_by_hand(load, name):
         g = robot.gravity(q)
         motion.append(desired.a + inverse @ (robot.bias(q, desired.v) - g))
         gravity.append(inverse @ g)
+        mobility.append(np.diag(inverse))
+        speed.append(np.abs(desired.v))
     motion, gravity = np.array(motion), np.array(gravity)
     rate = lambda x: np.abs(x[4:] - x[:-4]).max(axis=0)  # noqa: E731
-    bound = np.maximum((1.3 * rate(motion) + 0.3 * rate(gravity)) / window, 1.0)
+    # The friction allowance (breakaway 4.5 %, viscous 2 % per rad/s of the effort) through the worst mobility.
+    friction = robot.effort_limit * (0.045 + 0.02 * np.max(speed, axis=0)) * np.max(mobility, axis=0)
+    bound = np.maximum((1.3 * rate(motion) + 0.3 * rate(gravity) + friction) / window, 1.0)
     np.testing.assert_allclose(gains["alpha"], 1.5 * np.sqrt(bound), rtol=1e-9)
     np.testing.assert_allclose(gains["beta"], 1.1 * bound, rtol=1e-9)
     assert gains["k1"] == [50.0] * robot.nv and gains["k2"] == [1.0] * robot.nv

@@ -315,7 +315,7 @@ def realistic_rule(robot: Robot) -> PlantSpec:
     velocity, Stribeck velocity 0.05; a 1 ms torque lag; 400 000 counts per revolution (per
     metre); velocity low-passed at 100 Hz; one tick of delay; masses 10 % above the model's.
     """
-    return _realistic_spec(robot.effort_limit, 1e-3)
+    return _realistic_spec(robot.working_limits().effort, 1e-3)
 
 
 PLANT_PRESETS = {"ideal": _ideal, "realistic": _realistic}
