@@ -193,6 +193,7 @@ class Robot:
         motors: Mapping[str, object] | None = None,
         link_inertials: Mapping[str, LinkInertial] | None = None,
         missing_limits: Mapping[str, tuple[str, ...]] | None = None,
+        urdf_notes: Sequence[str] = (),
     ) -> None:
         self.name = name
         self.source = source
@@ -202,6 +203,7 @@ class Robot:
         self._link_inertials = dict(link_inertials or {})
         self._missing_limits = dict(missing_limits or {})
         self._working: WorkingLimits | None = None
+        self._urdf_notes = tuple(urdf_notes)
         self._lock_ids, self._lock_q = _lock_plan(full_model, locked_joints)
         self.locked_joints = {
             full_model.names[i]: float(
@@ -488,6 +490,7 @@ class Robot:
             motors=self.motors,
             link_inertials=self._link_inertials,
             missing_limits=self._missing_limits,
+            urdf_notes=self._urdf_notes,
         )
 
     def _reduced_copy(self) -> Robot:
@@ -620,8 +623,9 @@ class Robot:
           dynamics would be singular. This is the only finding that blocks a simulation.
         * EFFORT, VELOCITY, POSITION: a movable joint without ``<limit>``, without ``effort`` or
           ``velocity``, with a zero or infinite one, or a bounded joint without ``lower < upper``.
-        * NONE (warnings): a moving link without inertial or with zero mass; a negative mass; a
-          rotational inertia that is not positive definite or breaks the triangle inequality.
+        * NONE (warnings): a moving link without inertial or with zero mass; a rotational inertia
+          that breaks the triangle inequality. (A negative mass or principal moment is refused at
+          load: :func:`load_robot`.)
         """
         problems = []
         for i, name in enumerate(self.joint_names):
@@ -698,7 +702,31 @@ class Robot:
     def warnings(self) -> list[str]:
         """The non-blocking findings of :meth:`completeness` and of :meth:`working_limits`, one line each."""
         findings = [f"{p.item}: {p.message}" for p in self.completeness() if not p.blocking]
-        return findings + list(self.working_limits().findings)
+        return [*self._urdf_notes, *findings, *self.working_limits().findings]
+
+
+def _refuse_impossible_inertials(source: str, model: pin.Model, inertials: Mapping[str, LinkInertial]) -> None:
+    """Refuse a moving link whose mass is negative or whose rotational inertia has a negative principal moment.
+
+    Such a body has no physical meaning and can make ``H(q)`` indefinite (forward dynamics then
+    accelerates against the applied torque). A triangle-inequality violation is only warned about
+    (:meth:`Robot.completeness`): ``H`` stays positive definite, and published files need it
+    (pybullet's xArm 6 breaks it by up to 41 %).
+    """
+    moving = _moving_links(model)
+    for link, inertial in inertials.items():
+        if link not in moving or inertial.mass is None:
+            continue
+        if inertial.mass < 0:
+            raise InvalidURDF(f"{source}: link '{link}' has a negative mass {inertial.mass:g} kg; masses must be >= 0")
+        if inertial.inertia is None or inertial.mass == 0:
+            continue
+        moments = np.linalg.eigvalsh(0.5 * (inertial.inertia + inertial.inertia.T))
+        if moments.min() < -1e-12 * max(float(np.abs(moments).max()), 1e-300):
+            raise InvalidURDF(
+                f"{source}: link '{link}': rotational inertia is not positive (semi-)definite, principal moments "
+                f"{moments.round(12).tolist()} kg m^2; a body's moments are >= 0"
+            )
 
 
 def _inertial_findings(inertial: LinkInertial) -> list[str]:
@@ -894,6 +922,8 @@ def _build(
         raise InvalidURDF(f"{source}: Pinocchio cannot read it: {detail}")
     if full_model.njoints <= 1:
         raise InvalidURDF(f"{source}: the URDF has no movable joint")
+    inertials = _link_inertials(urdf_xml)
+    _refuse_impossible_inertials(source, full_model, inertials)
     motors = {}
     if source == "generated":
         from .models import scara
@@ -907,8 +937,9 @@ def _build(
         locked_joints=locked,
         package_dirs=package_dirs,
         motors=motors,
-        link_inertials=_link_inertials(urdf_xml),
+        link_inertials=inertials,
         missing_limits=document.missing_limits,
+        urdf_notes=document.notes,
     )
 
 

@@ -11,6 +11,11 @@ fault:
   parent and a child link that exist;
 * every number the dynamics read (origins, axes, masses, inertias, limits, dynamics) is finite.
 
+What urdfdom reads and ignores is read here too, with a note (:attr:`UrdfDocument.notes`, shown as
+a warning): attributes and elements of a namespace prefix the file never declares (``drake:``
+in Drake's UR e-series files) are removed before the parser sees the file. Unknown tags are left
+as they are (urdfdom skips them).
+
 A revolute, prismatic or continuous joint without ``<limit>``, or whose ``<limit>`` lacks ``effort`` or
 ``velocity``, is not a parse error here: the missing values are filled with zero (so the parser
 accepts the file) and recorded in :attr:`UrdfDocument.missing_limits`, so that
@@ -64,10 +69,13 @@ class UrdfDocument(NamedTuple):
         xml: the document as UTF-8 text, with missing limit values filled in (see module doc).
         missing_limits: per joint, what its ``<limit>`` lacked (``"<limit>"``, ``"effort"``,
             ``"velocity"``).
+        notes: what was read leniently, as urdfdom reads it (undeclared namespace prefixes), one
+            line each: warnings, not errors.
     """
 
     xml: str
     missing_limits: dict[str, tuple[str, ...]]
+    notes: tuple[str, ...] = ()
 
 
 def read_urdf(path: Path) -> UrdfDocument:
@@ -102,7 +110,9 @@ def check_urdf_text(raw: bytes | str, source: str) -> UrdfDocument:
         else:
             root = etree.fromstring(data, parser=_PARSER)
     except etree.XMLSyntaxError as exc:
-        raise InvalidURDF(f"{source}: malformed XML: {exc}") from None
+        root = _read_undeclared_prefixes(data, exc)
+        if root is None:
+            raise InvalidURDF(f"{source}: malformed XML: {exc}") from None
     if root.tag != "robot":
         raise InvalidURDF(f"{source}: root element is <{root.tag}>, expected <robot>")
     if any(isinstance(e.tag, str) and e.tag.startswith(_XINCLUDE) for e in root.iter()):
@@ -133,8 +143,53 @@ def check_urdf_text(raw: bytes | str, source: str) -> UrdfDocument:
             lacking = _fill_limit(joint)
             if lacking:
                 missing[str(name)] = lacking
+    notes = _drop_prefixed(root)
     text = etree.tostring(root, encoding="unicode")
-    return UrdfDocument(text, missing)
+    return UrdfDocument(text, missing, notes)
+
+
+def _read_undeclared_prefixes(data: bytes, error: etree.XMLSyntaxError):
+    """The document, when its only fault is a namespace prefix it never declares (``drake:``); else None.
+
+    urdfdom (tinyxml2) reads such a file and ignores what it does not know, so it is read here too;
+    :func:`_drop_prefixed` then removes the prefixed items and says so.
+    """
+    log = error.error_log
+    if not len(log) or any(entry.type_name != "NS_ERR_UNDEFINED_NAMESPACE" for entry in log):
+        return None
+    parser = etree.XMLParser(
+        resolve_entities=False, no_network=True, load_dtd=False, huge_tree=False, recover=True
+    )
+    try:
+        root = etree.fromstring(data, parser=parser)
+    except etree.XMLSyntaxError:
+        return None
+    if root is None or any(entry.type_name != "NS_ERR_UNDEFINED_NAMESPACE" for entry in parser.error_log):
+        return None
+    return root
+
+
+def _drop_prefixed(root) -> tuple[str, ...]:
+    """Remove elements and attributes of undeclared prefixes (read as ``prefix:name``); one note per prefix."""
+    dropped: dict[str, int] = {}
+    for element in list(root.iter()):
+        if not isinstance(element.tag, str):
+            continue
+        if ":" in element.tag and not element.tag.startswith("{"):
+            prefix = element.tag.split(":", 1)[0]
+            dropped[prefix] = dropped.get(prefix, 0) + 1
+            parent = element.getparent()
+            if parent is not None:
+                parent.remove(element)
+            continue
+        for key in [k for k in element.attrib if ":" in k and not k.startswith("{")]:
+            prefix = key.split(":", 1)[0]
+            dropped[prefix] = dropped.get(prefix, 0) + 1
+            del element.attrib[key]
+    return tuple(
+        f"{count} elements or attributes of the undeclared namespace prefix '{prefix}:' ignored (as urdfdom does)"
+        for prefix, count in sorted(dropped.items())
+    )
 
 
 def _unique_names(elements, what: str, source: str) -> set[str]:

@@ -339,21 +339,32 @@ def test_only_a_massless_moving_subtree_blocks_the_dynamics(tmp_path):
         robot.check_complete([scara_pin.Requirement.DYNAMICS])
 
 
+def test_a_triangle_inequality_violation_is_a_warning(tmp_path):
+    path = tmp_path / "odd.urdf"
+    inertia = 'ixx="0.01" iyy="0.01" izz="0.1" ixy="0" ixz="0" iyz="0"'
+    path.write_text(
+        urdf_text(inertial=f'<inertial><origin xyz="0.3 0 0"/><mass value="2"/><inertia {inertia}/></inertial>')
+    )
+    robot = scara_pin.load_robot(path)
+    assert any("break the triangle inequality" in w and w.startswith("arm: ") for w in robot.warnings())
+
+
 @pytest.mark.parametrize(
-    "inertia, mass, finding",
+    "inertia, mass, refusal",
     [
-        ('ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"', "-2", "negative mass -2 kg"),
-        ('ixx="-0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"', "2", "not positive definite"),
-        ('ixx="0.01" iyy="0.01" izz="0.1" ixy="0" ixz="0" iyz="0"', "2", "break the triangle inequality"),
+        ('ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"', "-2", "link 'arm' has a negative mass -2 kg"),
+        ('ixx="-0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"', "2", "link 'arm': rotational inertia is not"),
+        # positive diagonal, but the off-diagonal term makes a moment negative: 0.1 - 0.2 < 0
+        ('ixx="0.1" iyy="0.1" izz="0.1" ixy="0.2" ixz="0" iyz="0"', "2", "principal moments \\[-0.1"),
     ],
 )
-def test_unphysical_inertials_are_warnings(tmp_path, inertia, mass, finding):
+def test_physically_impossible_inertials_are_refused_at_load(tmp_path, inertia, mass, refusal):
     path = tmp_path / "odd.urdf"
     path.write_text(
         urdf_text(inertial=f'<inertial><origin xyz="0.3 0 0"/><mass value="{mass}"/><inertia {inertia}/></inertial>')
     )
-    robot = scara_pin.load_robot(path)
-    assert any(finding in w and w.startswith("arm: ") for w in robot.warnings()), robot.warnings()
+    with pytest.raises(scara_pin.InvalidURDF, match=refusal):
+        scara_pin.load_robot(path)
 
 
 @pytest.mark.parametrize("encoding", ["utf-16", "iso-8859-1"])
