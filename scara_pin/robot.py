@@ -36,14 +36,14 @@ from .urdf import UrdfDocument, check_urdf_text, quiet_stderr, read_urdf
 
 __all__ = [
     "ALL_REQUIREMENTS",
-    "JointKind",
-    "LinkInertial",
-    "ModelProblem",
-    "Requirement",
     "PLAUSIBLE_ACCELERATION",
     "PLAUSIBLE_VELOCITY",
     "SENSIBLE_ACCELERATION",
     "SENSIBLE_VELOCITY",
+    "JointKind",
+    "LinkInertial",
+    "ModelProblem",
+    "Requirement",
     "Robot",
     "WorkingLimits",
     "gripper_joints",
@@ -608,7 +608,8 @@ class Robot:
         if fast.any():
             names = [self.joint_names[i] for i in np.flatnonzero(fast)]
             findings.append(
-                f"velocity limits of {names} ({_listing(velocity[fast])}) are far above the {PLAUSIBLE_VELOCITY:g} rad/s "
+                f"velocity limits of {names} ({_listing(velocity[fast])}) are far above the "
+                f"{PLAUSIBLE_VELOCITY:g} rad/s "
                 f"({0.1 * PLAUSIBLE_VELOCITY:g} m/s) an arm joint reaches (placeholders?): the default move uses "
                 f"{SENSIBLE_VELOCITY:g} rad/s ({0.1 * SENSIBLE_VELOCITY:g} m/s) instead"
             )

@@ -60,21 +60,21 @@ __all__ = [
     "FRICTION_BREAKAWAY_SHARE",
     "FRICTION_VISCOUS_SHARE",
     "MODEL_ERROR",
-    "Coverage",
-    "DynamicsEnvelope",
     "TOLERANCE_FLOOR",
     "TOLERANCE_SHARE",
+    "Coverage",
+    "DynamicsEnvelope",
     "boundary_layer_contraction",
     "check_gravity_room",
-    "layer_bound",
-    "tracking_tolerance",
     "default_gains",
     "dynamics_envelope",
     "friction_allowance",
     "is_paper_scara",
+    "layer_bound",
     "rule_gains",
     "sampled_loop_gain",
     "switching_coverage",
+    "tracking_tolerance",
     "unpredicted_torque",
 ]
 
@@ -314,7 +314,8 @@ def layer_bound(
     width = np.asarray(parameters["boundary_layer"], dtype=float) * np.ones(robot.nv)
     if controller == "vs-implicit":
         mobility = dynamics_envelope(robot, reference).mobility
-        width = width + (k1 * control_period + k2) * control_period * mobility * np.asarray(parameters["switching_gain"])
+        u0 = np.asarray(parameters["switching_gain"], dtype=float)
+        width = width + (k1 * control_period + k2) * control_period * mobility * u0
     return width / k1
 
 
@@ -359,9 +360,7 @@ def friction_allowance(effort, peak_velocity) -> np.ndarray:
     return effort * (FRICTION_BREAKAWAY_SHARE + FRICTION_VISCOUS_SHARE * np.asarray(peak_velocity, dtype=float))
 
 
-def unpredicted_torque(
-    controller: str, envelope: DynamicsEnvelope, model_error: float, friction=0.0
-) -> np.ndarray:
+def unpredicted_torque(controller: str, envelope: DynamicsEnvelope, model_error: float, friction=0.0) -> np.ndarray:
     """The torque a sliding-mode law's switched term must supply under ``model_error`` (module doc).
 
     ``friction``: the joint friction to cover as well (:func:`friction_allowance`) [N m or N].

@@ -154,17 +154,15 @@ def _read_undeclared_prefixes(data: bytes, error: etree.XMLSyntaxError):
     urdfdom (tinyxml2) reads such a file and ignores what it does not know, so it is read here too;
     :func:`_drop_prefixed` then removes the prefixed items and says so.
     """
-    log = error.error_log
-    if not len(log) or any(entry.type_name != "NS_ERR_UNDEFINED_NAMESPACE" for entry in log):
+    if "Namespace prefix" not in str(error):
         return None
-    parser = etree.XMLParser(
-        resolve_entities=False, no_network=True, load_dtd=False, huge_tree=False, recover=True
-    )
+    parser = etree.XMLParser(resolve_entities=False, no_network=True, load_dtd=False, huge_tree=False, recover=True)
     try:
         root = etree.fromstring(data, parser=parser)
     except etree.XMLSyntaxError:
         return None
-    if root is None or any(entry.type_name != "NS_ERR_UNDEFINED_NAMESPACE" for entry in parser.error_log):
+    log = parser.error_log  # this parser's own: only undeclared prefixes, nothing recovered past
+    if root is None or not len(log) or any(entry.type_name != "NS_ERR_UNDEFINED_NAMESPACE" for entry in log):
         return None
     return root
 

@@ -2,7 +2,8 @@
 
 For each arm: DOF, joints locked by default (grippers), how much the default move was slowed to
 fit half the effort, the move's duration, and the maximum position error of ``vs`` and ``vs-eq``
-at nominal and 1.2x plant mass (with ``vs``'s peak torque over its limit).
+at nominal and 1.2x plant mass (with ``vs``'s peak torque over its limit), and ``vs`` on the
+realistic plant (``--plant realistic``) against the tolerance its gains state (largest ratio).
 
     python scripts/arm_table.py [--arms ur5,panda,...]
 """
@@ -32,6 +33,9 @@ def row(spec: str, label: str) -> str:
             cells[controller, mass] = metrics.max_abs_position_error.max()
             if first is None:
                 first = simulation, result, float(np.max(metrics.max_abs_torque / result.effort_limit))
+    realistic = Scenario(robot=spec, controller="vs", plant={"preset": "realistic"}).build()
+    realistic_error = tracking_metrics(realistic.run()).max_abs_position_error
+    tolerance = np.array(realistic.metadata["tracking_tolerance"])
     simulation, result, effort = first
     locked = ", ".join(simulation.plant.locked_joints) or "-"
     scale = simulation.metadata["reference_time_scale"]
@@ -39,7 +43,8 @@ def row(spec: str, label: str) -> str:
     return (
         f"| {label} | {simulation.plant.nv} | {locked} | {slowed} | "
         f"{simulation.reference.duration:.2f} | {cells['vs', 1.0]:.1e} | {effort:.2f} | {cells['vs', 1.2]:.1e} | "
-        f"{cells['vs-eq', 1.0]:.1e} | {cells['vs-eq', 1.2]:.1e} |"
+        f"{cells['vs-eq', 1.0]:.1e} | {cells['vs-eq', 1.2]:.1e} | {realistic_error.max():.1e} | "
+        f"{np.max(realistic_error / tolerance):.2f} |"
     )
 
 
@@ -54,9 +59,9 @@ def main() -> None:
         arms = [(spec, label) for spec, label in arms if spec in wanted or Path(spec).stem in wanted]
     print(
         "| arm | DOF | locked by default | move slowed | move [s] | vs: max abs e [rad] | vs: max abs u / limit "
-        "| vs, plant mass x1.2 | vs-eq | vs-eq, plant mass x1.2 |"
+        "| vs, plant mass x1.2 | vs-eq | vs-eq, plant mass x1.2 | vs, realistic plant | realistic e / tolerance |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for spec, label in arms:
         print(row(spec, label), flush=True)
 

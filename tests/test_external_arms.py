@@ -133,3 +133,76 @@ def test_a_given_move_the_motors_cannot_make_is_reported():
     assert "the reference: joint rail_joint needs" in line and "of its effort limit 87" in line
     assert "the motors cannot make this move" in line
     assert simulation.metadata["reference_time_scale"] == 1.0  # a given move is reported, never changed
+
+
+# ------------------------------------------------- realistic plant, placeholders, lenient reading
+def realistic_ratio(robot: str, controller: str) -> tuple[float, object]:
+    simulation = Scenario(robot=robot, controller=controller, plant={"preset": "realistic"}).build()
+    result = simulation.run()
+    tolerance = np.array(simulation.metadata["tracking_tolerance"])
+    return float(np.max(tracking_metrics(result).max_abs_position_error / tolerance)), simulation
+
+
+@pytest.mark.parametrize("controller", ["vs", "vs-implicit", "vs-eq", "sta"])
+@pytest.mark.parametrize("robot", ["ur5", "panda", str(URDFS / "ur5e_drake.urdf")])
+def test_a_realistic_plant_stays_within_the_stated_tolerance(robot, controller):
+    """Friction 3-4.5 % of effort, a tick of delay, an encoder: the gains cover the allowance (tuning)."""
+    ratio, _ = realistic_ratio(robot, controller)
+    assert ratio < 1.0
+
+
+def test_the_friction_allowance_is_what_the_realistic_plant_puts_in(load):
+    from scara_pin.plant import realistic_rule
+    from scara_pin.tuning import FRICTION_BREAKAWAY_SHARE, FRICTION_VISCOUS_SHARE
+
+    robot = load("ur5")
+    friction = realistic_rule(robot).friction
+    effort = np.asarray(robot.effort_limit)
+    np.testing.assert_allclose(np.asarray(friction["static"]) / effort, FRICTION_BREAKAWAY_SHARE)
+    np.testing.assert_allclose(np.asarray(friction["viscous"]) / effort, FRICTION_VISCOUS_SHARE)
+
+
+def test_without_the_friction_allowance_a_ur5_wrist_stalls_on_a_realistic_plant():
+    """The issue's case: u0 of about 5 % of 28 N m against 4.5 % breakaway plus viscous drag."""
+    _, simulation = realistic_ratio("ur5", "vs-implicit")
+    gains = simulation.controller.parameters()
+    weak = dict(gains, switching_gain=(np.array(gains["switching_gain"]) * 0.4).tolist())
+    weak = {k: v for k, v in weak.items() if k in ("k1", "k2", "switching_gain", "boundary_layer")}
+    result = Scenario(robot="ur5", controller="vs-implicit", gains=weak, plant={"preset": "realistic"}).build().run()
+    tolerance = np.array(simulation.metadata["tracking_tolerance"])
+    assert np.max(tracking_metrics(result).max_abs_position_error / tolerance) > 1.0
+
+
+def test_placeholder_limits_are_named_and_replaced():
+    scenario = Scenario(robot=str(URDFS / "placeholder_tree.urdf"))
+    robot = scenario.load_robot()
+    warnings = robot.warnings()
+    (effort,) = [w for w in warnings if w.startswith("effort limits of")]
+    assert "['left_elbow', 'right_elbow']" in effort and "1e+06" in effort
+    (velocity,) = [w for w in warnings if w.startswith("velocity limits of")]
+    assert "5e+04" in velocity and "torso_yaw" in velocity
+    working = robot.working_limits()
+    np.testing.assert_allclose(working.velocity, 10.0)
+    assert np.all(working.effort[[2, 4]] < 100.0) and working.effort[0] == 1e4  # the torso's 1e4 is plausible
+    reference = scenario.plan_reference(robot).trajectory
+    speed = np.abs(reference.sample_many(np.linspace(0, reference.duration, 101)).v).max()
+    assert speed <= 2.5 + 1e-9  # a quarter of the sensible 10 rad/s, not of 50000
+    gains = scenario.build_controller(robot, reference).parameters()
+    assert np.all(np.array(gains["switching_gain"])[[2, 4]] < working.effort[[2, 4]])
+    result = scenario.build().run()
+    assert np.all(np.isfinite(result.q)) and tracking_metrics(result).max_abs_position_error.max() < 0.1
+
+
+def test_an_undeclared_namespace_prefix_is_read_with_a_warning_and_defects_still_refused(tmp_path):
+    robot = scara_pin.load_robot(URDFS / "ur5e_drake.urdf")
+    assert robot.nv == 6
+    assert "undeclared namespace prefix 'drake:' ignored" in robot.warnings()[0]
+    text = (URDFS / "ur5e_drake.urdf").read_text()
+    broken = tmp_path / "broken.urdf"
+    broken.write_text(text.replace("</robot>", "<link name='x'></robot>"))  # unclosed: a real defect
+    with pytest.raises(scara_pin.InvalidURDF, match="malformed XML"):
+        scara_pin.load_robot(broken)
+    twice = tmp_path / "twice.urdf"
+    twice.write_text(text.replace('<link name="wrist_3_link">', '<link name="wrist_2_link">'))
+    with pytest.raises(scara_pin.InvalidURDF, match="two links are named 'wrist_2_link'"):
+        scara_pin.load_robot(twice)

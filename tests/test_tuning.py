@@ -234,3 +234,17 @@ def test_super_twisting_rule_by_hand(load, name):
     np.testing.assert_allclose(gains["alpha"], 1.5 * np.sqrt(bound), rtol=1e-9)
     np.testing.assert_allclose(gains["beta"], 1.1 * bound, rtol=1e-9)
     assert gains["k1"] == [50.0] * robot.nv and gains["k2"] == [1.0] * robot.nv
+
+
+@pytest.mark.parametrize("controller", ["sta", "pd", "ct", "vs-eq"])
+def test_gravity_room_is_checked_for_every_law(tmp_path, controller):
+    urdf = tmp_path / "weak.urdf"
+    urdf.write_text(
+        """<robot name="weak"><link name="base"/>
+        <link name="arm"><inertial><origin xyz="0.5 0 0"/><mass value="10"/>
+        <inertia ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial></link>
+        <joint name="shoulder" type="revolute"><parent link="base"/><child link="arm"/><axis xyz="0 1 0"/>
+        <limit lower="-1" upper="1" effort="5" velocity="1"/></joint></robot>"""
+    )
+    with pytest.raises(IncompleteModel, match=r"\['shoulder'\] cannot hold the arm against gravity"):
+        Scenario(robot=str(urdf), controller=controller).build()

@@ -18,8 +18,15 @@ where ``v_i != 0``. Per joint that is a soft-thresholding (:func:`shrink`); coup
 whose free velocity the friction can cancel within the step stops exactly. The Stribeck level
 ``F_i`` is taken at the step's starting velocity (semi-implicit), so a joint at rest meets its
 full breakaway level. The velocity change is applied as a
-constant force over the step, so positions move by ``h / 2 (v - v_free)`` more: a joint that
-sticks from rest stays exactly where it was.
+constant force over the step, so positions move by ``h / 2 (v - v_free)`` more. What is exact:
+a stuck joint's velocity is exactly zero, and on a single joint (or any joint whose frictionless
+stage accelerations are equal) its position does not move by one bit. On a coupled arm the RK4
+stages of a stuck joint see the other joints move, and with ``a1 ... a4`` its frictionless stage
+accelerations the position still creeps by ``(h^2 / 12)(a1 - a4)`` a step (RK4's position update
+``h v + h^2/6 (a1 + a2 + a3)`` less the ``h/2`` share of the velocity change
+``h/6 (a1 + 2 a2 + 2 a3 + a4)``): about 4e-11 rad a tick at 1 ms on the 2-DOF SCARA, kept as it
+is (taking the stuck joints' position from the projected velocity would change every realistic
+number for a drift far below the encoder's 1.6e-5 rad resolution).
 """
 
 from __future__ import annotations
