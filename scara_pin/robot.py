@@ -36,6 +36,7 @@ from .urdf import UrdfDocument, check_urdf_text, quiet_stderr, read_urdf
 
 __all__ = [
     "ALL_REQUIREMENTS",
+    "LARGE_EFFORT",
     "PLAUSIBLE_ACCELERATION",
     "PLAUSIBLE_VELOCITY",
     "SENSIBLE_ACCELERATION",
@@ -116,6 +117,10 @@ _JOINT_KINDS = {
 
 PLAUSIBLE_ACCELERATION = 1e6
 """Above this acceleration [rad/s^2 or m/s^2] of a joint's own inertia, an effort limit is taken as a placeholder."""
+
+LARGE_EFFORT = 1000.0
+"""An effort limit [N m or N] this large is taken as a placeholder if it would still accelerate its joint past
+:data:`SENSIBLE_ACCELERATION`."""
 
 SENSIBLE_ACCELERATION = 1e4
 """The acceleration [rad/s^2 or m/s^2] a placeholder effort limit is replaced by (about a real wrist's)."""
@@ -571,8 +576,11 @@ class Robot:
         configuration (:meth:`neutral_coordinates`), with ``h_i = (H^-1)_ii`` joint i's mobility:
 
         * effort: ``effort_i h_i``, the acceleration the motor would give its joint with every
-          other joint held, above :data:`PLAUSIBLE_ACCELERATION`; replaced by
-          ``SENSIBLE_ACCELERATION / h_i + 2 |G_i|``.
+          other joint held, above :data:`PLAUSIBLE_ACCELERATION` (1e6 rad/s^2: the bare wrist
+          rolls of real arms reach 1.5e5 to 2.5e5), or an effort above :data:`LARGE_EFFORT`
+          (1000 N m: the joints of heavy industrial arms, which move inertias of hundreds of
+          kg m^2) that would still accelerate its joint at more than
+          :data:`SENSIBLE_ACCELERATION`; replaced by ``SENSIBLE_ACCELERATION / h_i + 2 |G_i|``.
         * velocity: above :data:`PLAUSIBLE_VELOCITY` (rad/s; the tenth of it in m/s for a
           prismatic joint); replaced by :data:`SENSIBLE_VELOCITY` (the tenth in m/s).
 
@@ -594,14 +602,22 @@ class Robot:
             mobility = np.zeros(self.nv)
         with np.errstate(all="ignore"):
             acceleration = effort * mobility
-        implausible = np.isfinite(effort) & np.isfinite(acceleration) & (acceleration > PLAUSIBLE_ACCELERATION)
+        implausible = (
+            np.isfinite(effort)
+            & np.isfinite(acceleration)
+            & (
+                (acceleration > PLAUSIBLE_ACCELERATION)
+                | ((effort > LARGE_EFFORT) & (acceleration > SENSIBLE_ACCELERATION))
+            )
+        )
         if implausible.any():
             sensible = SENSIBLE_ACCELERATION / mobility + 2.0 * np.abs(self.gravity(q))
             names = [self.joint_names[i] for i in np.flatnonzero(implausible)]
             findings.append(
-                f"effort limits of {names} ({_listing(effort[implausible])}) would accelerate their joints at up to "
-                f"{acceleration[implausible].max():.3g} rad/s^2, far above the {PLAUSIBLE_ACCELERATION:g} a motor "
-                f"gives (placeholders?): the default move and gains use {_listing(sensible[implausible])} instead"
+                f"effort limits of {names} ({_listing(effort[implausible])}) would accelerate their joints at "
+                f"{_listing(acceleration[implausible])} rad/s^2, far above what a motor gives its links "
+                f"(placeholders?): the default move, gains and realistic plant use {_listing(sensible[implausible])}"
+                " instead"
             )
             effort = np.where(implausible, sensible, effort)
         fast = np.isfinite(velocity) & (velocity > PLAUSIBLE_VELOCITY * unit)

@@ -32,7 +32,6 @@ from .tuning import (
     MODEL_ERROR,
     TOLERANCE_SHARE,
     default_gains,
-    friction_allowance,
     is_paper_scara,
     switching_coverage,
     tracking_tolerance,
@@ -283,30 +282,41 @@ class Scenario:
             gains["delay_ticks"] = delay_ticks
         return cls(robot, **gains)
 
-    def coverage_findings(self, controller: Controller, reference: Trajectory) -> list[str]:
+    def coverage_findings(self, controller: Controller, reference: Trajectory, friction=None) -> list[str]:
         """What the gains or the motors cannot cover, before the run, for every law.
 
+        Args:
+            controller: the built law.
+            reference: the move.
+            friction: the plant's :class:`~scara_pin.plant.JointFriction`, or None.
+
         Sliding mode with a switching gain: joints whose ``u0`` is below what the law cannot predict
-        (the model error and the friction allowance, :func:`scara_pin.tuning.switching_coverage`).
-        Every other law: joints whose effort, less gravity and the reference's own torque, leaves no
-        room for the friction allowance (:func:`scara_pin.tuning.friction_allowance`).
+        (the model error and the plant's friction, :func:`scara_pin.tuning.switching_coverage`).
+        Every law, where the plant has friction: joints whose effort cannot give the reference's
+        torque plus the friction's breakaway and viscous drag at the peak speed within 90 %.
         """
-        if self.controller not in ("vs", "vs-eq", "vs-implicit"):
-            robot = controller.robot
+        robot = controller.robot
+        speed = _peak_speed(reference)
+        drag = None
+        if friction is not None:
+            drag = np.asarray(friction.static + friction.viscous * speed, dtype=float) * np.ones(robot.nv)
+        findings = []
+        if drag is not None:
             demand = effort_demand(robot, reference)
-            friction = friction_allowance(robot.working_limits().effort, _peak_speed(reference))
-            short = friction + demand.torque - 0.9 * demand.limit
-            return [
-                f"joint {robot.joint_names[i]}: the friction allowance {friction[i]:.4g} on top of the "
-                f"{demand.torque[i]:.4g} the reference needs exceeds 90% of its effort limit {demand.limit[i]:.4g}"
+            short = drag + demand.torque - 0.9 * demand.limit
+            findings += [
+                f"joint {robot.joint_names[i]}: the motor cannot give the {demand.torque[i]:.4g} the reference needs "
+                f"plus the {drag[i]:.4g} of friction within 90% of its effort limit {demand.limit[i]:.4g}"
                 for i in np.flatnonzero(short > 0)
             ]
+        if self.controller not in ("vs", "vs-eq", "vs-implicit"):
+            return findings
         u0 = controller.parameters()["switching_gain"]
-        coverage = switching_coverage(self.controller, controller.robot, reference, u0, self.model_error)
-        return [
-            f"joint {controller.robot.joint_names[i]}: switching gain {coverage.switching_gain[i]:.4g} is below the "
-            f"{coverage.unpredicted[i]:.4g} the law cannot predict under a {self.model_error:.0%} model error "
-            "and the friction allowance"
+        coverage = switching_coverage(self.controller, robot, reference, u0, self.model_error, drag)
+        return findings + [
+            f"joint {robot.joint_names[i]}: switching gain {coverage.switching_gain[i]:.4g} is below the "
+            f"{coverage.unpredicted[i]:.4g} the law cannot predict under a {self.model_error:.0%} model error"
+            + ("" if drag is None else " and the plant's friction")
             for i in np.flatnonzero(~coverage.covered)
         ]
 
@@ -345,9 +355,10 @@ class Scenario:
         reference = plan.trajectory
         spec = self.plant_spec(robot)
         controller = self.build_controller(robot, reference, spec.delay_ticks)
-        tolerance, loose = self.tolerance(controller, reference)
-        warnings = [*robot.warnings(), *plan.findings, *self.coverage_findings(controller, reference), *loose]
         plant = spec.build(robot, integrator=self.integrator)
+        tolerance, loose = self.tolerance(controller, reference)
+        coverage = self.coverage_findings(controller, reference, plant.friction)
+        warnings = [*robot.warnings(), *plan.findings, *coverage, *loose]
         return Simulation(
             plant,
             controller,

@@ -66,6 +66,7 @@ __all__ = [
     "DynamicsEnvelope",
     "boundary_layer_contraction",
     "check_gravity_room",
+    "coupled_friction",
     "default_gains",
     "dynamics_envelope",
     "friction_allowance",
@@ -220,7 +221,7 @@ def rule_gains(
         k2 = np.ones(robot.nv)
         effort = robot.working_limits().effort
         room = check_gravity_room(robot, envelope)
-        friction = friction_allowance(effort, envelope.peak_velocity)
+        friction = coupled_friction(envelope, friction_allowance(effort, envelope.peak_velocity))
         if controller == "vs":
             wanted = 2.0 * envelope.feedforward_torque + model_error * envelope.max_gravity
         else:
@@ -254,7 +255,7 @@ def _super_twisting_rule(robot: Robot, reference: Trajectory, control_period: fl
     """
     times = np.arange(0.0, reference.duration + STA_RATE_WINDOW, STA_RATE_WINDOW / 4)
     samples = reference.sample_many(times)
-    motion, gravity, mobility = [], [], []
+    motion, gravity, inverses = [], [], []
     data = robot.model.createData()
     for coords, velocity, acceleration in zip(samples.q, samples.v, samples.a, strict=True):
         q = robot.configuration(coords)
@@ -262,16 +263,17 @@ def _super_twisting_rule(robot: Robot, reference: Trajectory, control_period: fl
         g = pin.computeGeneralizedGravity(robot.model, data, q)
         coriolis = pin.nonLinearEffects(robot.model, data, q, velocity) - g
         motion.append(acceleration + inverse @ coriolis)
-        mobility.append(np.diag(inverse))
+        inverses.append(inverse)
         gravity.append(inverse @ g)
     lag = 4  # samples per window
     motion_array, gravity_array = np.array(motion), np.array(gravity)
     rate = np.abs(motion_array[lag:] - motion_array[:-lag]).max(axis=0)
     gravity_rate = np.abs(gravity_array[lag:] - gravity_array[:-lag]).max(axis=0)
-    # Friction: an acceleration of up to F h (the allowance through the worst mobility), which
-    # appears within a window when the joint breaks away or reverses.
+    # Friction: an acceleration of up to |H^-1| F (every joint's allowance, through the coupling),
+    # which appears within a window when the joints break away or reverse.
     effort = robot.working_limits().effort
-    friction = friction_allowance(effort, np.abs(samples.v).max(axis=0)) * np.max(mobility, axis=0)
+    allowance = friction_allowance(effort, np.abs(samples.v).max(axis=0))
+    friction = np.max([np.abs(inverse) @ allowance for inverse in inverses], axis=0)
     bound = np.maximum(((1 + model_error) * rate + model_error * gravity_rate + friction) / STA_RATE_WINDOW, 1.0)
     return {
         "k1": [_SURFACE_RATE_PER_SAMPLE / control_period] * robot.nv,
@@ -360,6 +362,19 @@ def friction_allowance(effort, peak_velocity) -> np.ndarray:
     return effort * (FRICTION_BREAKAWAY_SHARE + FRICTION_VISCOUS_SHARE * np.asarray(peak_velocity, dtype=float))
 
 
+def coupled_friction(envelope: DynamicsEnvelope, friction) -> np.ndarray:
+    """Joint i's share of every joint's friction ``F``: ``max over samples of sum_j |(H^-1)_ij| F_j / (H^-1)_ii``.
+
+    The switched term of joint i acts on sigma_i through ``(H^-1)_ii``, and joint j's friction
+    through ``(H^-1)_ij``: on a coupled arm the heavy proximal joints' friction falls partly on
+    the light joints they carry. At least ``F_i`` (equal to it on a decoupled arm) [N m or N].
+    """
+    friction = np.asarray(friction, dtype=float)
+    inverses = envelope.inverse_inertias
+    shares = np.abs(inverses) @ friction / np.diagonal(inverses, axis1=1, axis2=2)
+    return shares.max(axis=0)
+
+
 def unpredicted_torque(controller: str, envelope: DynamicsEnvelope, model_error: float, friction=0.0) -> np.ndarray:
     """The torque a sliding-mode law's switched term must supply under ``model_error`` (module doc).
 
@@ -373,12 +388,28 @@ def unpredicted_torque(controller: str, envelope: DynamicsEnvelope, model_error:
 
 
 def switching_coverage(
-    controller: str, robot: Robot, reference: Trajectory, switching_gain, model_error: float = MODEL_ERROR
+    controller: str,
+    robot: Robot,
+    reference: Trajectory,
+    switching_gain,
+    model_error: float = MODEL_ERROR,
+    friction=None,
 ) -> Coverage:
-    """Whether ``switching_gain`` covers what ``controller`` cannot predict along ``reference``."""
+    """Whether ``switching_gain`` covers what ``controller`` cannot predict along ``reference``.
+
+    Args:
+        controller: ``vs``, ``vs-implicit`` or ``vs-eq``.
+        robot: the controller's model.
+        reference: the move.
+        switching_gain: ``u0``, scalar or per joint [N m or N].
+        model_error: relative error of masses and inertias to cover.
+        friction: the plant's friction per joint at the reference's peak speed (breakaway plus
+            viscous) [N m or N], shared through the coupling (:func:`coupled_friction`); None for a
+            plant without friction.
+    """
     envelope = dynamics_envelope(robot, reference)
-    friction = friction_allowance(robot.working_limits().effort, envelope.peak_velocity)
-    unpredicted = unpredicted_torque(controller, envelope, model_error, friction)
+    shares = 0.0 if friction is None else coupled_friction(envelope, friction)
+    unpredicted = unpredicted_torque(controller, envelope, model_error, shares)
     u0 = np.asarray(switching_gain, dtype=float) * np.ones(robot.nv)
     return Coverage(unpredicted, u0, u0 >= unpredicted)
 

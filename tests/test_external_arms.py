@@ -162,15 +162,25 @@ def test_the_friction_allowance_is_what_the_realistic_plant_puts_in(load):
     np.testing.assert_allclose(np.asarray(friction["viscous"]) / effort, FRICTION_VISCOUS_SHARE)
 
 
-def test_without_the_friction_allowance_a_ur5_wrist_stalls_on_a_realistic_plant():
-    """The issue's case: u0 of about 5 % of 28 N m against 4.5 % breakaway plus viscous drag."""
-    _, simulation = realistic_ratio("ur5", "vs-implicit")
+def test_without_the_friction_allowance_sta_leaves_the_ur5e_wrist_behind_on_a_realistic_plant():
+    """The super-twisting rule less its friction term (the rule before it covered friction) stalls."""
+    from scara_pin.tuning import STA_RATE_WINDOW, friction_allowance
+
+    robot = str(URDFS / "ur5e_drake.urdf")
+    ratio, simulation = realistic_ratio(robot, "sta")
+    model, reference = simulation.controller.robot, simulation.reference
     gains = simulation.controller.parameters()
-    weak = dict(gains, switching_gain=(np.array(gains["switching_gain"]) * 0.4).tolist())
-    weak = {k: v for k, v in weak.items() if k in ("k1", "k2", "switching_gain", "boundary_layer")}
-    result = Scenario(robot="ur5", controller="vs-implicit", gains=weak, plant={"preset": "realistic"}).build().run()
+    times = np.arange(0.0, reference.duration + STA_RATE_WINDOW, STA_RATE_WINDOW / 4)
+    samples = reference.sample_many(times)
+    allowance = friction_allowance(model.effort_limit, np.abs(samples.v).max(axis=0))
+    inverses = [np.linalg.inv(model.mass_matrix(model.configuration(q))) for q in samples.q]
+    friction_rate = np.max([np.abs(inverse) @ allowance for inverse in inverses], axis=0) / STA_RATE_WINDOW
+    rate = np.maximum(np.array(gains["beta"]) / 1.1 - friction_rate, 1.0)
+    old = {"k1": gains["k1"], "k2": gains["k2"], "alpha": (1.5 * np.sqrt(rate)).tolist(), "beta": (1.1 * rate).tolist()}
+    result = Scenario(robot=robot, controller="sta", gains=old, plant={"preset": "realistic"}).build().run()
+    error = tracking_metrics(result).max_abs_position_error
     tolerance = np.array(simulation.metadata["tracking_tolerance"])
-    assert np.max(tracking_metrics(result).max_abs_position_error / tolerance) > 1.0
+    assert ratio < 1.0 < np.max(error / tolerance)
 
 
 def test_placeholder_limits_are_named_and_replaced():
@@ -178,19 +188,23 @@ def test_placeholder_limits_are_named_and_replaced():
     robot = scenario.load_robot()
     warnings = robot.warnings()
     (effort,) = [w for w in warnings if w.startswith("effort limits of")]
-    assert "['left_elbow', 'right_elbow']" in effort and "1e+06" in effort
+    # every joint: the elbows by the 1e6 rad/s^2 test, the 1e4 N m torso and shoulders by the 1000 N m one
+    assert "['torso_yaw', 'left_shoulder', 'left_elbow', 'right_shoulder', 'right_elbow']" in effort
     (velocity,) = [w for w in warnings if w.startswith("velocity limits of")]
     assert "5e+04" in velocity and "torso_yaw" in velocity
     working = robot.working_limits()
     np.testing.assert_allclose(working.velocity, 10.0)
-    assert np.all(working.effort[[2, 4]] < 100.0) and working.effort[0] == 1e4  # the torso's 1e4 is plausible
+    assert np.all(working.effort < 0.2 * robot.effort_limit)
     reference = scenario.plan_reference(robot).trajectory
     speed = np.abs(reference.sample_many(np.linspace(0, reference.duration, 101)).v).max()
     assert speed <= 2.5 + 1e-9  # a quarter of the sensible 10 rad/s, not of 50000
     gains = scenario.build_controller(robot, reference).parameters()
-    assert np.all(np.array(gains["switching_gain"])[[2, 4]] < working.effort[[2, 4]])
+    assert np.all(np.array(gains["switching_gain"]) < working.effort)
     result = scenario.build().run()
-    assert np.all(np.isfinite(result.q)) and tracking_metrics(result).max_abs_position_error.max() < 0.1
+    assert np.all(np.isfinite(result.q)) and tracking_metrics(result).max_abs_position_error.max() < 0.01
+    for controller in ("vs", "vs-implicit", "vs-eq", "sta"):  # and on the realistic plant, whose friction follows
+        ratio, _ = realistic_ratio(str(URDFS / "placeholder_tree.urdf"), controller)
+        assert ratio < 1.0, controller
 
 
 def test_an_undeclared_namespace_prefix_is_read_with_a_warning_and_defects_still_refused(tmp_path):

@@ -105,8 +105,16 @@ def envelope_by_hand(robot, reference):
     speed = np.max([np.abs(reference.sample(t).v) for t in times], axis=0)
     return {
         "speed": speed,
-        # the friction allowance: breakaway 4.5 % of the effort, viscous 2 % of it per rad/s at the peak speed
-        "friction": robot.effort_limit * (0.045 + 0.02 * speed),
+        # the friction allowance: breakaway 4.5 % of the effort, viscous 2 % of it per rad/s at the peak
+        # speed; joint i's share of every joint's, sum_j |(H^-1)_ij| F_j / (H^-1)_ii, at its worst sample
+        "friction": np.max(
+            [
+                sum(abs(inverse[:, j]) * robot.effort_limit[j] * (0.045 + 0.02 * speed[j]) for j in range(robot.nv))
+                / np.diag(inverse)
+                for inverse in inverses
+            ],
+            axis=0,
+        ),
         "m": np.max(diagonal, axis=0),
         "h": np.max([np.diag(x) for x in inverses], axis=0),
         "tau_ff": np.max(feedforward, axis=0),
@@ -199,10 +207,14 @@ def test_a_switching_gain_that_cannot_cover_the_model_error_is_said_before_the_r
     simulation = Scenario(robot=str(urdf), controller="vs").build()
     robot, reference = simulation.controller.robot, simulation.reference
     (line,) = [w for w in simulation.warnings if "switching gain" in w]
-    # The friction allowance adds 7 (0.045 + 0.02 |v|max) = 0.315 + 0.14 |v|max on top.
-    cover = switching_coverage("vs", robot, reference, 1.395).unpredicted
+    cover = switching_coverage("vs", robot, reference, 1.395).unpredicted  # the ideal plant: no friction
     assert line.startswith(f"joint shoulder: switching gain 1.395 is below the {cover[0]:.4g}")
-    assert "30% model error" in line and "friction allowance" in line
+    assert cover[0] == pytest.approx(1.6, abs=0.05) and line.endswith("30% model error")
+    # A plant with friction adds its breakaway and viscous drag to what u0 must cover.
+    realistic = Scenario(robot=str(urdf), controller="vs", plant={"preset": "realistic"}).build()
+    (line,) = [w for w in realistic.warnings if "switching gain" in w]
+    assert line.endswith("30% model error and the plant's friction")
+    assert float(line.split("below the ")[1].split()[0]) > cover[0] + 0.045 * 7
     assert not [
         w for w in Scenario(robot=str(urdf), controller="vs", model_error=0.1).build().warnings if "switching" in w
     ]
@@ -224,12 +236,13 @@ def test_super_twisting_rule_by_hand(load, name):
         g = robot.gravity(q)
         motion.append(desired.a + inverse @ (robot.bias(q, desired.v) - g))
         gravity.append(inverse @ g)
-        mobility.append(np.diag(inverse))
+        mobility.append(inverse)
         speed.append(np.abs(desired.v))
     motion, gravity = np.array(motion), np.array(gravity)
     rate = lambda x: np.abs(x[4:] - x[:-4]).max(axis=0)  # noqa: E731
-    # The friction allowance (breakaway 4.5 %, viscous 2 % per rad/s of the effort) through the worst mobility.
-    friction = robot.effort_limit * (0.045 + 0.02 * np.max(speed, axis=0)) * np.max(mobility, axis=0)
+    # The friction allowance (breakaway 4.5 %, viscous 2 % per rad/s of the effort) through |H^-1|.
+    allowance = robot.effort_limit * (0.045 + 0.02 * np.max(speed, axis=0))
+    friction = np.max([np.abs(inverse) @ allowance for inverse in mobility], axis=0)
     bound = np.maximum((1.3 * rate(motion) + 0.3 * rate(gravity) + friction) / window, 1.0)
     np.testing.assert_allclose(gains["alpha"], 1.5 * np.sqrt(bound), rtol=1e-9)
     np.testing.assert_allclose(gains["beta"], 1.1 * bound, rtol=1e-9)

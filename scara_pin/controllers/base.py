@@ -258,6 +258,19 @@ class Controller(abc.ABC):
         """Zeros of one torque (nv) or of the batch's (batch, nv)."""
         return np.zeros(self._state_shapes[1])
 
+    def _predict_through_delay(self, q, v, pending: list[np.ndarray], period: float):
+        """The state when this tick's torque starts to act: the model driven by the torques in flight.
+
+        For a law that knows its loop's computation delay (``delay_ticks``): ``pending`` are the
+        torques computed (and clamped) in the last ticks that have not acted yet, oldest first.
+        """
+        dynamics = self._dynamics
+        for torque in pending:
+            acceleration = dynamics.aba(q, v, torque)
+            v = v + period * acceleration
+            q = q + v * period if self._plain_error else dynamics.integrate(q, v * period)
+        return q, v
+
     @property
     def saturated(self) -> np.ndarray:
         """Which joints were at their effort limit at the last :meth:`compute`."""

@@ -97,20 +97,11 @@ class ImplicitSlidingMode(SlidingModeController):
         self._pending = []
         self._parts = None
 
-    def _predict_through_delay(self, q, v):
-        """The state when this tick's torque starts to act: the model driven by the torques in flight."""
-        dynamics, period = self._dynamics, self.control_period
-        for torque in self._pending:
-            acceleration = dynamics.aba(q, v, torque)
-            v = v + period * acceleration
-            q = q + v * period if self._plain_error else dynamics.integrate(q, v * period)
-        return q, v
-
     def _control(self, t, q, v, ref: Reference):
         robot, dynamics = self.robot, self._dynamics
         period = self.control_period
         if self.delay_ticks:
-            q, v = self._predict_through_delay(q, v)
+            q, v = self._predict_through_delay(q, v, self._pending, period)
             shift = self.delay_ticks * period
             ref = Reference(ref.q + shift * ref.v, ref.v + shift * ref.a, ref.a)
         error = q - ref.q if self._plain_error else robot.position_error(q, ref.q)

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..errors import InvalidArgument
 from ..robot import Robot
 from ..trajectories import Reference
 from .base import Controller, Gain, matrix_times
@@ -58,6 +59,9 @@ class SuperTwistingController(Controller):
         beta: integral gain, > 0 [rad/s^3] (m for prismatic joints).
         gravity_compensation: add ``G(q)``.
         control_period: ``T`` [s].
+        delay_ticks: whole ticks between measuring and the torque acting in the controller's own
+            loop; the law then acts on the state the model predicts for when its torque acts
+            (driven by the torques still in flight), as ``vs-implicit`` does.
     """
 
     name = "sta"
@@ -79,8 +83,12 @@ class SuperTwistingController(Controller):
         beta,
         gravity_compensation: bool = True,
         control_period: float = 1e-3,
+        delay_ticks: int = 0,
     ) -> None:
         super().__init__(robot)
+        if isinstance(delay_ticks, bool) or not isinstance(delay_ticks, (int, np.integer)) or delay_ticks < 0:
+            raise InvalidArgument(f"delay_ticks must be a whole number >= 0, got {delay_ticks!r}")
+        self.delay_ticks = int(delay_ticks)
         self.k1 = self._gain("k1", k1)
         self.k2 = self._gain("k2", k2)
         self.alpha = self._gain("alpha", alpha)
@@ -98,6 +106,7 @@ class SuperTwistingController(Controller):
         super().reset(batch)
         self._z = self._zeros()
         self._sigma = self._zeros()
+        self._pending: list[np.ndarray] = []
 
     @property
     def sigma(self) -> np.ndarray:
@@ -111,6 +120,10 @@ class SuperTwistingController(Controller):
 
     def _control(self, t, q, v, ref: Reference):
         dynamics, period = self._dynamics, self.control_period
+        if self.delay_ticks:  # act on the state and reference of when this torque will act
+            q, v = self._predict_through_delay(q, v, self._pending, period)
+            shift = self.delay_ticks * period
+            ref = Reference(ref.q + shift * ref.v, ref.v + shift * ref.a, ref.a)
         error = q - ref.q if self._plain_error else self.robot.position_error(q, ref.q)
         self._sigma = self.k1 * error + self.k2 * (v - ref.v)
         model_gravity = dynamics.gravity(q)
@@ -126,4 +139,6 @@ class SuperTwistingController(Controller):
         saturated = np.abs(torque) >= self._limit
         pushing_out = saturated & (np.sign(z_next - z) == np.sign(torque - gravity))
         self._z = np.clip(np.where(pushing_out, z, z_next), -room, room)
+        if self.delay_ticks:  # what the plant will feel: the torque as compute() will clamp it
+            self._pending = [*self._pending, np.clip(torque, -self._limit, self._limit)][-self.delay_ticks :]
         return torque
