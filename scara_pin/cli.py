@@ -204,6 +204,9 @@ def _format_summary(result, metrics) -> str:
     locked = result.metadata.get("robot", {}).get("locked_joints") or {}
     if locked:
         lines.insert(1, "locked joints: " + ", ".join(f"{name}={value:g}" for name, value in locked.items()))
+    tolerance = result.metadata.get("tracking_tolerance")
+    if tolerance is not None:
+        lines.insert(1, "tracking tolerance the gains promise per joint: " + " ".join(f"{x:.3g}" for x in tolerance))
     scale = result.metadata.get("reference_time_scale", 1.0)
     if scale != 1.0:
         lines.insert(1, f"default move slowed x{scale:.2f} to fit the effort limits")
@@ -241,6 +244,7 @@ def summary_json(result, metrics) -> dict:
         "wall_time_s": result.wall_time_s,
         "locked_joints": result.metadata.get("robot", {}).get("locked_joints") or {},
         "reference_time_scale": result.metadata.get("reference_time_scale", 1.0),
+        "tracking_tolerance": result.metadata.get("tracking_tolerance"),
         "joint_limit_violations": [v._asdict() for v in result.joint_limit_violations],
     }
     out.update(metrics.as_dict())

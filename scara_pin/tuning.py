@@ -23,23 +23,42 @@ the torque then chatters between ``+-u0`` (the paper's (23) reach 2.6 near ``q2 
 * ``K_i`` proportional to ``1 / h_i`` (each joint's worst mobility), scaled so that the largest
   eigenvalue of ``T H(q)^-1 K`` over the sampled configurations is 1: the stiffest layer with
   no sign flip, a factor 2 from chattering.
-* ``u0 = min(2 tau_ff + d max|G| + 0.05 effort, 0.9 effort - max|G|)``: twice the torque the
+* ``u0 = min(2 tau_ff + d max|G| + F + 0.05 effort, 0.9 effort - max|G|)``: twice the torque the
   motion needs plus the gravity the model mispredicts under a model error ``d``
   (:data:`MODEL_ERROR`, masses and inertias within +-30 %, or the scenario's ``model_error``),
-  inside the effort limit with the gravity compensation on top.
+  plus the friction allowance ``F``, inside the effort limit with the gravity compensation on top.
 * ``eps = u0 k2 / K``.
 
-``vs-eq`` (model-based equivalent control) needs only to reject model error: its
-``u0 = min(d (tau_ff + max|G|) + 0.05 effort, 0.9 effort - max|G|)`` covers the error ``d`` in
-the model's torques, with the same ``K`` (so a thinner layer where ``u0`` is smaller).
+The friction allowance (:func:`friction_allowance`, :func:`coupled_friction`): each joint's
+breakaway :data:`FRICTION_BREAKAWAY_SHARE` (4.5 %) of its effort limit plus viscous drag of
+:data:`FRICTION_VISCOUS_SHARE` (2 %) of it per rad/s at the reference's peak speed, what
+``--plant realistic`` puts in; joint i covers its share of every joint's,
+``max over samples of sum_j |(H^-1)_ij| F_j / (H^-1)_ii`` (the heavy joints' friction falls partly
+on the light joints they carry). The effort limits are the working ones
+(:meth:`scara_pin.Robot.working_limits`: placeholders such as 1e9 N m replaced by sensible values).
+
+``vs-eq`` (model-based equivalent control) needs only to reject model error and friction: its
+``u0 = min(d (tau_ff + max|G|) + F + 0.05 effort, 0.9 effort - max|G|)``, with the same ``K`` (so
+a thinner layer where ``u0`` is smaller).
 
 What the switching gain must cover (:func:`unpredicted_torque`): for ``vs``, whose model holds
 only ``G``, the whole motion torque of a plant up to ``1 + d`` times heavier and the gravity
-error, ``(1 + d) tau_ff + d max|G|``; for ``vs-eq``, ``d (tau_ff + max|G|)``. Where the effort
-room is smaller, :func:`switching_coverage` says so before a run. With ``u0`` covering it, sigma
-stays in its layer, and the position error stays within ``eps / k1`` (``|sigma| <= eps`` and
+error, ``(1 + d) tau_ff + d max|G|``; for ``vs-eq``, ``d (tau_ff + max|G|)``; on a plant with
+friction, its share of that plant's friction too. Where the effort room is smaller,
+:func:`switching_coverage` says so before a run. With ``u0`` covering it, sigma stays in its
+layer, and the position error stays within ``eps / k1`` (``|sigma| <= eps`` and
 ``sigma = k1 e + k2 e'`` give ``|e| <= eps / k1`` for a run that starts on the reference): the
 error bound the tests hold the catalog arms to at plant masses x1.2 and x1.3.
+
+The tracking tolerance the gains state (:func:`tracking_tolerance`, printed with each run, in the
+result's metadata): that layer bound (for ``vs-implicit`` its wider implicit layer, for ``sta``
+the ``vs-eq`` rule's), at least :data:`TOLERANCE_FLOOR`; a joint whose tolerance exceeds
+:data:`TOLERANCE_SHARE` of its move is reported before the run. Inside the layer the law is a PD
+of stiffness ``K k1`` with ``K`` at the sampled-loop bound, so a friction ``F`` holds a light
+joint up to ``F / (K k1)`` off: about ``0.9 (effort / H) T^2`` under the realistic preset. Where
+the effort limit is large against the joint's inertia (bare wrists: 1e5 rad/s^2 and more) that
+is a large share of the move at a 1 ms period, and the warning says so; a faster control period
+shrinks it as ``T^2``.
 """
 
 from __future__ import annotations
@@ -248,10 +267,13 @@ def _super_twisting_rule(robot: Robot, reference: Trajectory, control_period: fl
     ``sta`` commands accelerations (``u = G + H nu``), so its disturbance is what its model
     leaves out, in acceleration: ``a_d + H^-1 C v`` along the reference (the motion, for a plant
     up to ``1 + d`` times heavier) and ``d H^-1 G`` (the gravity error).
-    ``L_i = ((1 + d) max |A_i(t + W) - A_i(t)| + d max |B_i(t + W) - B_i(t)|) / W`` with those two
-    sampled along the reference and ``W`` = :data:`STA_RATE_WINDOW` (the LSPB's acceleration steps
-    spread over it), at least 1; ``alpha = 1.5 sqrt(L)``, ``beta = 1.1 L``; the surface as the
-    ``vs`` rule's (``k1 = 0.05 / T``, ``k2 = 1``).
+    ``L_i = ((1 + d) max |A_i(t + W) - A_i(t)| + d max |B_i(t + W) - B_i(t)| + max (|H^-1| F)_i) / W``,
+    with those two sampled along the reference, ``W`` = :data:`STA_RATE_WINDOW` (the LSPB's
+    acceleration steps spread over it) and ``F`` the friction allowance (:func:`friction_allowance`:
+    an acceleration of ``|H^-1| F`` that appears within a window as the joints break away), at
+    least 1; ``alpha = 1.5 sqrt(L)``, ``beta = 1.1 L``; the surface as the ``vs`` rule's
+    (``k1 = 0.05 / T``, ``k2 = 1``). The law is told its loop's delay (``delay_ticks``) and
+    predicts through it.
     """
     times = np.arange(0.0, reference.duration + STA_RATE_WINDOW, STA_RATE_WINDOW / 4)
     samples = reference.sample_many(times)

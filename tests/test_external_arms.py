@@ -18,7 +18,7 @@ from scara_pin.robot import gripper_joints
 from scara_pin.scenario import ReferenceSpec, Scenario
 
 URDFS = Path(__file__).resolve().parent / "urdf"
-EXTERNAL = ["kuka_iiwa", "xarm6_gripper", "iiwa_on_rail"]
+EXTERNAL = ["kuka_iiwa", "xarm6_gripper", "iiwa_on_rail", "ur5e_drake", "placeholder_tree"]
 
 
 def bound_ratio(simulation, result):
@@ -144,7 +144,7 @@ def realistic_ratio(robot: str, controller: str) -> tuple[float, object]:
 
 
 @pytest.mark.parametrize("controller", ["vs", "vs-implicit", "vs-eq", "sta"])
-@pytest.mark.parametrize("robot", ["ur5", "panda", str(URDFS / "ur5e_drake.urdf")])
+@pytest.mark.parametrize("robot", ["ur5", "panda", "so101", str(URDFS / "ur5e_drake.urdf")])
 def test_a_realistic_plant_stays_within_the_stated_tolerance(robot, controller):
     """Friction 3-4.5 % of effort, a tick of delay, an encoder: the gains cover the allowance (tuning)."""
     ratio, _ = realistic_ratio(robot, controller)

@@ -345,3 +345,27 @@ def test_coupled_projection_is_the_unique_solution(scara, rng):
         )
         cases += bool(np.any(np.sign(v) * np.sign(free) < 0))  # a joint dragged against its free motion
     assert cases > 5
+
+
+@pytest.mark.parametrize("h", [1e-3, 1e-4])
+def test_a_stuck_joint_of_a_coupled_arm_creeps_by_the_documented_amount(load, h):
+    """Joint 1 of the SCARA held by friction while joint 2 swings: v1 = 0 exactly, q1 moves (h^2/12)(a1 - a4).
+
+    a1 ... a4 are RK4's frictionless stage accelerations, computed here from the robot's forward
+    dynamics alone (the plant's friction module says what is exact, scara_pin/plant/effects.py).
+    """
+    robot = load("scara")
+    friction = JointFriction(robot, coulomb=[50.0, 0.0], static=[60.0, 0.0])
+    plant = Plant(robot, friction=friction)
+    q0, v0 = np.array([0.4, 0.8]), np.array([0.0, 1.5])
+    tau = np.array([5.0, 20.0])
+    q, v = plant.advance(q0, v0, tau, h, 1)
+    fd = robot.forward_dynamics
+    a1 = fd(q0, v0, tau)
+    a2 = fd(q0 + 0.5 * h * v0, v0 + 0.5 * h * a1, tau)
+    a3 = fd(q0 + 0.5 * h * (v0 + 0.5 * h * a1), v0 + 0.5 * h * a2, tau)
+    a4 = fd(q0 + h * (v0 + 0.5 * h * a2), v0 + h * a3, tau)
+    creep = h**2 / 12 * (a1 - a4)[0]
+    assert v[0] == 0.0 and v[1] != 0.0  # stuck exactly, while the other joint moves
+    assert abs(creep) > 1e-14  # the creep exists on a coupled arm ...
+    assert q[0] - q0[0] == pytest.approx(creep, rel=1e-5)  # ... and is the documented one

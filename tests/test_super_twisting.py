@@ -101,3 +101,29 @@ def test_explicit_euler_of_the_same_law_would_chatter():
     explicit = np.abs(np.diff(np.array(torques), axis=0)).sum(axis=0)
     implicit = tracking_metrics(simulation.run(), stop=0.999).torque_total_variation
     assert np.all(explicit > 5.0 * implicit), (explicit, implicit)
+
+
+def test_told_its_delay_the_law_acts_on_the_state_its_torque_will_meet(scara):
+    """delay_ticks = 1: the torque in flight drives the model one tick on, and the reference is shifted."""
+    from scara_pin.tuning import rule_gains
+
+    period = 1e-3
+    gains = rule_gains("sta", scara, Scenario().trajectory(scara), period)
+    delayed = SuperTwistingController(scara, **gains, control_period=period, delay_ticks=1)
+    plain = SuperTwistingController(scara, **gains, control_period=period)
+
+    def shifted(ref):
+        return Reference(ref.q + period * ref.v, ref.v + period * ref.a, ref.a)
+
+    ref = Reference(np.array([0.1, 0.2]), np.array([0.5, -0.3]), np.array([1.0, 2.0]))
+    q, v = np.array([0.12, 0.18]), np.array([0.4, -0.2])
+    first = delayed.compute(0.0, q, v, ref)  # nothing in flight yet: the measured state
+    np.testing.assert_array_equal(first, plain.compute(0.0, q, v, shifted(ref)))
+    q2, v2 = np.array([0.125, 0.179]), np.array([0.45, -0.25])
+    ref2 = Reference(ref.q + period * ref.v, ref.v + period * ref.a, ref.a)
+    # The state when this tick's torque acts: one explicit tick of the model under the first torque.
+    v_next = v2 + period * scara.forward_dynamics(q2, v2, np.clip(first, -scara.effort_limit, scara.effort_limit))
+    q_next = q2 + period * v_next
+    np.testing.assert_allclose(
+        delayed.compute(period, q2, v2, ref2), plain.compute(period, q_next, v_next, shifted(ref2)), rtol=1e-10
+    )

@@ -261,3 +261,24 @@ def test_gravity_room_is_checked_for_every_law(tmp_path, controller):
     )
     with pytest.raises(IncompleteModel, match=r"\['shoulder'\] cannot hold the arm against gravity"):
         Scenario(robot=str(urdf), controller=controller).build()
+
+
+@pytest.mark.parametrize("controller", ["vs", "vs-eq", "vs-implicit", "sta"])
+def test_the_stated_tolerance_is_the_laws_layer_bound_by_hand(load, controller):
+    """vs, vs-eq: eps / k1; vs-implicit: its implicit layer (eps + (k1 T + k2) T h u0) / k1; sta: vs-eq's; >= 0.01."""
+    from scara_pin.tuning import tracking_tolerance
+
+    robot = load("ur5")
+    period = 2e-3
+    reference = Scenario(robot="ur5").trajectory(robot)
+    own = rule_gains(controller, robot, reference, period)
+    gains = rule_gains("vs-eq", robot, reference, period) if controller == "sta" else own
+    k1, k2 = np.array(gains["k1"]), np.array(gains["k2"])
+    width = np.array(gains["boundary_layer"])
+    if controller == "vs-implicit":
+        width = width + (k1 * period + k2) * period * envelope_by_hand(robot, reference)["h"] * np.array(
+            gains["switching_gain"]
+        )
+    expected = np.maximum(width / k1, 0.01)
+    assert np.any(width / k1 > 0.01) and np.any(width / k1 < 0.01)  # both branches of the floor are used
+    np.testing.assert_allclose(tracking_tolerance(controller, robot, reference, own, period), expected, rtol=1e-9)
