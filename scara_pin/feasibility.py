@@ -42,7 +42,7 @@ class EffortDemand(NamedTuple):
     Attributes:
         torque: largest ``|tau_i|`` (inverse dynamics with gravity) [N m or N].
         time: when each joint needs it [s].
-        limit: the effort limits [N m or N].
+        limit: the working effort limits (:meth:`scara_pin.Robot.working_limits`) [N m or N].
         motion: the same samples' largest ``|tau_i - G_i|`` [N m or N].
         gravity: largest ``|G_i|`` [N m or N].
     """

@@ -504,7 +504,8 @@ def default_reference(robot: Robot) -> dict[str, Any]:
     Start at the middle of each joint's range (zero for continuous joints); move each joint by
     :data:`DEFAULT_TRAVEL_FRACTION` of its range (at most 2 pi), alternating direction from
     joint to joint; cruise at :data:`DEFAULT_SPEED_FRACTION` of the velocity limit and
-    accelerate at :data:`DEFAULT_ACCELERATION_RATE` times it.
+    accelerate at :data:`DEFAULT_ACCELERATION_RATE` times it. The velocity limits are the working
+    ones (:meth:`scara_pin.Robot.working_limits`: a placeholder such as 50000 rad/s is replaced).
     """
     lower, upper = np.asarray(robot.position_lower), np.asarray(robot.position_upper)
     continuous = np.array([k is JointKind.CONTINUOUS for k in robot.joint_kinds])

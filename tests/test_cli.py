@@ -208,8 +208,17 @@ def test_sizes_that_cannot_run_say_so(argv, match, capsys):
 
 def test_non_blocking_findings_are_printed_as_warnings(capsys):
     assert main(["simulate", "--robot", "ur5", "--duration", "0.01", "--json"]) == 0
-    err = capsys.readouterr().err
+    out, err = capsys.readouterr()
     assert "scara-pin: warning: ee_link: link has geometry but zero mass" in err
+    tolerance = json.loads(out)["tracking_tolerance"]  # what the gains promise, per joint
+    assert len(tolerance) == 6 and min(tolerance) == 0.01
+
+
+def test_the_summary_states_the_tolerance_the_gains_promise(capsys):
+    assert main(["simulate", "--duration", "0.05"]) == 0
+    line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith("tracking tolerance"))
+    # the paper's gains (23): eps / k1 = 0.05 / 10 and 0.15 / 10; the 0.01 floor binds on joint 1
+    assert line == "tracking tolerance the gains promise per joint: 0.01 0.015"
 
 
 # ---------------------------------------------------------------- the live viewer's lifetime

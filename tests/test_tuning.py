@@ -282,3 +282,23 @@ def test_the_stated_tolerance_is_the_laws_layer_bound_by_hand(load, controller):
     expected = np.maximum(width / k1, 0.01)
     assert np.any(width / k1 > 0.01) and np.any(width / k1 < 0.01)  # both branches of the floor are used
     np.testing.assert_allclose(tracking_tolerance(controller, robot, reference, own, period), expected, rtol=1e-9)
+
+
+@pytest.mark.parametrize("controller", ["sta", "pd", "vs-eq"])
+def test_a_motor_that_cannot_also_drive_through_the_plants_friction_is_named_before_the_run(tmp_path, controller):
+    """Gravity 1 kg x 9.81 x 0.5 m = 4.9 N m fits 90 % of 5.7 N m (5.13); with the realistic friction it does not."""
+    urdf = tmp_path / "tight.urdf"
+    urdf.write_text(
+        """<robot name="tight"><link name="base"/>
+        <link name="arm"><inertial><origin xyz="0.5 0 0"/><mass value="1"/>
+        <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+        <joint name="shoulder" type="revolute"><parent link="base"/><child link="arm"/><axis xyz="0 1 0"/>
+        <limit lower="-1" upper="1" effort="5.7" velocity="1"/></joint></robot>"""
+    )
+    realistic = Scenario(robot=str(urdf), controller=controller, plant={"preset": "realistic"}).build()
+    (line,) = [w for w in realistic.warnings if "the motor cannot give" in w]
+    assert line.startswith("joint shoulder: the motor cannot give the ") and "of its effort limit 5.7" in line
+    drag = float(line.split("plus the ")[1].split()[0])
+    assert drag >= 0.045 * 5.7  # at least the breakaway
+    ideal = Scenario(robot=str(urdf), controller=controller).build()
+    assert not [w for w in ideal.warnings if "the motor cannot give" in w]  # no friction, nothing to say

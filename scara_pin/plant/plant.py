@@ -314,6 +314,9 @@ def realistic_rule(robot: Robot) -> PlantSpec:
     Dry friction 3 % and breakaway 4.5 % of each effort limit, viscous 2 % of the limit per unit
     velocity, Stribeck velocity 0.05; a 1 ms torque lag; 400 000 counts per revolution (per
     metre); velocity low-passed at 100 Hz; one tick of delay; masses 10 % above the model's.
+    The effort limits are the working ones (:meth:`~scara_pin.Robot.working_limits`): a
+    placeholder limit of 1e9 N m would otherwise put 4.5e7 N m of friction on the joint. The
+    sliding-mode gain rules cover the same friction (:func:`scara_pin.tuning.friction_allowance`).
     """
     return _realistic_spec(robot.working_limits().effort, 1e-3)
 
