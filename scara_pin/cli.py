@@ -201,12 +201,12 @@ def _format_summary(result, metrics) -> str:
             f"{metrics.torque_total_variation[i]:>12.1f}{metrics.saturated_fraction[i]:>6.0%}"
         )
     lines.append("units: rad, rad/s, N m (m, m/s, N for prismatic joints); TV(u) = sum |u[k+1] - u[k]|")
+    tolerance = result.metadata.get("tracking_tolerance")
+    if tolerance is not None:
+        lines.append("tracking tolerance the gains promise per joint: " + " ".join(f"{x:.3g}" for x in tolerance))
     locked = result.metadata.get("robot", {}).get("locked_joints") or {}
     if locked:
         lines.insert(1, "locked joints: " + ", ".join(f"{name}={value:g}" for name, value in locked.items()))
-    tolerance = result.metadata.get("tracking_tolerance")
-    if tolerance is not None:
-        lines.insert(1, "tracking tolerance the gains promise per joint: " + " ".join(f"{x:.3g}" for x in tolerance))
     scale = result.metadata.get("reference_time_scale", 1.0)
     if scale != 1.0:
         lines.insert(1, f"default move slowed x{scale:.2f} to fit the effort limits")
