@@ -267,10 +267,11 @@ def _super_twisting_rule(robot: Robot, reference: Trajectory, control_period: fl
     ``sta`` commands accelerations (``u = G + H nu``), so its disturbance is what its model
     leaves out, in acceleration: ``a_d + H^-1 C v`` along the reference (the motion, for a plant
     up to ``1 + d`` times heavier) and ``d H^-1 G`` (the gravity error).
-    ``L_i = ((1 + d) max |A_i(t + W) - A_i(t)| + d max |B_i(t + W) - B_i(t)| + max (|H^-1| F)_i) / W``,
+    ``L_i = ((1 + d) max |A_i(t + W) - A_i(t)| + d max |B_i(t + W) - B_i(t)| + F_i h_i) / W``,
     with those two sampled along the reference, ``W`` = :data:`STA_RATE_WINDOW` (the LSPB's
-    acceleration steps spread over it) and ``F`` the friction allowance (:func:`friction_allowance`:
-    an acceleration of ``|H^-1| F`` that appears within a window as the joints break away), at
+    acceleration steps spread over it) and ``F h`` the friction allowance (:func:`friction_allowance`)
+    through the joint's worst mobility ``h``: an acceleration that appears within a window as the
+    joint breaks away, at
     least 1; ``alpha = 1.5 sqrt(L)``, ``beta = 1.1 L``; the surface as the ``vs`` rule's
     (``k1 = 0.05 / T``, ``k2 = 1``). The law is told its loop's delay (``delay_ticks``) and
     predicts through it.
@@ -291,11 +292,13 @@ def _super_twisting_rule(robot: Robot, reference: Trajectory, control_period: fl
     motion_array, gravity_array = np.array(motion), np.array(gravity)
     rate = np.abs(motion_array[lag:] - motion_array[:-lag]).max(axis=0)
     gravity_rate = np.abs(gravity_array[lag:] - gravity_array[:-lag]).max(axis=0)
-    # Friction: an acceleration of up to |H^-1| F (every joint's allowance, through the coupling),
-    # which appears within a window when the joints break away or reverse.
+    # Friction: an acceleration of up to F_i h_i (the joint's allowance through its worst mobility),
+    # which appears within a window when the joint breaks away or reverses. Through the coupling,
+    # |H^-1| F, the rate is as accurate on the catalog arms and chatters 1.2-2x more (Kinova: TV(u)
+    # 6.2e5 against 5.1e5 N m, joint 1 saturated 20 % of the run against 1.5 %).
     effort = robot.working_limits().effort
     allowance = friction_allowance(effort, np.abs(samples.v).max(axis=0))
-    friction = np.max([np.abs(inverse) @ allowance for inverse in inverses], axis=0)
+    friction = allowance * np.max([np.diag(inverse) for inverse in inverses], axis=0)
     bound = np.maximum(((1 + model_error) * rate + model_error * gravity_rate + friction) / STA_RATE_WINDOW, 1.0)
     return {
         "k1": [_SURFACE_RATE_PER_SAMPLE / control_period] * robot.nv,

@@ -174,7 +174,7 @@ def test_without_the_friction_allowance_sta_leaves_the_ur5e_wrist_behind_on_a_re
     samples = reference.sample_many(times)
     allowance = friction_allowance(model.effort_limit, np.abs(samples.v).max(axis=0))
     inverses = [np.linalg.inv(model.mass_matrix(model.configuration(q))) for q in samples.q]
-    friction_rate = np.max([np.abs(inverse) @ allowance for inverse in inverses], axis=0) / STA_RATE_WINDOW
+    friction_rate = allowance * np.max([np.diag(inverse) for inverse in inverses], axis=0) / STA_RATE_WINDOW
     rate = np.maximum(np.array(gains["beta"]) / 1.1 - friction_rate, 1.0)
     old = {"k1": gains["k1"], "k2": gains["k2"], "alpha": (1.5 * np.sqrt(rate)).tolist(), "beta": (1.1 * rate).tolist()}
     result = Scenario(robot=robot, controller="sta", gains=old, plant={"preset": "realistic"}).build().run()

@@ -240,9 +240,9 @@ def test_super_twisting_rule_by_hand(load, name):
         speed.append(np.abs(desired.v))
     motion, gravity = np.array(motion), np.array(gravity)
     rate = lambda x: np.abs(x[4:] - x[:-4]).max(axis=0)  # noqa: E731
-    # The friction allowance (breakaway 4.5 %, viscous 2 % per rad/s of the effort) through |H^-1|.
+    # The friction allowance (breakaway 4.5 %, viscous 2 % per rad/s of the effort) through the worst (H^-1)_ii.
     allowance = robot.effort_limit * (0.045 + 0.02 * np.max(speed, axis=0))
-    friction = np.max([np.abs(inverse) @ allowance for inverse in mobility], axis=0)
+    friction = allowance * np.max([np.diag(inverse) for inverse in mobility], axis=0)
     bound = np.maximum((1.3 * rate(motion) + 0.3 * rate(gravity) + friction) / window, 1.0)
     np.testing.assert_allclose(gains["alpha"], 1.5 * np.sqrt(bound), rtol=1e-9)
     np.testing.assert_allclose(gains["beta"], 1.1 * bound, rtol=1e-9)
