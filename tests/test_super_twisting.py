@@ -127,3 +127,14 @@ def test_told_its_delay_the_law_acts_on_the_state_its_torque_will_meet(scara):
     np.testing.assert_allclose(
         delayed.compute(period, q2, v2, ref2), plain.compute(period, q_next, v_next, shifted(ref2)), rtol=1e-10
     )
+
+
+@pytest.mark.parametrize("ticks", [-1, 0.5, True, "1"])
+def test_a_delay_that_is_not_a_whole_number_of_ticks_is_refused(scara, ticks):
+    from scara_pin import InvalidArgument
+
+    gains = {"k1": 50.0, "k2": 1.0, "alpha": 3.0, "beta": 4.0}
+    with pytest.raises(InvalidArgument, match="delay_ticks must be a whole number >= 0"):
+        SuperTwistingController(scara, **gains, delay_ticks=ticks)
+    with pytest.raises(ValueError):  # the matching built-in
+        SuperTwistingController(scara, **gains, delay_ticks=ticks)
