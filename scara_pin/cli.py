@@ -262,6 +262,9 @@ def _format_summary(result, metrics, tool=None) -> str:
     lines.append("units: rad, rad/s, N m (m, m/s, N for prismatic joints); TV(u) = sum |u[k+1] - u[k]|")
     if tool is not None:
         lines.append(_tool_line(tool))
+    tolerance = result.metadata.get("tracking_tolerance")
+    if tolerance is not None:
+        lines.append("tracking tolerance the gains promise per joint: " + " ".join(f"{x:.3g}" for x in tolerance))
     locked = result.metadata.get("robot", {}).get("locked_joints") or {}
     if locked:
         lines.insert(1, "locked joints: " + ", ".join(f"{name}={value:g}" for name, value in locked.items()))
@@ -326,6 +329,7 @@ def summary_json(result, metrics, tool=None) -> dict:
         "wall_time_s": result.wall_time_s,
         "locked_joints": result.metadata.get("robot", {}).get("locked_joints") or {},
         "reference_time_scale": result.metadata.get("reference_time_scale", 1.0),
+        "tracking_tolerance": result.metadata.get("tracking_tolerance"),
         "joint_limit_violations": [v._asdict() for v in result.joint_limit_violations],
     }
     out.update(metrics.as_dict())

@@ -37,11 +37,17 @@ from .urdf import UrdfDocument, check_urdf_text, quiet_stderr, read_urdf
 
 __all__ = [
     "ALL_REQUIREMENTS",
+    "LARGE_EFFORT",
+    "PLAUSIBLE_ACCELERATION",
+    "PLAUSIBLE_VELOCITY",
+    "SENSIBLE_ACCELERATION",
+    "SENSIBLE_VELOCITY",
     "JointKind",
     "LinkInertial",
     "ModelProblem",
     "Requirement",
     "Robot",
+    "WorkingLimits",
     "gripper_joints",
     "load_robot",
     "wrap_angle",
@@ -110,6 +116,37 @@ _JOINT_KINDS = {
 }
 
 
+PLAUSIBLE_ACCELERATION = 1e6
+"""Above this acceleration [rad/s^2 or m/s^2] of a joint's own inertia, an effort limit is taken as a placeholder."""
+
+LARGE_EFFORT = 1000.0
+"""An effort limit [N m or N] this large is taken as a placeholder if it would still accelerate its joint past
+:data:`SENSIBLE_ACCELERATION`."""
+
+SENSIBLE_ACCELERATION = 1e4
+"""The acceleration [rad/s^2 or m/s^2] a placeholder effort limit is replaced by (about a real wrist's)."""
+
+PLAUSIBLE_VELOCITY = 100.0
+"""Above this joint speed [rad/s] (a tenth of it in m/s) a velocity limit is taken as a placeholder."""
+
+SENSIBLE_VELOCITY = 10.0
+"""The speed [rad/s] (a tenth of it in m/s) a placeholder velocity limit is replaced by."""
+
+
+class WorkingLimits(NamedTuple):
+    """The limits the defaults derive from (see :meth:`Robot.working_limits`).
+
+    Attributes:
+        effort: per joint [N m or N].
+        velocity: per joint [rad/s or m/s].
+        findings: one line per kind of limit replaced.
+    """
+
+    effort: np.ndarray
+    velocity: np.ndarray
+    findings: tuple[str, ...]
+
+
 class LinkInertial(NamedTuple):
     """A URDF link's ``<inertial>`` as written (``None`` mass: the link has none).
 
@@ -162,6 +199,7 @@ class Robot:
         motors: Mapping[str, object] | None = None,
         link_inertials: Mapping[str, LinkInertial] | None = None,
         missing_limits: Mapping[str, tuple[str, ...]] | None = None,
+        urdf_notes: Sequence[str] = (),
     ) -> None:
         self.name = name
         self.source = source
@@ -170,6 +208,8 @@ class Robot:
         self._package_dirs = list(package_dirs)
         self._link_inertials = dict(link_inertials or {})
         self._missing_limits = dict(missing_limits or {})
+        self._working: WorkingLimits | None = None
+        self._urdf_notes = tuple(urdf_notes)
         self._lock_ids, self._lock_q = _lock_plan(full_model, locked_joints)
         self.locked_joints = {
             full_model.names[i]: float(
@@ -456,6 +496,7 @@ class Robot:
             motors=self.motors,
             link_inertials=self._link_inertials,
             missing_limits=self._missing_limits,
+            urdf_notes=self._urdf_notes,
         )
 
     def _reduced_copy(self) -> Robot:
@@ -540,6 +581,71 @@ class Robot:
         """Rotor inertia per joint added to ``H``'s diagonal [kg m^2 or kg]."""
         return np.array(self.model.armature, dtype=float)
 
+    # ------------------------------------------------------------------------ working limits
+    def working_limits(self) -> WorkingLimits:
+        """The effort and velocity limits the defaults derive from: the URDF's, or sensible ones where those are not.
+
+        Placeholder limits (1e4 to 1e9 in humanoid and research models) would give default moves
+        of thousands of rad/s and switching gains of millions of N m. Two tests, at the neutral
+        configuration (:meth:`neutral_coordinates`), with ``h_i = (H^-1)_ii`` joint i's mobility:
+
+        * effort: ``effort_i h_i``, the acceleration the motor would give its joint with every
+          other joint held, above :data:`PLAUSIBLE_ACCELERATION` (1e6 rad/s^2: the bare wrist
+          rolls of real arms reach 1.5e5 to 2.5e5), or an effort above :data:`LARGE_EFFORT`
+          (1000 N m: the joints of heavy industrial arms, which move inertias of hundreds of
+          kg m^2) that would still accelerate its joint at more than
+          :data:`SENSIBLE_ACCELERATION`; replaced by ``SENSIBLE_ACCELERATION / h_i + 2 |G_i|``.
+        * velocity: above :data:`PLAUSIBLE_VELOCITY` (rad/s; the tenth of it in m/s for a
+          prismatic joint); replaced by :data:`SENSIBLE_VELOCITY` (the tenth in m/s).
+
+        The URDF's limits stay the ones the controllers clamp to and the result reports.
+        """
+        if self._working is None:
+            self._working = self._compute_working_limits()
+        return self._working
+
+    def _compute_working_limits(self) -> WorkingLimits:
+        effort, velocity = np.array(self._effort_limit), np.array(self._velocity_limit)
+        prismatic = np.array([k is JointKind.PRISMATIC for k in self.joint_kinds])
+        unit = np.where(prismatic, 0.1, 1.0)  # m/s for rad/s
+        findings = []
+        q = self.configuration(self.neutral_coordinates())
+        try:
+            mobility = np.diag(np.linalg.inv(self.mass_matrix(q)))
+        except np.linalg.LinAlgError:  # singular dynamics: completeness() says so
+            mobility = np.zeros(self.nv)
+        with np.errstate(all="ignore"):
+            acceleration = effort * mobility
+        implausible = (
+            np.isfinite(effort)
+            & np.isfinite(acceleration)
+            & (
+                (acceleration > PLAUSIBLE_ACCELERATION)
+                | ((effort > LARGE_EFFORT) & (acceleration > SENSIBLE_ACCELERATION))
+            )
+        )
+        if implausible.any():
+            sensible = SENSIBLE_ACCELERATION / mobility + 2.0 * np.abs(self.gravity(q))
+            names = [self.joint_names[i] for i in np.flatnonzero(implausible)]
+            findings.append(
+                f"effort limits of {names} ({_listing(effort[implausible])}) would accelerate their joints at "
+                f"{_listing(acceleration[implausible])} rad/s^2, far above what a motor gives its links "
+                f"(placeholders?): the default move, gains and realistic plant use {_listing(sensible[implausible])}"
+                " instead"
+            )
+            effort = np.where(implausible, sensible, effort)
+        fast = np.isfinite(velocity) & (velocity > PLAUSIBLE_VELOCITY * unit)
+        if fast.any():
+            names = [self.joint_names[i] for i in np.flatnonzero(fast)]
+            findings.append(
+                f"velocity limits of {names} ({_listing(velocity[fast])}) are far above the "
+                f"{PLAUSIBLE_VELOCITY:g} rad/s "
+                f"({0.1 * PLAUSIBLE_VELOCITY:g} m/s) an arm joint reaches (placeholders?): the default move uses "
+                f"{SENSIBLE_VELOCITY:g} rad/s ({0.1 * SENSIBLE_VELOCITY:g} m/s) instead"
+            )
+            velocity = np.where(fast, SENSIBLE_VELOCITY * unit, velocity)
+        return WorkingLimits(_read_only(effort), _read_only(velocity), tuple(findings))
+
     # ----------------------------------------------------------------------- completeness
     def completeness(self) -> list[ModelProblem]:
         """What the model lacks, each finding with what it blocks (see :class:`Requirement`).
@@ -548,8 +654,9 @@ class Robot:
           dynamics would be singular. This is the only finding that blocks a simulation.
         * EFFORT, VELOCITY, POSITION: a movable joint without ``<limit>``, without ``effort`` or
           ``velocity``, with a zero or infinite one, or a bounded joint without ``lower < upper``.
-        * NONE (warnings): a moving link without inertial or with zero mass; a negative mass; a
-          rotational inertia that is not positive definite or breaks the triangle inequality.
+        * NONE (warnings): a moving link without inertial or with zero mass; a rotational inertia
+          that breaks the triangle inequality. (A negative mass or principal moment is refused at
+          load: :func:`load_robot`.)
         """
         problems = []
         for i, name in enumerate(self.joint_names):
@@ -624,8 +731,33 @@ class Robot:
             raise IncompleteModel(f"{self.source}: cannot run: " + "; ".join(blocking))
 
     def warnings(self) -> list[str]:
-        """The non-blocking findings of :meth:`completeness`, one line each."""
-        return [f"{p.item}: {p.message}" for p in self.completeness() if not p.blocking]
+        """The non-blocking findings of :meth:`completeness` and of :meth:`working_limits`, one line each."""
+        findings = [f"{p.item}: {p.message}" for p in self.completeness() if not p.blocking]
+        return [*self._urdf_notes, *findings, *self.working_limits().findings]
+
+
+def _refuse_impossible_inertials(source: str, model: pin.Model, inertials: Mapping[str, LinkInertial]) -> None:
+    """Refuse a moving link whose mass is negative or whose rotational inertia has a negative principal moment.
+
+    Such a body has no physical meaning and can make ``H(q)`` indefinite (forward dynamics then
+    accelerates against the applied torque). A triangle-inequality violation is only warned about
+    (:meth:`Robot.completeness`): ``H`` stays positive definite, and published files need it
+    (pybullet's xArm 6 breaks it by up to 41 %).
+    """
+    moving = _moving_links(model)
+    for link, inertial in inertials.items():
+        if link not in moving or inertial.mass is None:
+            continue
+        if inertial.mass < 0:
+            raise InvalidURDF(f"{source}: link '{link}' has a negative mass {inertial.mass:g} kg; masses must be >= 0")
+        if inertial.inertia is None or inertial.mass == 0:
+            continue
+        moments = np.linalg.eigvalsh(0.5 * (inertial.inertia + inertial.inertia.T))
+        if moments.min() < -1e-12 * max(float(np.abs(moments).max()), 1e-300):
+            raise InvalidURDF(
+                f"{source}: link '{link}': rotational inertia is not positive (semi-)definite, principal moments "
+                f"{moments.round(12).tolist()} kg m^2; a body's moments are >= 0"
+            )
 
 
 def _inertial_findings(inertial: LinkInertial) -> list[str]:
@@ -650,6 +782,10 @@ def _inertial_findings(inertial: LinkInertial) -> list[str]:
                 f"principal moments {moments.round(12).tolist()} break the triangle inequality (I1 + I2 >= I3)"
             )
     return findings
+
+
+def _listing(values) -> str:
+    return ", ".join(f"{x:.3g}" for x in values)
 
 
 def is_real_number(value) -> bool:
@@ -817,6 +953,8 @@ def _build(
         raise InvalidURDF(f"{source}: Pinocchio cannot read it: {detail}")
     if full_model.njoints <= 1:
         raise InvalidURDF(f"{source}: the URDF has no movable joint")
+    inertials = _link_inertials(urdf_xml)
+    _refuse_impossible_inertials(source, full_model, inertials)
     motors = {}
     if source == "generated":
         from .models import scara
@@ -830,8 +968,9 @@ def _build(
         locked_joints=locked,
         package_dirs=package_dirs,
         motors=motors,
-        link_inertials=_link_inertials(urdf_xml),
+        link_inertials=inertials,
         missing_limits=document.missing_limits,
+        urdf_notes=document.notes,
     )
 
 

@@ -33,7 +33,14 @@ from .trajectories import LSPB, Piecewise, Quintic, Trajectory
 from .trajectories.path import JointPath
 from .trajectories.scaled import TimeScaled, check_speed_scale
 from .trajectories.tool_path import ToolWaypoint
-from .tuning import MODEL_ERROR, default_gains, is_paper_scara, switching_coverage
+from .tuning import (
+    MODEL_ERROR,
+    TOLERANCE_SHARE,
+    default_gains,
+    is_paper_scara,
+    switching_coverage,
+    tracking_tolerance,
+)
 
 __all__ = [
     "ReferencePlan",
@@ -383,16 +390,64 @@ class Scenario:
             gains["delay_ticks"] = delay_ticks
         return cls(robot, **gains)
 
-    def coverage_findings(self, controller: Controller, reference: Trajectory) -> list[str]:
-        """Joints whose switching gain cannot cover what the law cannot predict (sliding mode only)."""
+    def coverage_findings(self, controller: Controller, reference: Trajectory, friction=None) -> list[str]:
+        """What the gains or the motors cannot cover, before the run, for every law.
+
+        Args:
+            controller: the built law.
+            reference: the move.
+            friction: the plant's :class:`~scara_pin.plant.JointFriction`, or None.
+
+        Sliding mode with a switching gain: joints whose ``u0`` is below what the law cannot predict
+        (the model error and the plant's friction, :func:`scara_pin.tuning.switching_coverage`).
+        Every law, where the plant has friction: joints whose effort cannot give the reference's
+        torque plus the friction's breakaway and viscous drag at the peak speed within 90 %.
+        """
+        robot = controller.robot
+        speed = _peak_speed(reference)
+        drag = None
+        if friction is not None:
+            drag = np.asarray(friction.static + friction.viscous * speed, dtype=float) * np.ones(robot.nv)
+        findings = []
+        if drag is not None:
+            demand = effort_demand(robot, reference)
+            short = drag + demand.torque - 0.9 * demand.limit
+            findings += [
+                f"joint {robot.joint_names[i]}: the motor cannot give the {demand.torque[i]:.4g} the reference needs "
+                f"plus the {drag[i]:.4g} of friction within 90% of its effort limit {demand.limit[i]:.4g}"
+                for i in np.flatnonzero(short > 0)
+            ]
         if self.controller not in ("vs", "vs-eq", "vs-implicit"):
-            return []
+            return findings
         u0 = controller.parameters()["switching_gain"]
-        coverage = switching_coverage(self.controller, controller.robot, reference, u0, self.model_error)
-        return [
-            f"joint {controller.robot.joint_names[i]}: switching gain {coverage.switching_gain[i]:.4g} is below the "
+        coverage = switching_coverage(self.controller, robot, reference, u0, self.model_error, drag)
+        return findings + [
+            f"joint {robot.joint_names[i]}: switching gain {coverage.switching_gain[i]:.4g} is below the "
             f"{coverage.unpredicted[i]:.4g} the law cannot predict under a {self.model_error:.0%} model error"
+            + ("" if drag is None else " and the plant's friction")
             for i in np.flatnonzero(~coverage.covered)
+        ]
+
+    def tolerance(self, controller: Controller, reference: Trajectory) -> tuple[np.ndarray | None, list[str]]:
+        """The tracking tolerance the gains promise per joint, and the joints where it is a large part of the move.
+
+        See :func:`scara_pin.tuning.tracking_tolerance`; a joint whose tolerance exceeds
+        :data:`scara_pin.tuning.TOLERANCE_SHARE` of its move is reported.
+        """
+        robot = controller.robot
+        tolerance = tracking_tolerance(
+            self.controller, robot, reference, controller.parameters(), self.control_period, self.model_error
+        )
+        if tolerance is None:
+            return None, []
+        samples = reference.sample_many(np.linspace(0.0, reference.duration, 201)).q
+        move = np.abs(samples - samples[0]).max(axis=0)
+        return tolerance, [
+            f"joint {robot.joint_names[i]}: the gains promise |e| <= {tolerance[i]:.3g} only, "
+            f"{tolerance[i] / move[i]:.0%} of its {move[i]:.3g} move (its effort limit and friction are large "
+            f"against its inertia at a {self.control_period * 1e3:g} ms period)"
+            for i in np.flatnonzero(tolerance > TOLERANCE_SHARE * move)
+            if move[i] > 0
         ]
 
     def build(self, robot: Robot | None = None) -> Simulation:
@@ -410,14 +465,15 @@ class Scenario:
         spec = self.plant_spec(robot)
         # Gains are derived from the move as planned: a faster run of it meets the same controller.
         controller = self.build_controller(robot, plan.planned or reference, spec.delay_ticks)
-        warnings = [*robot.warnings(), *plan.findings, *self.coverage_findings(controller, reference)]
-        warnings += switching_gain_findings(controller)
+        plant = spec.build(robot, integrator=self.integrator)
+        tolerance, loose = self.tolerance(controller, reference)
+        coverage = self.coverage_findings(controller, reference, plant.friction)
+        warnings = [*robot.warnings(), *plan.findings, *coverage, *loose, *switching_gain_findings(controller)]
         options = self._simulation_options(reference)
         if spec.delay_ticks * self.control_period >= options["duration"]:
             warnings.append(
                 f"the plant's delay of {spec.delay_ticks} ticks is as long as the run or longer: no torque will act"
             )
-        plant = spec.build(robot, integrator=self.integrator)
         return Simulation(
             plant,
             controller,
@@ -427,6 +483,7 @@ class Scenario:
                 "reference_time_scale": plan.time_scale,
                 "reference_duration": reference.duration,
                 "plant": spec.as_dict(),
+                "tracking_tolerance": None if tolerance is None else tolerance.tolist(),
             },
             warnings=warnings,
             **options,
@@ -645,13 +702,19 @@ def _check_gains(controller: str, gains) -> dict[str, Any]:
     return out
 
 
+def _peak_speed(reference: Trajectory) -> np.ndarray:
+    """Largest ``|v_d|`` per joint along ``reference`` (201 samples)."""
+    return np.abs(reference.sample_many(np.linspace(0.0, reference.duration, 201)).v).max(axis=0)
+
+
 def default_reference(robot: Robot) -> dict[str, Any]:
     """A safe point-to-point move derived from the URDF's limits.
 
     Start at the middle of each joint's range (zero for continuous joints); move each joint by
     :data:`DEFAULT_TRAVEL_FRACTION` of its range (at most 2 pi), alternating direction from
     joint to joint; cruise at :data:`DEFAULT_SPEED_FRACTION` of the velocity limit and
-    accelerate at :data:`DEFAULT_ACCELERATION_RATE` times it.
+    accelerate at :data:`DEFAULT_ACCELERATION_RATE` times it. The velocity limits are the working
+    ones (:meth:`scara_pin.Robot.working_limits`: a placeholder such as 50000 rad/s is replaced).
     """
     lower, upper = np.asarray(robot.position_lower), np.asarray(robot.position_upper)
     continuous = np.array([k is JointKind.CONTINUOUS for k in robot.joint_kinds])
@@ -659,7 +722,7 @@ def default_reference(robot: Robot) -> dict[str, Any]:
     span = np.where(continuous, 2 * np.pi, np.minimum(upper - lower, 2 * np.pi))
     direction = np.where(np.arange(robot.nv) % 2 == 0, 1.0, -1.0)
     goal = start + direction * DEFAULT_TRAVEL_FRACTION * span
-    velocity = np.asarray(robot.velocity_limit)
+    velocity = robot.working_limits().velocity
     return {
         "start": start.tolist(),
         "goal": goal.tolist(),

@@ -23,23 +23,42 @@ the torque then chatters between ``+-u0`` (the paper's (23) reach 2.6 near ``q2 
 * ``K_i`` proportional to ``1 / h_i`` (each joint's worst mobility), scaled so that the largest
   eigenvalue of ``T H(q)^-1 K`` over the sampled configurations is 1: the stiffest layer with
   no sign flip, a factor 2 from chattering.
-* ``u0 = min(2 tau_ff + d max|G| + 0.05 effort, 0.9 effort - max|G|)``: twice the torque the
+* ``u0 = min(2 tau_ff + d max|G| + F + 0.05 effort, 0.9 effort - max|G|)``: twice the torque the
   motion needs plus the gravity the model mispredicts under a model error ``d``
   (:data:`MODEL_ERROR`, masses and inertias within +-30 %, or the scenario's ``model_error``),
-  inside the effort limit with the gravity compensation on top.
+  plus the friction allowance ``F``, inside the effort limit with the gravity compensation on top.
 * ``eps = u0 k2 / K``.
 
-``vs-eq`` (model-based equivalent control) needs only to reject model error: its
-``u0 = min(d (tau_ff + max|G|) + 0.05 effort, 0.9 effort - max|G|)`` covers the error ``d`` in
-the model's torques, with the same ``K`` (so a thinner layer where ``u0`` is smaller).
+The friction allowance (:func:`friction_allowance`, :func:`coupled_friction`): each joint's
+breakaway :data:`FRICTION_BREAKAWAY_SHARE` (4.5 %) of its effort limit plus viscous drag of
+:data:`FRICTION_VISCOUS_SHARE` (2 %) of it per rad/s at the reference's peak speed, what
+``--plant realistic`` puts in; joint i covers its share of every joint's,
+``max over samples of sum_j |(H^-1)_ij| F_j / (H^-1)_ii`` (the heavy joints' friction falls partly
+on the light joints they carry). The effort limits are the working ones
+(:meth:`scara_pin.Robot.working_limits`: placeholders such as 1e9 N m replaced by sensible values).
+
+``vs-eq`` (model-based equivalent control) needs only to reject model error and friction: its
+``u0 = min(d (tau_ff + max|G|) + F + 0.05 effort, 0.9 effort - max|G|)``, with the same ``K`` (so
+a thinner layer where ``u0`` is smaller).
 
 What the switching gain must cover (:func:`unpredicted_torque`): for ``vs``, whose model holds
 only ``G``, the whole motion torque of a plant up to ``1 + d`` times heavier and the gravity
-error, ``(1 + d) tau_ff + d max|G|``; for ``vs-eq``, ``d (tau_ff + max|G|)``. Where the effort
-room is smaller, :func:`switching_coverage` says so before a run. With ``u0`` covering it, sigma
-stays in its layer, and the position error stays within ``eps / k1`` (``|sigma| <= eps`` and
+error, ``(1 + d) tau_ff + d max|G|``; for ``vs-eq``, ``d (tau_ff + max|G|)``; on a plant with
+friction, its share of that plant's friction too. Where the effort room is smaller,
+:func:`switching_coverage` says so before a run. With ``u0`` covering it, sigma stays in its
+layer, and the position error stays within ``eps / k1`` (``|sigma| <= eps`` and
 ``sigma = k1 e + k2 e'`` give ``|e| <= eps / k1`` for a run that starts on the reference): the
 error bound the tests hold the catalog arms to at plant masses x1.2 and x1.3.
+
+The tracking tolerance the gains state (:func:`tracking_tolerance`, printed with each run, in the
+result's metadata): that layer bound (for ``vs-implicit`` its wider implicit layer, for ``sta``
+the ``vs-eq`` rule's), at least :data:`TOLERANCE_FLOOR`; a joint whose tolerance exceeds
+:data:`TOLERANCE_SHARE` of its move is reported before the run. Inside the layer the law is a PD
+of stiffness ``K k1`` with ``K`` at the sampled-loop bound, so a friction ``F`` holds a light
+joint up to ``F / (K k1)`` off: about ``0.9 (effort / H) T^2`` under the realistic preset. Where
+the effort limit is large against the joint's inertia (bare wrists: 1e5 rad/s^2 and more) that
+is a large share of the move at a 1 ms period, and the warning says so; a faster control period
+shrinks it as ``T^2``.
 """
 
 from __future__ import annotations
@@ -57,16 +76,25 @@ from .trajectories import Trajectory
 __all__ = [
     "DEFAULT_BANDWIDTH",
     "DYNAMICS_SAMPLES",
+    "FRICTION_BREAKAWAY_SHARE",
+    "FRICTION_VISCOUS_SHARE",
     "MODEL_ERROR",
+    "TOLERANCE_FLOOR",
+    "TOLERANCE_SHARE",
     "Coverage",
     "DynamicsEnvelope",
     "boundary_layer_contraction",
+    "check_gravity_room",
+    "coupled_friction",
     "default_gains",
     "dynamics_envelope",
+    "friction_allowance",
     "is_paper_scara",
+    "layer_bound",
     "rule_gains",
     "sampled_loop_gain",
     "switching_coverage",
+    "tracking_tolerance",
     "unpredicted_torque",
 ]
 
@@ -75,6 +103,12 @@ DEFAULT_BANDWIDTH = 20.0
 
 DYNAMICS_SAMPLES = 41
 """Instants of the reference, evenly spaced from start to end, at which the rules sample the dynamics."""
+
+FRICTION_BREAKAWAY_SHARE = 0.045
+"""Breakaway friction the sliding-mode rules cover, as a share of each joint's effort limit."""
+
+FRICTION_VISCOUS_SHARE = 0.02
+"""Viscous friction the rules cover, as a share of the effort limit per rad/s (per m/s) of speed."""
 
 _LOOP_GAIN = 1.0
 _SURFACE_RATE_PER_SAMPLE = 0.05
@@ -91,6 +125,7 @@ class DynamicsEnvelope(NamedTuple):
         inverse_inertias: ``H(q)^-1`` at each sample, shape (samples, nv, nv).
         feedforward_torque: ``tau_ff_i``.
         max_gravity: largest ``|G_i(q_d)|``.
+        peak_velocity: largest ``|v_d,i|`` along the reference [rad/s or m/s].
     """
 
     inertia_diagonal: np.ndarray
@@ -98,6 +133,7 @@ class DynamicsEnvelope(NamedTuple):
     inverse_inertias: np.ndarray
     feedforward_torque: np.ndarray
     max_gravity: np.ndarray
+    peak_velocity: np.ndarray
 
 
 def dynamics_envelope(robot: Robot, reference: Trajectory) -> DynamicsEnvelope:
@@ -107,6 +143,7 @@ def dynamics_envelope(robot: Robot, reference: Trajectory) -> DynamicsEnvelope:
     inverses = []
     feedforward = np.zeros(robot.nv)
     gravity = np.zeros(robot.nv)
+    speed = np.zeros(robot.nv)
     for coords, velocity, acceleration in zip(samples.q, samples.v, samples.a, strict=True):
         q = robot.configuration(coords)
         inertia = robot.mass_matrix(q)
@@ -116,9 +153,10 @@ def dynamics_envelope(robot: Robot, reference: Trajectory) -> DynamicsEnvelope:
         tau = pin.rnea(robot.model, robot.data, q, velocity, acceleration) - g
         feedforward = np.maximum(feedforward, np.abs(tau))
         gravity = np.maximum(gravity, np.abs(g))
+        speed = np.maximum(speed, np.abs(velocity))
     inverse_inertias = np.array(inverses)
     mobility = np.max(np.diagonal(inverse_inertias, axis1=1, axis2=2), axis=0)
-    return DynamicsEnvelope(inertia_diagonal, mobility, inverse_inertias, feedforward, gravity)
+    return DynamicsEnvelope(inertia_diagonal, mobility, inverse_inertias, feedforward, gravity, speed)
 
 
 def sampled_loop_gain(envelope: DynamicsEnvelope, velocity_gain: np.ndarray, control_period: float) -> float:
@@ -136,6 +174,21 @@ def sampled_loop_gain(envelope: DynamicsEnvelope, velocity_gain: np.ndarray, con
 def is_paper_scara(robot: Robot) -> bool:
     """True for the paper's 2-DOF SCARA (catalog name ``scara``)."""
     return robot.name == "scara" and robot.joint_names == ("joint1", "joint2") and robot.source == "generated"
+
+
+def check_gravity_room(robot: Robot, envelope: DynamicsEnvelope) -> np.ndarray:
+    """The effort room ``0.9 effort - max|G|`` per joint, the working effort (:meth:`Robot.working_limits`).
+
+    Raises:
+        IncompleteModel: some joint cannot hold the arm against gravity within 90 % of its effort.
+    """
+    room = 0.9 * robot.working_limits().effort - envelope.max_gravity
+    if np.any(room <= 0):
+        weak = [robot.joint_names[i] for i in np.flatnonzero(room <= 0)]
+        raise IncompleteModel(
+            f"{robot.name}: joints {weak} cannot hold the arm against gravity within 90% of their effort limit"
+        )
+    return room
 
 
 def default_gains(
@@ -156,6 +209,7 @@ def default_gains(
     """
     if controller in ("vs", "vs-implicit") and is_paper_scara(robot):
         return {key: list(value) for key, value in PAPER_GAINS.items()}
+    check_gravity_room(robot, dynamics_envelope(robot, reference))  # every law, whatever its rule
     return rule_gains(controller, robot, reference, control_period, model_error)
 
 
@@ -184,18 +238,14 @@ def rule_gains(
     if controller in ("vs", "vs-eq"):
         k1 = np.full(robot.nv, _SURFACE_RATE_PER_SAMPLE / control_period)
         k2 = np.ones(robot.nv)
-        effort = np.asarray(robot.effort_limit)
-        room = 0.9 * effort - envelope.max_gravity
-        if np.any(room <= 0):
-            weak = [robot.joint_names[i] for i in np.flatnonzero(room <= 0)]
-            raise IncompleteModel(
-                f"{robot.name}: joints {weak} cannot hold the arm against gravity within 90% of their effort limit"
-            )
+        effort = robot.working_limits().effort
+        room = check_gravity_room(robot, envelope)
+        friction = coupled_friction(envelope, friction_allowance(effort, envelope.peak_velocity))
         if controller == "vs":
             wanted = 2.0 * envelope.feedforward_torque + model_error * envelope.max_gravity
         else:
             wanted = model_error * (envelope.feedforward_torque + envelope.max_gravity)
-        u0 = np.minimum(wanted + 0.05 * effort, room)
+        u0 = np.minimum(wanted + friction + 0.05 * effort, room)
         velocity_gain = 1.0 / envelope.mobility
         velocity_gain *= _LOOP_GAIN / sampled_loop_gain(envelope, velocity_gain, control_period)
         eps = u0 * k2 / velocity_gain
@@ -217,14 +267,18 @@ def _super_twisting_rule(robot: Robot, reference: Trajectory, control_period: fl
     ``sta`` commands accelerations (``u = G + H nu``), so its disturbance is what its model
     leaves out, in acceleration: ``a_d + H^-1 C v`` along the reference (the motion, for a plant
     up to ``1 + d`` times heavier) and ``d H^-1 G`` (the gravity error).
-    ``L_i = ((1 + d) max |A_i(t + W) - A_i(t)| + d max |B_i(t + W) - B_i(t)|) / W`` with those two
-    sampled along the reference and ``W`` = :data:`STA_RATE_WINDOW` (the LSPB's acceleration steps
-    spread over it), at least 1; ``alpha = 1.5 sqrt(L)``, ``beta = 1.1 L``; the surface as the
-    ``vs`` rule's (``k1 = 0.05 / T``, ``k2 = 1``).
+    ``L_i = ((1 + d) max |A_i(t + W) - A_i(t)| + d max |B_i(t + W) - B_i(t)| + F_i h_i) / W``,
+    with those two sampled along the reference, ``W`` = :data:`STA_RATE_WINDOW` (the LSPB's
+    acceleration steps spread over it) and ``F h`` the friction allowance (:func:`friction_allowance`)
+    through the joint's worst mobility ``h``: an acceleration that appears within a window as the
+    joint breaks away, at
+    least 1; ``alpha = 1.5 sqrt(L)``, ``beta = 1.1 L``; the surface as the ``vs`` rule's
+    (``k1 = 0.05 / T``, ``k2 = 1``). The law is told its loop's delay (``delay_ticks``) and
+    predicts through it.
     """
     times = np.arange(0.0, reference.duration + STA_RATE_WINDOW, STA_RATE_WINDOW / 4)
     samples = reference.sample_many(times)
-    motion, gravity = [], []
+    motion, gravity, inverses = [], [], []
     data = robot.model.createData()
     for coords, velocity, acceleration in zip(samples.q, samples.v, samples.a, strict=True):
         q = robot.configuration(coords)
@@ -232,18 +286,80 @@ def _super_twisting_rule(robot: Robot, reference: Trajectory, control_period: fl
         g = pin.computeGeneralizedGravity(robot.model, data, q)
         coriolis = pin.nonLinearEffects(robot.model, data, q, velocity) - g
         motion.append(acceleration + inverse @ coriolis)
+        inverses.append(inverse)
         gravity.append(inverse @ g)
     lag = 4  # samples per window
     motion_array, gravity_array = np.array(motion), np.array(gravity)
     rate = np.abs(motion_array[lag:] - motion_array[:-lag]).max(axis=0)
     gravity_rate = np.abs(gravity_array[lag:] - gravity_array[:-lag]).max(axis=0)
-    bound = np.maximum(((1 + model_error) * rate + model_error * gravity_rate) / STA_RATE_WINDOW, 1.0)
+    # Friction: an acceleration of up to F_i h_i (the joint's allowance through its worst mobility),
+    # which appears within a window when the joint breaks away or reverses. Through the coupling,
+    # |H^-1| F, the rate is as accurate on the catalog arms and chatters 1.2-2x more (Kinova: TV(u)
+    # 6.2e5 against 5.1e5 N m, joint 1 saturated 20 % of the run against 1.5 %).
+    effort = robot.working_limits().effort
+    allowance = friction_allowance(effort, np.abs(samples.v).max(axis=0))
+    friction = allowance * np.max([np.diag(inverse) for inverse in inverses], axis=0)
+    bound = np.maximum(((1 + model_error) * rate + model_error * gravity_rate + friction) / STA_RATE_WINDOW, 1.0)
     return {
         "k1": [_SURFACE_RATE_PER_SAMPLE / control_period] * robot.nv,
         "k2": [1.0] * robot.nv,
         "alpha": (1.5 * np.sqrt(bound)).tolist(),
         "beta": (1.1 * bound).tolist(),
     }
+
+
+TOLERANCE_FLOOR = 0.01
+"""The smallest tracking tolerance the rules state [rad or m]: below it a realistic plant's sensing,
+delay and breakaway friction move the error by up to about 6e-3 on the catalog arms."""
+
+TOLERANCE_SHARE = 0.25
+"""A stated tolerance above this share of a joint's move is reported before the run."""
+
+
+def layer_bound(
+    controller: str,
+    robot: Robot,
+    reference: Trajectory,
+    parameters: dict,
+    control_period: float,
+    model_error: float = MODEL_ERROR,
+):
+    """The position bound of a sliding-mode law's boundary layer per joint [rad or m], or None.
+
+    * ``vs``, ``vs-eq``: ``eps / k1`` (``|sigma| <= eps`` on a run that starts on the reference).
+    * ``vs-implicit``: its layer in the predicted sigma is ``eps + (k1 T + k2) T h u0`` wide
+      (:mod:`scara_pin.controllers.implicit`, per joint), so ``(eps + (k1 T + k2) T h u0) / k1``.
+    * ``sta``: the ``vs-eq`` rule's ``eps / k1``: the same surface and sampled loop rejecting the
+      same unpredicted torque (a model-based law's), with no layer of its own.
+    """
+    if controller == "sta":
+        parameters = rule_gains("vs-eq", robot, reference, control_period, model_error)
+        controller = "vs-eq"
+    if "boundary_layer" not in parameters:
+        return None
+    k1, k2 = np.asarray(parameters["k1"], float), np.asarray(parameters["k2"], float)
+    width = np.asarray(parameters["boundary_layer"], dtype=float) * np.ones(robot.nv)
+    if controller == "vs-implicit":
+        mobility = dynamics_envelope(robot, reference).mobility
+        u0 = np.asarray(parameters["switching_gain"], dtype=float)
+        width = width + (k1 * control_period + k2) * control_period * mobility * u0
+    return width / k1
+
+
+def tracking_tolerance(
+    controller: str,
+    robot: Robot,
+    reference: Trajectory,
+    parameters: dict,
+    control_period: float,
+    model_error: float = MODEL_ERROR,
+):
+    """The tracking tolerance a law's gains promise per joint: ``max(layer bound, TOLERANCE_FLOOR)``, or None.
+
+    See :func:`layer_bound`; None for laws without a layer bound (the classical ones).
+    """
+    bound = layer_bound(controller, robot, reference, parameters, control_period, model_error)
+    return None if bound is None else np.maximum(bound, TOLERANCE_FLOOR)
 
 
 class Coverage(NamedTuple):
@@ -260,19 +376,65 @@ class Coverage(NamedTuple):
     covered: np.ndarray
 
 
-def unpredicted_torque(controller: str, envelope: DynamicsEnvelope, model_error: float) -> np.ndarray:
-    """The torque a sliding-mode law's switched term must supply under ``model_error`` (module doc)."""
+def friction_allowance(effort, peak_velocity) -> np.ndarray:
+    """The joint friction the sliding-mode rules cover: breakaway plus viscous at the peak speed [N m or N].
+
+    ``effort (FRICTION_BREAKAWAY_SHARE + FRICTION_VISCOUS_SHARE |v|max)``: what the realistic plant
+    (:func:`scara_pin.plant.realistic_rule`) puts on a joint of that effort limit moving at the
+    reference's peak speed.
+    """
+    effort = np.asarray(effort, dtype=float)
+    return effort * (FRICTION_BREAKAWAY_SHARE + FRICTION_VISCOUS_SHARE * np.asarray(peak_velocity, dtype=float))
+
+
+def coupled_friction(envelope: DynamicsEnvelope, friction) -> np.ndarray:
+    """Joint i's share of every joint's friction ``F``: ``max over samples of sum_j |(H^-1)_ij| F_j / (H^-1)_ii``.
+
+    The switched term of joint i acts on sigma_i through ``(H^-1)_ii``, and joint j's friction
+    through ``(H^-1)_ij``: on a coupled arm the heavy proximal joints' friction falls partly on
+    the light joints they carry. At least ``F_i`` (equal to it on a decoupled arm) [N m or N].
+    """
+    friction = np.asarray(friction, dtype=float)
+    inverses = envelope.inverse_inertias
+    shares = np.abs(inverses) @ friction / np.diagonal(inverses, axis1=1, axis2=2)
+    return shares.max(axis=0)
+
+
+def unpredicted_torque(controller: str, envelope: DynamicsEnvelope, model_error: float, friction=0.0) -> np.ndarray:
+    """The torque a sliding-mode law's switched term must supply under ``model_error`` (module doc).
+
+    ``friction``: the joint friction to cover as well (:func:`friction_allowance`) [N m or N].
+    """
     if controller in ("vs", "vs-implicit"):
-        return (1.0 + model_error) * envelope.feedforward_torque + model_error * envelope.max_gravity
-    return model_error * (envelope.feedforward_torque + envelope.max_gravity)
+        motion = (1.0 + model_error) * envelope.feedforward_torque + model_error * envelope.max_gravity
+    else:
+        motion = model_error * (envelope.feedforward_torque + envelope.max_gravity)
+    return motion + friction
 
 
 def switching_coverage(
-    controller: str, robot: Robot, reference: Trajectory, switching_gain, model_error: float = MODEL_ERROR
+    controller: str,
+    robot: Robot,
+    reference: Trajectory,
+    switching_gain,
+    model_error: float = MODEL_ERROR,
+    friction=None,
 ) -> Coverage:
-    """Whether ``switching_gain`` covers what ``controller`` cannot predict along ``reference``."""
+    """Whether ``switching_gain`` covers what ``controller`` cannot predict along ``reference``.
+
+    Args:
+        controller: ``vs``, ``vs-implicit`` or ``vs-eq``.
+        robot: the controller's model.
+        reference: the move.
+        switching_gain: ``u0``, scalar or per joint [N m or N].
+        model_error: relative error of masses and inertias to cover.
+        friction: the plant's friction per joint at the reference's peak speed (breakaway plus
+            viscous) [N m or N], shared through the coupling (:func:`coupled_friction`); None for a
+            plant without friction.
+    """
     envelope = dynamics_envelope(robot, reference)
-    unpredicted = unpredicted_torque(controller, envelope, model_error)
+    shares = 0.0 if friction is None else coupled_friction(envelope, friction)
+    unpredicted = unpredicted_torque(controller, envelope, model_error, shares)
     u0 = np.asarray(switching_gain, dtype=float) * np.ones(robot.nv)
     return Coverage(unpredicted, u0, u0 >= unpredicted)
 

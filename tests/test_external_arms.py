@@ -18,7 +18,7 @@ from scara_pin.robot import gripper_joints
 from scara_pin.scenario import ReferenceSpec, Scenario
 
 URDFS = Path(__file__).resolve().parent / "urdf"
-EXTERNAL = ["kuka_iiwa", "xarm6_gripper", "iiwa_on_rail"]
+EXTERNAL = ["kuka_iiwa", "xarm6_gripper", "iiwa_on_rail", "ur5e_drake", "placeholder_tree"]
 
 
 def bound_ratio(simulation, result):
@@ -133,3 +133,90 @@ def test_a_given_move_the_motors_cannot_make_is_reported():
     assert "the reference: joint rail_joint needs" in line and "of its effort limit 87" in line
     assert "the motors cannot make this move" in line
     assert simulation.metadata["reference_time_scale"] == 1.0  # a given move is reported, never changed
+
+
+# ------------------------------------------------- realistic plant, placeholders, lenient reading
+def realistic_ratio(robot: str, controller: str) -> tuple[float, object]:
+    simulation = Scenario(robot=robot, controller=controller, plant={"preset": "realistic"}).build()
+    result = simulation.run()
+    tolerance = np.array(simulation.metadata["tracking_tolerance"])
+    return float(np.max(tracking_metrics(result).max_abs_position_error / tolerance)), simulation
+
+
+@pytest.mark.parametrize("controller", ["vs", "vs-implicit", "vs-eq", "sta"])
+@pytest.mark.parametrize("robot", ["ur5", "panda", "so101", str(URDFS / "ur5e_drake.urdf")])
+def test_a_realistic_plant_stays_within_the_stated_tolerance(robot, controller):
+    """Friction 3-4.5 % of effort, a tick of delay, an encoder: the gains cover the allowance (tuning)."""
+    ratio, _ = realistic_ratio(robot, controller)
+    assert ratio < 1.0
+
+
+def test_the_friction_allowance_is_what_the_realistic_plant_puts_in(load):
+    from scara_pin.plant import realistic_rule
+    from scara_pin.tuning import FRICTION_BREAKAWAY_SHARE, FRICTION_VISCOUS_SHARE
+
+    robot = load("ur5")
+    friction = realistic_rule(robot).friction
+    effort = np.asarray(robot.effort_limit)
+    np.testing.assert_allclose(np.asarray(friction["static"]) / effort, FRICTION_BREAKAWAY_SHARE)
+    np.testing.assert_allclose(np.asarray(friction["viscous"]) / effort, FRICTION_VISCOUS_SHARE)
+
+
+def test_without_the_friction_allowance_sta_leaves_the_ur5e_wrist_behind_on_a_realistic_plant():
+    """The super-twisting rule less its friction term (the rule before it covered friction) stalls."""
+    from scara_pin.tuning import STA_RATE_WINDOW, friction_allowance
+
+    robot = str(URDFS / "ur5e_drake.urdf")
+    ratio, simulation = realistic_ratio(robot, "sta")
+    model, reference = simulation.controller.robot, simulation.reference
+    gains = simulation.controller.parameters()
+    times = np.arange(0.0, reference.duration + STA_RATE_WINDOW, STA_RATE_WINDOW / 4)
+    samples = reference.sample_many(times)
+    allowance = friction_allowance(model.effort_limit, np.abs(samples.v).max(axis=0))
+    inverses = [np.linalg.inv(model.mass_matrix(model.configuration(q))) for q in samples.q]
+    friction_rate = allowance * np.max([np.diag(inverse) for inverse in inverses], axis=0) / STA_RATE_WINDOW
+    rate = np.maximum(np.array(gains["beta"]) / 1.1 - friction_rate, 1.0)
+    old = {"k1": gains["k1"], "k2": gains["k2"], "alpha": (1.5 * np.sqrt(rate)).tolist(), "beta": (1.1 * rate).tolist()}
+    result = Scenario(robot=robot, controller="sta", gains=old, plant={"preset": "realistic"}).build().run()
+    error = tracking_metrics(result).max_abs_position_error
+    tolerance = np.array(simulation.metadata["tracking_tolerance"])
+    assert ratio < 1.0 < np.max(error / tolerance)
+
+
+def test_placeholder_limits_are_named_and_replaced():
+    scenario = Scenario(robot=str(URDFS / "placeholder_tree.urdf"))
+    robot = scenario.load_robot()
+    warnings = robot.warnings()
+    (effort,) = [w for w in warnings if w.startswith("effort limits of")]
+    # every joint: the elbows by the 1e6 rad/s^2 test, the 1e4 N m torso and shoulders by the 1000 N m one
+    assert "['torso_yaw', 'left_shoulder', 'left_elbow', 'right_shoulder', 'right_elbow']" in effort
+    (velocity,) = [w for w in warnings if w.startswith("velocity limits of")]
+    assert "5e+04" in velocity and "torso_yaw" in velocity
+    working = robot.working_limits()
+    np.testing.assert_allclose(working.velocity, 10.0)
+    assert np.all(working.effort < 0.2 * robot.effort_limit)
+    reference = scenario.plan_reference(robot).trajectory
+    speed = np.abs(reference.sample_many(np.linspace(0, reference.duration, 101)).v).max()
+    assert speed <= 2.5 + 1e-9  # a quarter of the sensible 10 rad/s, not of 50000
+    gains = scenario.build_controller(robot, reference).parameters()
+    assert np.all(np.array(gains["switching_gain"]) < working.effort)
+    result = scenario.build().run()
+    assert np.all(np.isfinite(result.q)) and tracking_metrics(result).max_abs_position_error.max() < 0.01
+    for controller in ("vs", "vs-implicit", "vs-eq", "sta"):  # and on the realistic plant, whose friction follows
+        ratio, _ = realistic_ratio(str(URDFS / "placeholder_tree.urdf"), controller)
+        assert ratio < 1.0, controller
+
+
+def test_an_undeclared_namespace_prefix_is_read_with_a_warning_and_defects_still_refused(tmp_path):
+    robot = scara_pin.load_robot(URDFS / "ur5e_drake.urdf")
+    assert robot.nv == 6
+    assert "undeclared namespace prefix 'drake:' ignored" in robot.warnings()[0]
+    text = (URDFS / "ur5e_drake.urdf").read_text()
+    broken = tmp_path / "broken.urdf"
+    broken.write_text(text.replace("</robot>", "<link name='x'></robot>"))  # unclosed: a real defect
+    with pytest.raises(scara_pin.InvalidURDF, match="malformed XML"):
+        scara_pin.load_robot(broken)
+    twice = tmp_path / "twice.urdf"
+    twice.write_text(text.replace('<link name="wrist_3_link">', '<link name="wrist_2_link">'))
+    with pytest.raises(scara_pin.InvalidURDF, match="two links are named 'wrist_2_link'"):
+        scara_pin.load_robot(twice)

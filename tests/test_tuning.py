@@ -18,6 +18,7 @@ from scara_pin.tuning import (
     dynamics_envelope,
     rule_gains,
     sampled_loop_gain,
+    switching_coverage,
 )
 
 
@@ -101,7 +102,19 @@ def envelope_by_hand(robot, reference):
         feedforward.append(np.abs(robot.inverse_dynamics(q, desired.v, desired.a) - g))
         gravity.append(np.abs(g))
     inverses = np.array(inverses)
+    speed = np.max([np.abs(reference.sample(t).v) for t in times], axis=0)
     return {
+        "speed": speed,
+        # the friction allowance: breakaway 4.5 % of the effort, viscous 2 % of it per rad/s at the peak
+        # speed; joint i's share of every joint's, sum_j |(H^-1)_ij| F_j / (H^-1)_ii, at its worst sample
+        "friction": np.max(
+            [
+                sum(abs(inverse[:, j]) * robot.effort_limit[j] * (0.045 + 0.02 * speed[j]) for j in range(robot.nv))
+                / np.diag(inverse)
+                for inverse in inverses
+            ],
+            axis=0,
+        ),
         "m": np.max(diagonal, axis=0),
         "h": np.max([np.diag(x) for x in inverses], axis=0),
         "tau_ff": np.max(feedforward, axis=0),
@@ -126,9 +139,9 @@ def test_sliding_mode_rule_by_hand(load, name, period, controller):
     np.testing.assert_allclose(gains["k2"], 1.0)
     room = 0.9 * effort - env["g"]
     if controller == "vs":
-        u0 = np.minimum(2.0 * env["tau_ff"] + 0.3 * env["g"] + 0.05 * effort, room)
+        u0 = np.minimum(2.0 * env["tau_ff"] + 0.3 * env["g"] + env["friction"] + 0.05 * effort, room)
     else:
-        u0 = np.minimum(0.3 * (env["tau_ff"] + env["g"]) + 0.05 * effort, room)
+        u0 = np.minimum(0.3 * (env["tau_ff"] + env["g"]) + env["friction"] + 0.05 * effort, room)
     np.testing.assert_allclose(gains["switching_gain"], u0, rtol=1e-9)
     velocity_gain = gains["switching_gain"] * gains["k2"] / gains["boundary_layer"]
     # K_i proportional to 1 / h_i, scaled so that the worst T H^-1 K has spectral radius 1.
@@ -192,8 +205,16 @@ def test_a_switching_gain_that_cannot_cover_the_model_error_is_said_before_the_r
     )
     # Gravity takes 4.9 of the 0.9 * 7 = 6.3 N m of room; a 30 % error on it alone needs 1.47.
     simulation = Scenario(robot=str(urdf), controller="vs").build()
+    robot, reference = simulation.controller.robot, simulation.reference
     (line,) = [w for w in simulation.warnings if "switching gain" in w]
-    assert line.startswith("joint shoulder: switching gain 1.395 is below the 1.6") and "30% model error" in line
+    cover = switching_coverage("vs", robot, reference, 1.395).unpredicted  # the ideal plant: no friction
+    assert line.startswith(f"joint shoulder: switching gain 1.395 is below the {cover[0]:.4g}")
+    assert cover[0] == pytest.approx(1.6, abs=0.05) and line.endswith("30% model error")
+    # A plant with friction adds its breakaway and viscous drag to what u0 must cover.
+    realistic = Scenario(robot=str(urdf), controller="vs", plant={"preset": "realistic"}).build()
+    (line,) = [w for w in realistic.warnings if "switching gain" in w]
+    assert line.endswith("30% model error and the plant's friction")
+    assert float(line.split("below the ")[1].split()[0]) > cover[0] + 0.045 * 7
     assert not [
         w for w in Scenario(robot=str(urdf), controller="vs", model_error=0.1).build().warnings if "switching" in w
     ]
@@ -207,7 +228,7 @@ def test_super_twisting_rule_by_hand(load, name):
     gains = rule_gains("sta", robot, reference, 1e-3)
     window = 0.02
     times = np.arange(0.0, reference.duration + window, window / 4)
-    motion, gravity = [], []
+    motion, gravity, mobility, speed = [], [], [], []
     for t in times:
         desired = reference.sample(t)
         q = robot.configuration(desired.q)
@@ -215,9 +236,69 @@ def test_super_twisting_rule_by_hand(load, name):
         g = robot.gravity(q)
         motion.append(desired.a + inverse @ (robot.bias(q, desired.v) - g))
         gravity.append(inverse @ g)
+        mobility.append(inverse)
+        speed.append(np.abs(desired.v))
     motion, gravity = np.array(motion), np.array(gravity)
     rate = lambda x: np.abs(x[4:] - x[:-4]).max(axis=0)  # noqa: E731
-    bound = np.maximum((1.3 * rate(motion) + 0.3 * rate(gravity)) / window, 1.0)
+    # The friction allowance (breakaway 4.5 %, viscous 2 % per rad/s of the effort) through the worst (H^-1)_ii.
+    allowance = robot.effort_limit * (0.045 + 0.02 * np.max(speed, axis=0))
+    friction = allowance * np.max([np.diag(inverse) for inverse in mobility], axis=0)
+    bound = np.maximum((1.3 * rate(motion) + 0.3 * rate(gravity) + friction) / window, 1.0)
     np.testing.assert_allclose(gains["alpha"], 1.5 * np.sqrt(bound), rtol=1e-9)
     np.testing.assert_allclose(gains["beta"], 1.1 * bound, rtol=1e-9)
     assert gains["k1"] == [50.0] * robot.nv and gains["k2"] == [1.0] * robot.nv
+
+
+@pytest.mark.parametrize("controller", ["sta", "pd", "ct", "vs-eq"])
+def test_gravity_room_is_checked_for_every_law(tmp_path, controller):
+    urdf = tmp_path / "weak.urdf"
+    urdf.write_text(
+        """<robot name="weak"><link name="base"/>
+        <link name="arm"><inertial><origin xyz="0.5 0 0"/><mass value="10"/>
+        <inertia ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial></link>
+        <joint name="shoulder" type="revolute"><parent link="base"/><child link="arm"/><axis xyz="0 1 0"/>
+        <limit lower="-1" upper="1" effort="5" velocity="1"/></joint></robot>"""
+    )
+    with pytest.raises(IncompleteModel, match=r"\['shoulder'\] cannot hold the arm against gravity"):
+        Scenario(robot=str(urdf), controller=controller).build()
+
+
+@pytest.mark.parametrize("controller", ["vs", "vs-eq", "vs-implicit", "sta"])
+def test_the_stated_tolerance_is_the_laws_layer_bound_by_hand(load, controller):
+    """vs, vs-eq: eps / k1; vs-implicit: its implicit layer (eps + (k1 T + k2) T h u0) / k1; sta: vs-eq's; >= 0.01."""
+    from scara_pin.tuning import tracking_tolerance
+
+    robot = load("ur5")
+    period = 2e-3
+    reference = Scenario(robot="ur5").trajectory(robot)
+    own = rule_gains(controller, robot, reference, period)
+    gains = rule_gains("vs-eq", robot, reference, period) if controller == "sta" else own
+    k1, k2 = np.array(gains["k1"]), np.array(gains["k2"])
+    width = np.array(gains["boundary_layer"])
+    if controller == "vs-implicit":
+        width = width + (k1 * period + k2) * period * envelope_by_hand(robot, reference)["h"] * np.array(
+            gains["switching_gain"]
+        )
+    expected = np.maximum(width / k1, 0.01)
+    assert np.any(width / k1 > 0.01) and np.any(width / k1 < 0.01)  # both branches of the floor are used
+    np.testing.assert_allclose(tracking_tolerance(controller, robot, reference, own, period), expected, rtol=1e-9)
+
+
+@pytest.mark.parametrize("controller", ["sta", "pd", "vs-eq"])
+def test_a_motor_that_cannot_also_drive_through_the_plants_friction_is_named_before_the_run(tmp_path, controller):
+    """Gravity 1 kg x 9.81 x 0.5 m = 4.9 N m fits 90 % of 5.7 N m (5.13); with the realistic friction it does not."""
+    urdf = tmp_path / "tight.urdf"
+    urdf.write_text(
+        """<robot name="tight"><link name="base"/>
+        <link name="arm"><inertial><origin xyz="0.5 0 0"/><mass value="1"/>
+        <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+        <joint name="shoulder" type="revolute"><parent link="base"/><child link="arm"/><axis xyz="0 1 0"/>
+        <limit lower="-1" upper="1" effort="5.7" velocity="1"/></joint></robot>"""
+    )
+    realistic = Scenario(robot=str(urdf), controller=controller, plant={"preset": "realistic"}).build()
+    (line,) = [w for w in realistic.warnings if "the motor cannot give" in w]
+    assert line.startswith("joint shoulder: the motor cannot give the ") and "of its effort limit 5.7" in line
+    drag = float(line.split("plus the ")[1].split()[0])
+    assert drag >= 0.045 * 5.7  # at least the breakaway
+    ideal = Scenario(robot=str(urdf), controller=controller).build()
+    assert not [w for w in ideal.warnings if "the motor cannot give" in w]  # no friction, nothing to say
