@@ -26,7 +26,8 @@ def default_guards(
 
     Finite state and torque; stale state (``stale_periods``); positions with a braking margin
     (joints with both position limits); velocities (joints with a velocity limit); the tracking
-    fault at :func:`~scara_pin.safety.tracking_tolerance`. The torque-rate limit is not a default:
+    fault at :func:`~scara_pin.safety.tracking_tolerance` (ten times what the gains promise, or 10 % of
+    the travel). The torque-rate limit is not a default:
     add a :class:`~scara_pin.safety.TorqueRateLimit` for a law that switches hard.
     """
     robot = controller.robot
@@ -36,5 +37,5 @@ def default_guards(
     velocity = np.asarray(robot.velocity_limit, dtype=float)
     if (np.isfinite(velocity) & (velocity > 0)).any():
         guards.append(VelocityGuard(robot))
-    guards.append(TrackingGuard(robot, tracking_tolerance(controller, reference)))
+    guards.append(TrackingGuard(robot, tracking_tolerance(controller, reference, control_period)))
     return guards

@@ -9,12 +9,13 @@ from ..controllers.base import per_joint_gain
 from ..errors import InvalidGain
 from ..robot import JointKind, Robot
 from ..trajectories import Trajectory
+from ..tuning import tracking_tolerance as promised_tolerance
 from .base import Guard, TickView, Trip
 
 __all__ = ["TrackingGuard", "tracking_tolerance"]
 
 TOLERANCE_LAYER_FACTOR = 10.0
-"""The default fault bound is this many times a sliding-mode law's own bound ``eps / k1``."""
+"""The default fault bound is this many times the tolerance the law's gains promise."""
 TOLERANCE_SPAN_FRACTION = 0.1
 """... or this fraction of the joint's travel in the move, whichever is larger."""
 TOLERANCE_FLOOR = {JointKind.PRISMATIC: 0.005}
@@ -22,12 +23,15 @@ TOLERANCE_FLOOR = {JointKind.PRISMATIC: 0.005}
 _REVOLUTE_FLOOR = 0.02
 
 
-def tracking_tolerance(controller: Controller, reference: Trajectory, samples: int = 200) -> np.ndarray:
+def tracking_tolerance(
+    controller: Controller, reference: Trajectory, control_period: float = 1e-3, samples: int = 200
+) -> np.ndarray:
     """The default tracking-error fault bound per joint [rad or m] for ``controller`` on ``reference``.
 
-    The largest of: ``10 eps / k1`` for laws with a boundary layer ``eps > 0`` (inside its layer a
-    sliding-mode law keeps ``|e| <= eps / k1``, so ten times that is a fault, not a transient);
-    10 % of the joint's travel in the move (the largest ``|q_d(t) - q_d(0)|``); 0.02 rad (5 mm).
+    The largest of: ten times the tolerance the law's gains promise
+    (:func:`scara_pin.tuning.tracking_tolerance`: a sliding-mode law's layer bound, ``eps / k1`` for
+    ``vs``; none for the classical laws), so that a fault is not a transient; 10 % of the joint's
+    travel in the move (the largest ``|q_d(t) - q_d(0)|``); 0.02 rad (5 mm).
     """
     robot = controller.robot
     times = np.linspace(0.0, reference.duration, samples)
@@ -35,10 +39,10 @@ def tracking_tolerance(controller: Controller, reference: Trajectory, samples: i
     span = np.abs(desired - desired[0]).max(axis=0)
     floor = np.array([TOLERANCE_FLOOR.get(kind, _REVOLUTE_FLOOR) for kind in robot.joint_kinds])
     tolerance = np.maximum(TOLERANCE_SPAN_FRACTION * span, floor)
-    parameters = controller.parameters()
-    if "boundary_layer" in parameters and "k1" in parameters:
-        layer = np.asarray(parameters["boundary_layer"], dtype=float) / np.asarray(parameters["k1"], dtype=float)
-        tolerance = np.maximum(tolerance, TOLERANCE_LAYER_FACTOR * layer)
+    period = getattr(controller, "control_period", control_period)  # a law's own, where it has one
+    promised = promised_tolerance(controller.name, robot, reference, controller.parameters(), period)
+    if promised is not None:
+        tolerance = np.maximum(tolerance, TOLERANCE_LAYER_FACTOR * promised)
     return tolerance
 
 
