@@ -611,6 +611,175 @@ def _add_simulate_options(parser: argparse.ArgumentParser) -> None:
     _add_visual_options(parser, live_flag=True)
 
 
+def _cmd_ros_controller(args: argparse.Namespace) -> int:
+    from .ros.dds import import_rclpy
+
+    _check_ros_outputs(args)
+    import_rclpy()  # one line naming the extra, before any work
+    from .ros.controller import ControllerOptions, run_controller
+
+    scenario = _scenario_from_args(args)
+    options = ControllerOptions(
+        state_topic=args.state_topic,
+        command_topic=args.command_topic,
+        command_joints=None if args.command_joints is None else tuple(args.command_joints),
+        trajectory_topic=args.trajectory_topic,
+        duration=args.duration,
+        out=args.out,
+        safe_state=args.safe_state,
+        stale_periods=args.stale_periods,
+        estimator=args.estimator,
+        start_tolerance=args.start_tolerance,
+        diagnostics_rate=args.diagnostics_rate,
+        wait_for_states=args.wait_for_states,
+        allow_network=args.allow_network,
+        executor=args.executor,
+        delay_ticks=args.delay_ticks,
+        timing=args.timing,
+    )
+    return run_controller(scenario, options)
+
+
+def _cmd_ros_sim(args: argparse.Namespace) -> int:
+    from .ros.dds import import_rclpy
+
+    _check_ros_outputs(args)
+    import_rclpy()
+    from .ros.sim import SimOptions, run_sim
+
+    scenario = _scenario_from_args(args)
+    options = SimOptions(
+        rate=args.rate,
+        lockstep=args.lockstep,
+        duration=args.duration,
+        out=args.out,
+        state_topic=args.state_topic,
+        command_topic=args.command_topic,
+        command_joints=None if args.command_joints is None else tuple(args.command_joints),
+        allow_network=args.allow_network,
+        executor=args.executor,
+        timing=args.timing,
+    )
+    return run_sim(scenario, options)
+
+
+def _check_ros_outputs(args: argparse.Namespace) -> None:
+    from .errors import InvalidArgument
+    from .files import check_writable
+
+    for option in ("out", "timing"):
+        value = getattr(args, option)
+        if value is None:
+            continue
+        if not value.lower().endswith(".npz"):
+            raise InvalidArgument(f"--{option} must end in .npz, got '{value}'")
+        check_writable(value, f"--{option}")
+    if args.out and args.timing and os.path.realpath(args.out) == os.path.realpath(args.timing):
+        raise InvalidArgument(f"--out and --timing name the same file '{args.out}'")
+
+
+def _add_ros_options(parser: argparse.ArgumentParser, *, controller: bool) -> None:
+    from .ros.driver import EXECUTORS
+
+    group = parser.add_argument_group("ROS 2")
+    group.add_argument(
+        "--state-topic", default="/joint_states", metavar="TOPIC", help="sensor_msgs/JointState [default: %(default)s]"
+    )
+    group.add_argument(
+        "--command-topic",
+        default="/effort_controller/commands",
+        metavar="TOPIC",
+        help="std_msgs/Float64MultiArray of an effort controller [default: %(default)s]",
+    )
+    group.add_argument(
+        "--command-joints",
+        type=_names,
+        metavar="A,B,...",
+        help="the effort controller's joints, in its order [default: the model's]",
+    )
+    group.add_argument(
+        "--allow-network",
+        action="store_true",
+        help="do not restrict DDS to loopback and shared memory (Fast DDS defaults, or your own profile)",
+    )
+    group.add_argument(
+        "--executor", choices=list(EXECUTORS), default="events", help="rclpy executor [default: %(default)s]"
+    )
+    group.add_argument("--out", metavar="RUN.npz", help="the log (the result file `view` and --plot read)")
+    group.add_argument("--timing", metavar="TIMES.npz", help="per-tick monotonic times, for latency figures")
+    if controller:
+        group.add_argument(
+            "--duration",
+            type=float,
+            metavar="S",
+            help="end after S s of measured time [default: the move and its hold; with --trajectory-topic: until "
+            "SIGINT/SIGTERM]",
+        )
+        group.add_argument(
+            "--trajectory-topic",
+            metavar="TOPIC",
+            help="follow trajectory_msgs/JointTrajectory from this topic instead of the scenario's move",
+        )
+        group.add_argument(
+            "--safe-state",
+            choices=["damping", "zero"],
+            default="damping",
+            help="what a trip commands [default: %(default)s]",
+        )
+        group.add_argument(
+            "--stale-periods",
+            type=int,
+            default=3,
+            metavar="N",
+            help="the watchdog trips after N periods without a state [default: %(default)s]",
+        )
+        group.add_argument("--estimator", metavar="NAME", help="estimate velocities from positions (drives without)")
+        group.add_argument(
+            "--start-tolerance",
+            type=float,
+            default=0.01,
+            metavar="X",
+            help="largest gap between the arm and the move's start [rad or m] [default: %(default)s]",
+        )
+        group.add_argument(
+            "--diagnostics-rate", type=float, default=10.0, metavar="HZ", help="~/diagnostics rate [default: 10]"
+        )
+        group.add_argument(
+            "--wait-for-states", type=float, metavar="S", help="give up after S s without a joint state [default: wait]"
+        )
+        group.add_argument(
+            "--delay-ticks", type=int, default=0, metavar="N", help="the delay vs-implicit predicts over [default: 0]"
+        )
+    else:
+        group.add_argument("--rate", type=float, metavar="HZ", help="states per second [default: 1 / control period]")
+        group.add_argument("--lockstep", action="store_true", help="wait for each tick's command (reproducible)")
+        group.add_argument(
+            "--duration", type=float, metavar="S", help="end after S s of plant time [default: until SIGINT/SIGTERM]"
+        )
+
+
+def _add_ros_scenario_options(parser: argparse.ArgumentParser, *, plant: bool) -> None:
+    from .controllers import CONTROLLERS
+
+    parser.add_argument(
+        "--config", metavar="SCENARIO.toml", help="a TOML scenario (as simulate's); options override it"
+    )
+    parser.add_argument("--robot", help="catalog name or URDF path [default: scara]")
+    parser.add_argument("--lock", action="append", metavar="JOINT[=VALUE]", help="lock a joint (repeatable)")
+    parser.add_argument("--unlock", action="append", metavar="JOINT", help="free a joint the default locks")
+    parser.add_argument("--control-period", type=float, metavar="S", help="controller period [s] [default: 0.001]")
+    parser.add_argument("--hold", type=float, metavar="S", help="time the goal is held after the motion [s]")
+    if plant:
+        parser.add_argument("--mass-scale", type=float, metavar="S", help="plant masses/inertias times S")
+        parser.add_argument("--plant-substeps", type=int, metavar="N", help="plant steps per period [default: 1]")
+        parser.add_argument("--integrator", choices=["rk4", "euler"], help="plant integrator [default: rk4]")
+        _add_plant_options(parser)
+    else:
+        parser.add_argument("--controller", choices=list(CONTROLLERS), help="controller [default: vs]")
+        gains = parser.add_argument_group("gains (a number, or one per joint comma-separated)")
+        _add_gain_options(gains, lambda text, owners, flag: f"{'/'.join(owners)}: {text}")
+
+
 class _OneLineParser(argparse.ArgumentParser):
     """Usage errors as one line on stderr and exit code 2."""
 
@@ -692,6 +861,16 @@ def build_parser() -> argparse.ArgumentParser:
         tuner, lambda text, owners, flag: argparse.SUPPRESS if flag else f"starting {'/'.join(owners)} gain"
     )
     tuner.set_defaults(func=_cmd_tune)
+    ros_controller = sub.add_parser(
+        "ros-controller", help="a controller as a ROS 2 node on ros2_control's effort interface (extra: ros)"
+    )
+    _add_ros_scenario_options(ros_controller, plant=False)
+    _add_ros_options(ros_controller, controller=True)
+    ros_controller.set_defaults(func=_cmd_ros_controller)
+    ros_sim = sub.add_parser("ros-sim", help="the project's plant as a ROS 2 arm to test a controller against")
+    _add_ros_scenario_options(ros_sim, plant=True)
+    _add_ros_options(ros_sim, controller=False)
+    ros_sim.set_defaults(func=_cmd_ros_sim)
     view = sub.add_parser("view", help="replay a saved run in meshcat (live, or as a playback page)")
     view.add_argument("result", metavar="RUN.npz", help="a result saved by `simulate --out`")
     _add_visual_options(view, live_flag=True)

@@ -1,0 +1,405 @@
+"""``scara-pin ros-controller``: any controller as a ROS 2 node on ros2_control's effort interface.
+
+The node runs :class:`~scara_pin.loop.ControlLoop` (safety included) with :class:`RosDriver`:
+``sensor_msgs/JointState`` in (joints matched by name), ``std_msgs/Float64MultiArray`` out on
+``--command-topic`` in ``--command-joints`` order, paced by the joint states. The reference is
+the scenario's move (``--config``), or the ``trajectory_msgs/JointTrajectory`` messages received
+on ``--trajectory-topic`` (interpolated through their points from their header stamps, as
+``joint_trajectory_controller`` does).
+
+Topics besides those two (relative to the node, ``/scara_pin_controller/...``):
+
+* ``~/diagnostics`` (``std_msgs/String``, JSON, ``--diagnostics-rate`` Hz): sigma, saturated
+  joints, the safety state and the last trip, overruns, stale ticks, dropped messages.
+* ``~/reset`` (``std_msgs/Empty``): the user's acknowledgement of a trip; the law runs again from
+  the next fresh state.
+
+Stopping: SIGINT or SIGTERM ends the loop after its tick, publishes zero torque (and waits for the
+reliable publish to be acknowledged), writes ``--out`` and exits 0: a signal is how ROS ends a
+node (``ros2 launch`` sends SIGINT), and the log says it was stopped. A signal before the first
+joint state exits 130 / 143 with nothing written.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from ..errors import InvalidArgument, InvalidReference
+from ..trajectories import Reference, TimedPoints, Trajectory
+from .messages import NANOSECONDS, Drop, DropCounter, stamp_nanoseconds
+
+__all__ = ["ControllerOptions", "FollowedTrajectory", "run_controller", "trajectory_from_message"]
+
+
+class ControllerOptions(NamedTuple):
+    """What ``ros-controller`` is asked to do (the CLI's options)."""
+
+    state_topic: str = "/joint_states"
+    command_topic: str = "/effort_controller/commands"
+    command_joints: tuple[str, ...] | None = None
+    trajectory_topic: str | None = None
+    duration: float | None = None  # [s]; None: the scenario's run (the move and its hold), or until a signal
+    out: str | None = None
+    safe_state: str = "damping"
+    stale_periods: int = 3
+    estimator: str | None = None
+    start_tolerance: float = 0.01  # [rad or m] between the first state and the move's start
+    diagnostics_rate: float = 10.0  # [Hz]
+    wait_for_states: float | None = None  # [s]; None: until a signal
+    allow_network: bool = False
+    executor: str = "events"
+    delay_ticks: int = 0
+    timing: str | None = None
+
+
+def run_controller(scenario, options: ControllerOptions, log=None) -> int:
+    """Run the node until the move ends, or a signal; 0 when it stopped as asked (the log written)."""
+    from .session import Session
+
+    robot = scenario.load_robot()
+    robot.check_complete(scenario.requirements())
+    plan = scenario.plan_reference(robot)
+    move = plan.trajectory
+    controller = scenario.build_controller(robot, move, options.delay_ticks)
+    period = scenario.control_period
+    if options.diagnostics_rate <= 0 or not math.isfinite(options.diagnostics_rate):
+        raise InvalidArgument(f"--diagnostics-rate must be a finite number > 0 [Hz], got {options.diagnostics_rate}")
+    if not (options.start_tolerance >= 0 and math.isfinite(options.start_tolerance)):
+        raise InvalidArgument(f"--start-tolerance must be a finite number >= 0, got {options.start_tolerance}")
+    estimator = _estimator(options.estimator, robot, period)
+    if options.trajectory_topic is None:
+        duration = options.duration if options.duration is not None else move.duration + scenario.hold
+    else:
+        duration = options.duration
+    with Session(
+        "scara_pin_controller", allow_network=options.allow_network, executor=options.executor, log=log
+    ) as session:
+        say = session._log
+        from .driver import RosDriver
+
+        node = session.node
+        driver = RosDriver(
+            node,
+            session.executor,
+            robot,
+            control_period=period,
+            measures_velocity=estimator is None,
+            command_joints=options.command_joints,
+            state_topic=options.state_topic,
+            command_topic=options.command_topic,
+            report=node.get_logger().warning,
+        )
+        session.announce()
+        say(
+            f"scara_pin_controller: {controller.name} on {robot.name} at {1 / period:g} Hz; states on "
+            f"{options.state_topic}, commands on {options.command_topic} {list(driver.packer.command_joints)}"
+        )
+        first = _first_state(session, driver, options, say)
+        if first is None:
+            return 128 + session.signal if session.signal is not None else _no_states(options)
+        if options.trajectory_topic is None:
+            reference: Trajectory = move
+            _check_start(robot, first.position, move.start, options.start_tolerance)
+        else:
+            reference = FollowedTrajectory(robot, first.position)
+        from ..loop import ControlLoop
+
+        loop = ControlLoop(
+            controller,
+            reference,
+            driver,
+            control_period=period,
+            pacing="driver",
+            safe_state=options.safe_state,
+            estimator=estimator,
+            stale_periods=options.stale_periods,
+            give_up_after=None,
+            metadata={"scenario": scenario.as_dict(), "reference_time_scale": plan.time_scale},
+        )
+        session.on_signal = loop.stop
+        extras = _Topics(node, loop, driver, reference, options, period)
+        driver.on_write = extras.after_write
+        outcome = loop.run(duration)
+        driver.flush(1.0)  # the loop's last write (zero torque) reaches the effort controller
+        stopped_by = session.signal
+        stats = driver.statistics()
+    result = outcome.result
+    result.metadata["ros"] = {
+        **stats,
+        "stopped_by": None if stopped_by is None else _signal_name(stopped_by),
+        "executor": options.executor,
+        "transport": session.transport.description,
+        "trajectories": extras.trajectories,
+        "last_command": driver.last_command,
+    }
+    for trip in outcome.trips:
+        say(f"scara_pin_controller: {trip}")
+    if options.out:
+        _write(options, result, driver)
+    say(
+        f"scara_pin_controller: {len(result.t)} ticks, {outcome.overruns} overruns, {outcome.stale_ticks} stale, "
+        f"{stats['ticks_lost']} states lost, {driver.drops.total} dropped, {len(outcome.trips)} trip(s)"
+        + (f", stopped by {_signal_name(stopped_by)}" if stopped_by else "")
+        + (f"; log {options.out}" if options.out else "")
+    )
+    return 0
+
+
+def _write(options: ControllerOptions, result, driver) -> None:
+    from ..files import StagedOutputs
+    from ..results import save_npz
+
+    with StagedOutputs() as outputs:
+        outputs.stage(options.out, lambda tmp: save_npz(result, tmp))
+        if options.timing:
+
+            def timing(tmp: str) -> None:
+                with open(tmp, "wb") as handle:
+                    np.savez(handle, arrival=np.array(driver.arrival), written=np.array(driver.write_times))
+
+            outputs.stage(options.timing, timing)
+
+
+def _signal_name(signum: int) -> str:
+    import signal
+
+    return signal.Signals(signum).name
+
+
+def _no_states(options: ControllerOptions) -> int:
+    from .driver import NoJointStates
+
+    raise NoJointStates(f"no usable joint state on {options.state_topic} within {options.wait_for_states} s")
+
+
+def _first_state(session, driver, options: ControllerOptions, say):
+    """Spin until the first usable joint state (kept for the loop's first read), a signal or the wait's end."""
+    waited = 0.0
+    told = False
+    while session.signal is None:
+        state = driver.wait_for_state(0.1)
+        if state is not None:
+            return state
+        waited += 0.1
+        if not told and waited >= 1.0:
+            say(f"scara_pin_controller: waiting for joint states on {options.state_topic}")
+            told = True
+        if options.wait_for_states is not None and waited >= options.wait_for_states:
+            return None
+    return None
+
+
+def _check_start(robot, position: np.ndarray, start: np.ndarray, tolerance: float) -> None:
+    """Refuse a move that does not start where the arm is.
+
+    Raises:
+        InvalidReference: a joint is farther than ``tolerance`` from the move's start.
+    """
+    gap = np.abs(np.asarray(position) - start)
+    far = np.flatnonzero(gap > tolerance)
+    if far.size:
+        details = ", ".join(f"{robot.joint_names[i]} at {position[i]:.4g}, start {start[i]:.4g}" for i in far)
+        raise InvalidReference(
+            f"the arm is not at the move's start (tolerance {tolerance:g}): {details}; move it there first, or give "
+            "a --config whose start is where it is, or --start-tolerance"
+        )
+
+
+def _estimator(name: str | None, robot, period: float):
+    if name is None:
+        return None
+    try:
+        from ..estimation import ESTIMATORS
+    except ImportError:
+        raise InvalidArgument("velocity estimators are not available in this version of scara_pin") from None
+    if name not in ESTIMATORS:
+        raise InvalidArgument(f"unknown estimator {name!r}; known: {', '.join(ESTIMATORS)}")
+    cls = ESTIMATORS[name]
+    return cls.for_robot(robot, period) if hasattr(cls, "for_robot") else cls(robot.nv)
+
+
+class FollowedTrajectory(Trajectory):
+    """The reference a trajectory topic gives: a hold until the first trajectory, then each one in turn.
+
+    A trajectory received replaces the one followed from its start time (its header stamp, or
+    the time it arrived when the stamp is zero, as ``joint_trajectory_controller`` does). When its
+    first point comes after that start, the motion is joined from the reference at the start
+    time. Before the first trajectory, and after the last one's end, it holds.
+
+    Args:
+        robot: the model (joint names and limits).
+        hold: where to hold before the first trajectory (the arm's first measured position).
+    """
+
+    def __init__(self, robot, hold: np.ndarray) -> None:
+        super().__init__(hold, hold)
+        self.robot = robot
+        self._pieces: list[tuple[float, Trajectory]] = [(-math.inf, TimedPoints([0.0], [np.array(hold)]))]
+
+    @property
+    def duration(self) -> float:
+        """When the last trajectory received ends, on the loop's clock [s] (0 before any)."""
+        start, piece = self._pieces[-1]
+        return 0.0 if start == -math.inf else start + piece.duration
+
+    def follow(self, start: float, trajectory: TimedPoints) -> None:
+        """Follow ``trajectory`` from ``start`` [s, the loop's clock] on."""
+        self._pieces = [*[piece for piece in self._pieces if piece[0] < start][-1:], (start, trajectory)]
+
+    def sample(self, t: float) -> Reference:
+        """The reference at ``t`` [s]: the newest trajectory that has started by then."""
+        start, piece = self._piece(t)
+        return piece.sample(t - start if start != -math.inf else 0.0)
+
+    def _piece(self, t: float) -> tuple[float, Trajectory]:
+        for start, piece in reversed(self._pieces):
+            if start <= t:
+                return start, piece
+        return self._pieces[0]
+
+    def sample_many(self, times) -> Reference:
+        """The reference at each of ``times`` [s]."""
+        rows = [self.sample(float(t)) for t in np.asarray(times, dtype=float)]
+        return Reference(np.array([r.q for r in rows]), np.array([r.v for r in rows]), np.array([r.a for r in rows]))
+
+
+def trajectory_from_message(message, robot, start_of) -> tuple[float, TimedPoints]:
+    """A ``trajectory_msgs/JointTrajectory`` as its start [s, the loop's clock] and its motion from there.
+
+    Joints are matched by name; every model joint must be in the message and only model joints.
+
+    Args:
+        message: the message (read through its fields).
+        robot: the model.
+        start_of: ``start_of(stamp_ns) -> (start, reference at start)``; a stamp of 0 means now. A
+            first point after time zero is joined from that reference.
+
+    Raises:
+        InvalidReference: what is wrong with the message (names, lengths, times, values, limits).
+    """
+    names = list(message.joint_names)
+    unknown = [n for n in names if n not in robot.joint_names]
+    missing = [n for n in robot.joint_names if n not in names]
+    if unknown or missing or len(set(names)) != len(names):
+        raise InvalidReference(
+            f"trajectory joints {names} must be the model's {list(robot.joint_names)} in any order"
+            + (f" (unknown {unknown})" if unknown else "")
+            + (f" (missing {missing})" if missing else "")
+        )
+    index = [names.index(n) for n in robot.joint_names]
+    points = list(message.points)
+    if not points:
+        raise InvalidReference("a trajectory with no points")
+    try:
+        stamp = stamp_nanoseconds(message.header.stamp.sec, message.header.stamp.nanosec)
+    except InvalidArgument as exc:
+        raise InvalidReference(str(exc)) from None
+    start, joined_from = start_of(stamp)
+    times = [p.time_from_start.sec + p.time_from_start.nanosec / NANOSECONDS for p in points]
+    columns = {"positions": [], "velocities": [], "accelerations": []}
+    for field, rows in columns.items():
+        for k, point in enumerate(points):
+            values = list(getattr(point, field))
+            if values and len(values) != len(names):
+                raise InvalidReference(f"point {k}: {len(values)} {field} for {len(names)} joints")
+            rows.append(np.asarray(values, dtype=float)[index] if values else None)
+    given = {field: all(r is not None for r in rows) for field, rows in columns.items()}
+    if not given["positions"]:
+        raise InvalidReference("every point needs positions")
+    for field in ("velocities", "accelerations"):
+        if not given[field] and any(r is not None for r in columns[field]):
+            raise InvalidReference(f"{field} must be given at every point or at none")
+    positions = np.array(columns["positions"])
+    velocities = np.array(columns["velocities"]) if given["velocities"] else None
+    accelerations = np.array(columns["accelerations"]) if given["accelerations"] and given["velocities"] else None
+    if times[0] > 0:
+        times = [0.0, *times]
+        positions = np.vstack([joined_from.q, positions])
+        if velocities is not None:
+            velocities = np.vstack([joined_from.v, velocities])
+        if accelerations is not None:
+            accelerations = np.vstack([joined_from.a, accelerations])
+    return start, TimedPoints(times, positions, velocities, accelerations, robot=robot)
+
+
+class _Topics:
+    """The node's other topics: trajectories in, diagnostics out, reset in."""
+
+    def __init__(self, node, loop, driver, reference, options: ControllerOptions, period: float) -> None:
+        from std_msgs.msg import Empty, String
+
+        self.node, self.loop, self.driver, self.reference = node, loop, driver, reference
+        self.every = max(1, round(1.0 / (options.diagnostics_rate * period)))
+        self.trajectories = {"accepted": 0, "rejected": 0}
+        self._rejects = DropCounter(node.get_logger().warning, "trajectory")
+        self._message = String()
+        self._count = 0
+        self._saturated_ticks = 0
+        self._limit = np.asarray(loop.controller.robot.effort_limit)
+        self.diagnostics = node.create_publisher(String, "~/diagnostics", 10)
+        node.create_subscription(Empty, "~/reset", self._on_reset, 10)
+        if options.trajectory_topic is not None:
+            from trajectory_msgs.msg import JointTrajectory
+
+            node.create_subscription(JointTrajectory, options.trajectory_topic, self._on_trajectory, 10)
+
+    def _on_reset(self, message) -> None:
+        trip = self.loop.trip
+        self.node.get_logger().info(f"reset requested{f' (was: {trip})' if trip else ' (no trip)'}")
+        self.loop.reset_trip()
+
+    def _on_trajectory(self, message) -> None:
+        robot = self.loop.controller.robot
+
+        def start_of(stamp: int) -> tuple[float, Reference]:
+            start = self._now() if stamp == 0 or self.driver.stamps.epoch is None else self.driver.stamps.seconds(stamp)
+            return start, self.reference.sample(start)
+
+        try:
+            start, trajectory = trajectory_from_message(message, robot, start_of)
+        except (InvalidReference, InvalidArgument) as exc:
+            self.trajectories["rejected"] += 1
+            self._rejects(Drop.WRONG_LENGTH, str(exc))
+            return
+        self.reference.follow(start, trajectory)
+        self.trajectories["accepted"] += 1
+        self.node.get_logger().info(f"following a trajectory of {trajectory.duration:.3g} s from t = {start:.3f} s")
+
+    def _now(self) -> float:
+        clock = self.driver.stamps
+        return 0.0 if clock.epoch is None or self.driver.last_stamp is None else clock.seconds(self.driver.last_stamp)
+
+    def after_write(self, torque: np.ndarray) -> None:
+        self._count += 1
+        if np.any(np.abs(torque) >= self._limit):
+            self._saturated_ticks += 1
+        if self._count % self.every:
+            return
+        controller, loop = self.loop.controller, self.loop
+        sigma = controller.sigma
+        trip = loop.trip
+        status: dict[str, Any] = {
+            "t": self._now(),
+            "safety": "tripped" if trip is not None else "ok",
+            "trip": None if trip is None else str(trip),
+            "torque": [float(x) for x in torque],
+            "saturated": [
+                name
+                for name, x, m in zip(controller.robot.joint_names, torque, self._limit, strict=True)
+                if abs(x) >= m
+            ],
+            "saturated_ticks": self._saturated_ticks,
+            "sigma": None if sigma is None else np.asarray(sigma, dtype=float).tolist(),
+            "ticks": self._count,
+            "overruns": self.driver.overruns,
+            "states_lost": self.driver.lost,
+            "dropped": self.driver.drops.as_dict(),
+            "time": time.time(),
+        }
+        self._message.data = json.dumps(status)
+        self.diagnostics.publish(self._message)
