@@ -9,9 +9,9 @@ a test's stand-in.
   dropped with a :class:`Drop` reason, counted, and reported once per reason.
 * :class:`CommandPacker` orders a torque (the model's joint order) as ``--command-joints`` asks,
   for the ``Float64MultiArray`` of a ``JointGroupEffortController``.
-* :class:`StampClock` turns stamps (integer nanoseconds) into seconds since the first one, exact
-  on the control-period grid, and into tick numbers (a state is lost when the tick jumps by more
-  than one).
+* :class:`StampClock` turns stamps (integer nanoseconds) into seconds since the first one (on the
+  control-period grid, the simulation's own clock values) and into tick numbers (a state is lost
+  when the tick jumps by more than one).
 """
 
 from __future__ import annotations
@@ -234,11 +234,10 @@ class CommandPacker:
 class StampClock:
     """Stamps [ns] as seconds since the first stamp, and as ticks of the control period.
 
-    The time of a stamp ``d`` nanoseconds after the first is ``k * control_period + r``, with
-    ``k`` the nearest tick and ``r`` the remainder in seconds: on the grid (``r = 0``) it is the
-    very float a simulation's clock ``k * control_period`` has, so a lockstep run over ROS hands the
-    law the same times as :class:`~scara_pin.simulation.Simulation`; off the grid it is the
-    measured time to a rounding.
+    A stamp on the tick grid (``round(k * control_period * 1e9)`` nanoseconds after the first)
+    is given the very float a simulation's clock holds, ``k * control_period``, so a lockstep run
+    over ROS hands the law the same times as :class:`~scara_pin.simulation.Simulation`; any other
+    stamp is its own time, ``d / 1e9`` correctly rounded.
 
     Args:
         control_period: the period of the states [s], > 0.
@@ -247,33 +246,31 @@ class StampClock:
     def __init__(self, control_period: float) -> None:
         if not (isinstance(control_period, (int, float)) and math.isfinite(control_period) and control_period > 0):
             raise InvalidArgument(f"control_period must be a finite number > 0 [s], got {control_period!r}")
-        self.control_period = float(control_period)
-        self._period_ns = round(self.control_period * NANOSECONDS)
-        if self._period_ns < 1:
+        if control_period < 1e-9:
             raise InvalidArgument(f"control_period {control_period} s is below a nanosecond")
+        self.control_period = float(control_period)
         self.epoch: int | None = None
+
+    def on_grid(self, tick: int) -> int:
+        """Nanoseconds from the first stamp to tick ``tick``."""
+        return round(tick * self.control_period * NANOSECONDS)
 
     def tick(self, stamp: int) -> int:
         """The tick nearest ``stamp`` (the first stamp is tick 0)."""
         if self.epoch is None:
             self.epoch = stamp
-        return _nearest(stamp - self.epoch, self._period_ns)
+        return round((stamp - self.epoch) / (self.control_period * NANOSECONDS))
 
     def seconds(self, stamp: int) -> float:
         """Seconds from the first stamp to ``stamp``."""
         tick = self.tick(stamp)
-        assert self.epoch is not None  # set by tick()
-        remainder = (stamp - self.epoch) - tick * self._period_ns
-        return tick * self.control_period + remainder / NANOSECONDS
+        elapsed = stamp - self.epoch  # type: ignore[operator]  # tick() set the epoch
+        if elapsed == self.on_grid(tick):
+            return tick * self.control_period
+        return elapsed / NANOSECONDS
 
     def stamp(self, seconds: float) -> int:
         """The stamp [ns] ``seconds`` after the first one (the epoch must be known)."""
         if self.epoch is None:
             raise InvalidArgument("the clock has no epoch yet: no stamp was seen")
         return self.epoch + round(seconds * NANOSECONDS)
-
-
-def _nearest(numerator: int, denominator: int) -> int:
-    """``round(numerator / denominator)`` in integers (halves away from zero)."""
-    quotient, remainder = divmod(numerator, denominator)
-    return quotient + (1 if 2 * remainder >= denominator else 0)

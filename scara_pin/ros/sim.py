@@ -73,7 +73,8 @@ def run_sim(scenario, options: SimOptions, log=None) -> int:
         arm = _Arm(session, packer, options)
         session.announce()
         session._log(
-            f"scara_pin_sim: {robot.name} ({len(robot.joint_names)} joints), plant {scenario.plant.get('preset', 'ideal')}"
+            f"scara_pin_sim: {robot.name} ({len(robot.joint_names)} joints), "
+            f" plant {scenario.plant.get('preset', 'ideal')}"
             f" at {rate:g} Hz, {'lockstep' if options.lockstep else 'real time'}; states on {options.state_topic}, "
             f"commands on {options.command_topic} {list(packer.command_joints)}"
         )
@@ -155,7 +156,6 @@ class _Arm:
         session, executor, robot = self.session, self.session.executor, driver.robot
         zero = np.zeros(robot.nv)
         applied: list[np.ndarray] = []
-        period_ns = round(period * NANOSECONDS)
         epoch = self.node.get_clock().now().nanoseconds
         if self.options.lockstep:
             self._wait_for_subscriber()
@@ -163,7 +163,7 @@ class _Arm:
         k = 0
         while session.signal is None and (ticks is None or k <= ticks):
             measurement = driver.read(0.0)
-            stamp = epoch + k * period_ns
+            stamp = epoch + round(k * period * NANOSECONDS)  # on StampClock's grid
             if self.options.lockstep:
                 self._fresh = False
                 self._publish(measurement, stamp, robot)
