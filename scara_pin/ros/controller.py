@@ -122,6 +122,10 @@ def run_controller(scenario, options: ControllerOptions, log=None) -> int:
             metadata={"scenario": scenario.as_dict(), "reference_time_scale": plan.time_scale},
         )
         session.on_signal = loop.stop
+        say(
+            "scara_pin_controller: first joint state received; running "
+            + (f"{duration:g} s" if duration is not None else "until SIGINT/SIGTERM")
+        )
         extras = _Topics(node, loop, driver, reference, options, period)
         driver.on_write = extras.after_write
         outcome = loop.run(duration)

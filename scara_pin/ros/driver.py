@@ -10,9 +10,11 @@ QoS, in one place (:func:`state_qos`, :func:`command_qos`):
 * joint states: best effort, keep last 1. The loop wants the newest state and never a late
   retransmission of an old one; a best-effort subscription matches both the reliable publisher of
   ros2_control's ``joint_state_broadcaster`` and a best-effort one.
-* commands: reliable, keep last 1, volatile. ``forward_command_controller`` (the base of
+* commands: reliable, keep last 10, volatile. ``forward_command_controller`` (the base of
   ``JointGroupEffortController``) subscribes reliably, and a best-effort publisher never matches a
-  reliable subscription; depth 1 because only the newest torque matters.
+  reliable subscription. Depth 10, not 1: with depth 1 a command not yet delivered is replaced by
+  the next one (measured: the last law torque lost to the final zero written right after it), and
+  the lockstep arm must get every command; ros2_control keeps the newest of those it receives.
 """
 
 from __future__ import annotations
@@ -42,12 +44,12 @@ def state_qos():
 
 
 def command_qos():
-    """The command publisher's QoS: reliable, keep last 1, volatile (ros2_control subscribes reliably)."""
+    """The command publisher's QoS: reliable, keep last 10, volatile (ros2_control subscribes reliably)."""
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
     return QoSProfile(
         history=HistoryPolicy.KEEP_LAST,
-        depth=1,
+        depth=10,
         reliability=ReliabilityPolicy.RELIABLE,
         durability=DurabilityPolicy.VOLATILE,
     )

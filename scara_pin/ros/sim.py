@@ -18,6 +18,7 @@ It logs the plant's true state and the applied torque (``--out``, the result fil
 
 from __future__ import annotations
 
+import collections
 import math
 import time
 from typing import Any, NamedTuple
@@ -117,7 +118,8 @@ class _Arm:
         self.packer = packer
         self.options = options
         self.drops = DropCounter(self.node.get_logger().warning, "command")
-        self._command: np.ndarray | None = None
+        self._command: np.ndarray | None = None  # the newest command (real time: held)
+        self._queue: collections.deque[np.ndarray] = collections.deque()  # lockstep: each command in turn
         self._fresh = False
         self.received = 0
         self.misses = 0
@@ -141,6 +143,8 @@ class _Arm:
         self.received += 1
         self._command = torque
         self._fresh = True
+        if self.options.lockstep:
+            self._queue.append(torque)
 
     def _publish(self, measurement, stamp: int, robot) -> None:
         message = self.message
@@ -165,11 +169,10 @@ class _Arm:
             measurement = driver.read(0.0)
             stamp = epoch + round(k * period * NANOSECONDS)  # on StampClock's grid
             if self.options.lockstep:
-                self._fresh = False
                 self._publish(measurement, stamp, robot)
                 if not self._wait_for_command(measurement, stamp, robot):
                     break
-                torque = self._command
+                torque = self._queue.popleft()  # the answer to this state, even if the next one came too
             else:
                 torque = self._command if self._command is not None else zero
                 if k > 0 and not self._fresh:
@@ -198,11 +201,11 @@ class _Arm:
         """Spin until a command comes (publishing the state again now and then); False on a signal."""
         executor = self.session.executor
         last = time.monotonic()
-        while not self._fresh:
+        while not self._queue:
             if self.session.signal is not None:
                 return False
             executor.spin_once(timeout_sec=0.05)
-            if not self._fresh and time.monotonic() - last > REPUBLISH:
+            if not self._queue and time.monotonic() - last > REPUBLISH:
                 self._publish(measurement, stamp, robot)
                 last = time.monotonic()
         return True

@@ -1,0 +1,287 @@
+"""``ros-controller`` and ``ros-sim`` as separate processes over DDS (skipped only where rclpy cannot be imported).
+
+Each test picks its own random ROS_DOMAIN_ID, so tests (and other users of this host) do not hear
+each other, and stops every process it started by PID.
+"""
+
+import json
+import os
+import random
+import shutil
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("rclpy", reason="rclpy cannot be imported: pip install 'scara_pin[ros]'")
+psutil = pytest.importorskip("psutil")
+
+from scara_pin.results import load_result  # noqa: E402
+from scara_pin.scenario import Scenario  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+FIELDS = ("t", "q", "v", "tau", "sigma")
+
+
+class Processes:
+    """Processes started by a test: each stopped by its PID at the end, none left behind."""
+
+    def __init__(self, tmp_path: Path) -> None:
+        self.domain = str(random.randrange(100, 230))
+        self.started: list[subprocess.Popen] = []
+        self.tmp = tmp_path
+
+    def env(self, **extra) -> dict:
+        env = {k: v for k, v in os.environ.items() if not k.startswith(("ROS_", "FASTDDS_", "FASTRTPS_"))}
+        env.update(PYTHONPATH=str(ROOT), ROS_DOMAIN_ID=self.domain, PYTHONWARNINGS="ignore", **extra)
+        return env
+
+    def start(self, *args, name: str, prefix=(), **extra) -> subprocess.Popen:
+        out = open(self.tmp / f"{name}.log", "w")
+        process = subprocess.Popen(
+            [*prefix, sys.executable, "-m", "scara_pin.cli", *args],
+            cwd=self.tmp,
+            env=self.env(**extra),
+            stdout=out,
+            stderr=subprocess.STDOUT,
+        )
+        process.name = name  # type: ignore[attr-defined]
+        self.started.append(process)
+        return process
+
+    def log(self, name: str) -> str:
+        return (self.tmp / f"{name}.log").read_text()
+
+    def wait_for(self, name: str, text: str, timeout: float = 30.0) -> None:
+        end = time.monotonic() + timeout
+        while text not in self.log(name):
+            if time.monotonic() > end:
+                raise AssertionError(f"{name} never printed {text!r}:\n{self.log(name)}")
+            time.sleep(0.05)
+
+    def finish(self, process: subprocess.Popen, timeout: float = 60.0) -> int:
+        try:
+            return process.wait(timeout)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.wait()
+            raise AssertionError(f"{process.name} did not end:\n{self.log(process.name)}") from None
+
+    def stop_all(self) -> None:
+        for process in self.started:
+            if process.poll() is None:
+                process.kill()
+                process.wait()
+
+
+@pytest.fixture
+def procs(tmp_path):
+    processes = Processes(tmp_path)
+    yield processes
+    processes.stop_all()
+    for process in processes.started:
+        assert not psutil.pid_exists(process.pid) or psutil.Process(process.pid).status() == psutil.STATUS_ZOMBIE
+
+
+def bound_ips(process: subprocess.Popen) -> set[str]:
+    return {c.laddr.ip for c in psutil.Process(process.pid).net_connections(kind="inet") if c.laddr}
+
+
+def assert_bit_for_bit(log, result, rows=None):
+    for name in FIELDS:
+        ours, theirs = getattr(log, name), getattr(result, name)
+        assert ours.shape == theirs.shape, name
+        assert np.array_equal(ours, theirs), f"{name} differs by {np.nanmax(np.abs(ours - theirs))}"
+
+
+def test_lockstep_pair_gives_simulate_bit_for_bit_on_loopback_only(procs, tmp_path):
+    """Lockstep is the loop ``simulate`` runs without delay: the torque answering state k acts over [kT, (k+1)T]."""
+    sim = procs.start("ros-sim", "--lockstep", "--out", "sim.npz", name="sim")
+    controller = procs.start("ros-controller", "--out", "ctl.npz", "--stale-periods", "2000", name="ctl")
+    procs.wait_for("ctl", "vs on scara")
+    procs.wait_for("sim", "lockstep")
+    addresses = bound_ips(sim) | bound_ips(controller)
+    assert addresses and all(ip.startswith("127.") for ip in addresses), addresses
+    assert procs.finish(controller) == 0, procs.log("ctl")
+    sim.send_signal(signal.SIGINT)
+    assert procs.finish(sim) == 0, procs.log("sim")
+    expected = Scenario().build().run()
+    log = load_result(tmp_path / "ctl.npz")
+    assert_bit_for_bit(log, expected)
+    assert log.metadata["ros"]["ticks_lost"] == 0 and log.metadata["ros"]["last_command"] == [0.0, 0.0]
+    assert log.metadata["loop"]["trips"] == []
+    truth = load_result(tmp_path / "sim.npz")  # the arm's own log of its true state
+    n = expected.t.size
+    assert np.array_equal(truth.q[:n], expected.q) and np.array_equal(truth.tau[:n], expected.tau)
+    assert truth.tau.shape[0] == n + 1 and np.array_equal(truth.tau[n], [0.0, 0.0])  # the last command, applied
+    assert "bound 127.0.0.1:" in procs.log("ctl") and "bound 127.0.0.1:" in procs.log("sim")
+
+
+def test_a_ur5_through_the_same_pair(procs, tmp_path):
+    sim = procs.start("ros-sim", "--robot", "ur5", "--lockstep", name="sim")
+    controller = procs.start(
+        "ros-controller", "--robot", "ur5", "--duration", "0.25", "--out", "ctl.npz", "--stale-periods", "2000",
+        name="ctl",
+    )  # fmt: skip
+    assert procs.finish(controller) == 0, procs.log("ctl")
+    sim.send_signal(signal.SIGTERM)
+    assert procs.finish(sim) == 0, procs.log("sim")
+    log = load_result(tmp_path / "ctl.npz")
+    assert log.joint_names == Scenario(robot="ur5").load_robot().joint_names and log.q.shape == (251, 6)
+    assert_bit_for_bit(log, Scenario(robot="ur5", duration=0.25).build().run())
+
+
+def test_the_watchdog_trips_when_the_arm_dies_mid_move(procs, tmp_path):
+    stale = 25
+    sim = procs.start("ros-sim", "--lockstep", name="sim")
+    controller = procs.start(
+        "ros-controller", "--out", "ctl.npz", "--stale-periods", str(stale), "--timing", "times.npz", name="ctl"
+    )
+    procs.wait_for("ctl", "running")
+    time.sleep(0.7)
+    sim.kill()  # SIGKILL: no goodbye from the arm
+    sim.wait()
+    time.sleep(0.5)
+    assert controller.poll() is None  # it waits for states to come back and a reset
+    controller.send_signal(signal.SIGINT)
+    assert procs.finish(controller) == 0, procs.log("ctl")
+    log = load_result(tmp_path / "ctl.npz")
+    trips = log.metadata["loop"]["trips"]
+    assert [trip["guard"] for trip in trips] == ["stale"], trips
+    assert trips[0]["value"] == stale  # tripped after exactly `stale` periods without a state
+    assert 0.05 < log.t[-1] < 1.9  # mid-move
+    ros = log.metadata["ros"]
+    # One command per state, one safe command at the trip, then silence until the zero at SIGINT.
+    assert ros["commands_written"] == ros["states_received"] + 2
+    assert ros["last_command"] == [0.0, 0.0] and ros["stopped_by"] == "SIGINT"
+    times = np.load(tmp_path / "times.npz")
+    assert times["written"].size == ros["commands_written"]
+    assert "stale guard tripped" in procs.log("ctl")
+
+
+@pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM])
+def test_sigint_and_sigterm_end_both_nodes_cleanly(procs, tmp_path, stop):
+    sim = procs.start("ros-sim", "--lockstep", "--out", "sim.npz", name="sim")
+    controller = procs.start("ros-controller", "--out", "ctl.npz", "--stale-periods", "2000", name="ctl")
+    procs.wait_for("ctl", "running")
+    time.sleep(0.5)
+    controller.send_signal(stop)
+    assert procs.finish(controller) == 0, procs.log("ctl")
+    time.sleep(0.3)
+    sim.send_signal(signal.SIGTERM if stop == signal.SIGINT else signal.SIGINT)
+    assert procs.finish(sim) == 0, procs.log("sim")
+    log = load_result(tmp_path / "ctl.npz")
+    ros = log.metadata["ros"]
+    assert ros["stopped_by"] == stop.name and ros["last_command"] == [0.0, 0.0]
+    assert log.t.size == ros["states_received"] and 0 < log.t[-1] < 1.9  # every tick that ran, logged
+    expected = Scenario().build().run()
+    n = log.t.size
+    for name in ("q", "tau"):  # lockstep: the ticks that ran are the simulation's
+        assert np.array_equal(getattr(log, name), getattr(expected, name)[:n])
+    truth = load_result(tmp_path / "sim.npz")
+    assert np.array_equal(truth.tau[-1], [0.0, 0.0])  # the arm got the zero command last
+    assert truth.metadata["ros_sim"]["commands_received"] == ros["commands_written"]
+    children = psutil.Process().children(recursive=True)
+    assert not [c for c in children if c.pid in (sim.pid, controller.pid) and c.status() != psutil.STATUS_ZOMBIE]
+
+
+FAKE_ARM = textwrap.dedent(
+    """
+    import os, sys, time
+    import rclpy
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+    count_file, seconds, q0, q1 = sys.argv[1], float(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4])
+    rclpy.init()
+    node = rclpy.create_node("fake_arm")
+    pub = node.create_publisher(JointState, "/joint_states", 10)
+    got = []
+    node.create_subscription(Float64MultiArray, "/effort_controller/commands", lambda m: got.append(1),
+                             QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE))
+    message = JointState(name=["joint1", "joint2"], position=[q0, q1], velocity=[0.0, 0.0])
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        message.header.stamp = node.get_clock().now().to_msg()
+        pub.publish(message)
+        rclpy.spin_once(node, timeout_sec=0.001)
+        with open(count_file + ".tmp", "w") as f:
+            f.write(str(len(got)))
+        os.replace(count_file + ".tmp", count_file)
+    """
+)
+
+
+def netns_available() -> bool:
+    if shutil.which("ip") is None or os.geteuid() != 0:
+        return False
+    name = f"scara_pin_probe_{os.getpid()}"
+    made = subprocess.run(["ip", "netns", "add", name], capture_output=True).returncode == 0
+    if made:
+        subprocess.run(["ip", "netns", "del", name], capture_output=True)
+    return made
+
+
+@pytest.fixture
+def namespace():
+    if not netns_available():
+        pytest.skip("network namespaces are not available here (needs root and `ip netns`)")
+    tag = random.randrange(10, 250)
+    name, host, peer = f"scara_pin_{os.getpid()}_{tag}", f"spH{tag}", f"spN{tag}"
+    host_ip, peer_ip = f"10.231.{tag}.1", f"10.231.{tag}.2"
+
+    def ip(*args, ns=None):
+        prefix = ["ip", "netns", "exec", ns] if ns else []
+        subprocess.run([*prefix, "ip", *args], check=True, capture_output=True)
+
+    ip("netns", "add", name)
+    try:
+        ip("link", "add", host, "type", "veth", "peer", "name", peer)
+        ip("link", "set", peer, "netns", name)
+        ip("addr", "add", f"{host_ip}/24", "dev", host)
+        ip("link", "set", host, "up")
+        ip("addr", "add", f"{peer_ip}/24", "dev", peer, ns=name)
+        ip("link", "set", peer, "up", ns=name)
+        ip("link", "set", "lo", "up", ns=name)
+        ip("route", "add", "default", "dev", peer, ns=name)
+        yield name, host_ip, peer_ip
+    finally:
+        subprocess.run(["ip", "link", "del", host], capture_output=True)
+        subprocess.run(["ip", "netns", "del", name], capture_output=True)
+
+
+def test_joint_states_from_another_network_namespace_get_no_command(procs, tmp_path, namespace):
+    name, host_ip, peer_ip = namespace
+    script = tmp_path / "fake_arm.py"
+    script.write_text(FAKE_ARM)
+    counts = tmp_path / "commands.txt"
+    start = Scenario().build().reference.start
+    fake = subprocess.Popen(
+        ["ip", "netns", "exec", name, sys.executable, str(script), str(counts), "30", *map(str, start)],
+        env=procs.env(ROS_STATIC_PEERS=host_ip),
+        stdout=open(tmp_path / "fake.log", "w"),
+        stderr=subprocess.STDOUT,
+    )
+    procs.started.append(fake)
+    fake.name = "fake"  # type: ignore[attr-defined]
+    # Both told the fake arm's address (ROS_STATIC_PEERS); only the one opened on purpose uses it.
+    closed = procs.start(
+        "ros-controller", "--wait-for-states", "6", "--stale-periods", "200", name="closed", ROS_STATIC_PEERS=peer_ip
+    )
+    opened = procs.start(
+        "ros-controller", "--allow-network", "--wait-for-states", "8", "--stale-periods", "200", "--duration", "0.2",
+        "--out", "open.npz", name="opened", ROS_STATIC_PEERS=peer_ip,
+    )  # fmt: skip
+    assert procs.finish(closed) == 2, procs.log("closed")
+    assert "no usable joint state" in procs.log("closed")  # so its loop never ran: it published no command
+    assert "bound 127.0.0.1:" in procs.log("closed") and "0.0.0.0" not in procs.log("closed")
+    # The control: the same fake arm does reach the opened controller, and gets its commands.
+    assert procs.finish(opened) == 0, procs.log("opened")
+    time.sleep(0.3)
+    assert int(counts.read_text()) > 0
+    assert json.loads(json.dumps(load_result(tmp_path / "open.npz").metadata["ros"]))["states_received"] > 0
