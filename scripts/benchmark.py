@@ -16,6 +16,9 @@ These machines are shared and noisy: compare ratios, not absolute times.
   (batched, every controller) beside the N x controllers single runs it stands for.
 * Monte Carlo throughput (runs per second, warm workers): in-process, 1 and 2 local processes,
   and a Dask cluster of two local workers on the same study.
+* ROS 2 (when rclpy imports; ``scripts/ros_benchmark.py``): ``ros-sim`` and ``ros-controller`` as
+  two processes over DDS in real time at 500 Hz and 1 kHz with each executor: state-to-command
+  latency, states lost, deadline misses, tracking against ``simulate --delay 1``, CPU per node.
 * What the 1 ms step buys, separately: the same plain loop at 0.1 ms (ten times the work), and
   the paper's case at 1 ms against a 10x finer plant step (max state difference).
 
@@ -289,6 +292,7 @@ def main() -> None:
     parser.add_argument("--no-study", action="store_true", help="skip the Monte Carlo throughput figures")
     parser.add_argument("--batch-size", type=int, default=64, help="members of the timed lockstep batch")
     parser.add_argument("--cli-runs", type=int, default=256, help="runs of the timed montecarlo command")
+    parser.add_argument("--no-ros", action="store_true", help="skip the ROS 2 rows")
     args = parser.parse_args()
     report = {robot: controller_ticks(robot, args.repeat) for robot in ("scara", "panda")}
     report["simulation"] = real_time_factor(args.repeat)
@@ -297,6 +301,10 @@ def main() -> None:
     report["montecarlo_cli"] = montecarlo_cli(args.cli_runs)
     if not args.no_study:
         report["study"] = study_throughput(args.study_runs)
+    if not args.no_ros:
+        from ros_benchmark import ros_rows
+
+        report["ros"] = ros_rows()
     if args.json:
         print(json.dumps(report, indent=2))
         return
@@ -352,6 +360,15 @@ def main() -> None:
             print("  Dask: distributed not installed (pip install 'scara_pin[study]'); row skipped")
         else:
             print(f"  Dask cluster of 2 local workers: {dask:.2f} runs/s ({dask / two:.2f}x the 2-process pool)")
+    if "ros" in report:
+        from ros_benchmark import describe
+
+        if report["ros"] is None:
+            print('ROS 2: rclpy cannot be imported (pip install "scara_pin[ros]"); rows skipped')
+        else:
+            print("ROS 2 pair in real time over DDS (paper's move, vs; one run each):")
+            for row in report["ros"]:
+                print(describe(row))
 
 
 if __name__ == "__main__":

@@ -285,3 +285,29 @@ def test_joint_states_from_another_network_namespace_get_no_command(procs, tmp_p
     time.sleep(0.3)
     assert int(counts.read_text()) > 0
     assert json.loads(json.dumps(load_result(tmp_path / "open.npz").metadata["ros"]))["states_received"] > 0
+
+
+def test_the_real_time_benchmark_measures_the_pair():
+    out = subprocess.run(
+        [
+            sys.executable,
+            str(ROOT / "scripts" / "ros_benchmark.py"),
+            "--rates",
+            "500",
+            "--executors",
+            "events",
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+    )
+    assert out.returncode == 0, out.stderr
+    (row,) = json.loads(out.stdout)
+    assert row["ticks"] > 100 and row["rate_hz"] == 500 and row["executor"] == "events"
+    latency = row["latency_ms"]
+    assert 0 < latency["median"] <= latency["p99"] <= latency["max"]
+    assert 0 < row["controller_share_ms"] < latency["median"]  # a share of the round trip
+    assert row["states_lost"] >= 0 and 0 <= row["deadline_misses"] <= row["ticks"]
+    assert set(row["cpu_share"]) == {"controller", "sim"} and len(row["tracking_ratio_vs_delay_1"]) == 2

@@ -34,6 +34,7 @@ def test_benchmark_reports_ratios_and_accuracy():
             "3",
             "--cli-runs",
             "2",
+            "--no-ros",  # the ROS rows' script has its own test in test_ros.py
         )
     )
     assert report["study"]["pool_2_runs_per_s"] > 0

@@ -158,13 +158,19 @@ def _write(options: ControllerOptions, result, driver) -> None:
     from ..files import StagedOutputs
     from ..results import save_npz
 
+    assert options.out is not None  # the caller writes only when asked
     with StagedOutputs() as outputs:
         outputs.stage(options.out, lambda tmp: save_npz(result, tmp))
         if options.timing:
 
             def timing(tmp: str) -> None:
                 with open(tmp, "wb") as handle:
-                    np.savez(handle, arrival=np.array(driver.arrival), written=np.array(driver.write_times))
+                    np.savez(
+                        handle,
+                        arrival=np.array(driver.arrival),
+                        stamp=np.array(driver.stamps_read, dtype=np.int64),
+                        written=np.array(driver.write_times),
+                    )
 
             outputs.stage(options.timing, timing)
 
@@ -305,7 +311,7 @@ def trajectory_from_message(message, robot, start_of) -> tuple[float, TimedPoint
         raise InvalidReference(str(exc)) from None
     start, joined_from = start_of(stamp)
     times = [p.time_from_start.sec + p.time_from_start.nanosec / NANOSECONDS for p in points]
-    columns = {"positions": [], "velocities": [], "accelerations": []}
+    columns: dict[str, list[np.ndarray | None]] = {"positions": [], "velocities": [], "accelerations": []}
     for field, rows in columns.items():
         for k, point in enumerate(points):
             values = list(getattr(point, field))

@@ -131,6 +131,7 @@ class RosDriver:
         self._last_tick: int | None = None
         self.arrival: list[float] = []  # monotonic time each state read arrived (for latency figures)
         self.write_times: list[float] = []  # monotonic time of each write
+        self.stamps_read: list[int] = []  # the stamp [ns] of each state read
         self._arrived_at = 0.0
         self._read_at: float | None = None
         self.overruns = 0  # writes later than a control period after their read returned
@@ -181,6 +182,7 @@ class RosDriver:
             self.lost += tick - self._last_tick - 1
         self._last_tick = tick
         self.last_stamp = state.stamp
+        self.stamps_read.append(state.stamp)
         self.arrival.append(self._arrived_at)
         self._read_at = self._clock()
         q = self.robot.configuration(state.position) if self.robot.has_continuous else state.position

@@ -124,6 +124,7 @@ class _Arm:
         self.received = 0
         self.misses = 0
         self.publish_times: list[float] = []
+        self.publish_stamps: list[int] = []
         self.command_times: list[float] = []
         self.message = JointState()
         self.message.name = list(packer.joint_names)
@@ -154,6 +155,7 @@ class _Arm:
         message.velocity = [] if measurement.v is None else measurement.v.tolist()
         self.publisher.publish(message)
         self.publish_times.append(time.monotonic())
+        self.publish_stamps.append(stamp)
 
     def run(self, driver, period: float, ticks: int | None) -> list[np.ndarray]:
         """Tick until ``ticks`` periods ran (None: until a signal); the torque applied each period."""
@@ -175,7 +177,7 @@ class _Arm:
                 torque = self._queue.popleft()  # the answer to this state, even if the next one came too
             else:
                 torque = self._command if self._command is not None else zero
-                if k > 0 and not self._fresh:
+                if self._command is not None and not self._fresh:  # no new command in the last period
                     self.misses += 1
                 self._fresh = False
                 self._publish(measurement, stamp, robot)
@@ -222,7 +224,12 @@ class _Arm:
 
 def _save_timing(path: str, arm: _Arm) -> None:
     with open(path, "wb") as handle:
-        np.savez(handle, publish=np.array(arm.publish_times), command=np.array(arm.command_times))
+        np.savez(
+            handle,
+            publish=np.array(arm.publish_times),
+            stamp=np.array(arm.publish_stamps, dtype=np.int64),
+            command=np.array(arm.command_times),
+        )
 
 
 def _true_log(driver, applied, robot, reference, scenario, spec, period, wall, statistics):
