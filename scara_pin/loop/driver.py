@@ -69,7 +69,8 @@ class SimulatedDriver:
     plant's sensors give it (:meth:`Plant.measure`). A loop run in lockstep with it therefore
     gives :class:`~scara_pin.simulation.Simulation`'s result bit for bit.
 
-    With ``realtime=True`` the plant runs on the wall clock from the first :meth:`read`: a read
+    With ``realtime=True`` the plant runs on the wall clock from the first :meth:`read` (which
+    falls in the middle of period 0): a read
     steps it to the last whole period before now (under the torque last written) and returns that
     period's state, waiting for the next one if it was read already. A torque written within its
     period acts over that whole period, as in lockstep; a write that comes after its period ended
@@ -83,13 +84,13 @@ class SimulatedDriver:
         initial_position: joint coordinates at the start (size nv).
         initial_velocity: joint velocity at the start (default zero).
         realtime: step by the wall clock instead of by the writes.
+        measures_velocity: report the plant's (measured) velocity; False: positions only, as
+            drives without a velocity output do (the loop then needs an estimator).
 
     Attributes:
         true_t, true_q, true_v: the plant's true state at each read (lists), for comparing what
             the loop measured with what happened.
     """
-
-    measures_velocity = True
 
     def __init__(
         self,
@@ -101,6 +102,7 @@ class SimulatedDriver:
         initial_position,
         initial_velocity=None,
         realtime: bool = False,
+        measures_velocity: bool = True,
     ) -> None:
         Integrator.parse(integrator)
         if isinstance(plant, Robot):
@@ -111,8 +113,10 @@ class SimulatedDriver:
             raise InvalidArgument(f"control_period must be a finite number > 0 [s], got {control_period!r}")
         if isinstance(plant_substeps, bool) or not isinstance(plant_substeps, int) or plant_substeps < 1:
             raise InvalidArgument(f"plant_substeps must be a whole number >= 1, got {plant_substeps!r}")
-        if not isinstance(realtime, bool):
-            raise InvalidArgument(f"realtime must be true or false, got {realtime!r}")
+        for name, flag in (("realtime", realtime), ("measures_velocity", measures_velocity)):
+            if not isinstance(flag, bool):
+                raise InvalidArgument(f"{name} must be true or false, got {flag!r}")
+        self.measures_velocity = measures_velocity
         robot = plant.robot
         velocity = np.zeros(robot.nv) if initial_velocity is None else initial_velocity
         self._q0, self._v0 = robot.check_state(robot.configuration(initial_position), velocity)
@@ -153,7 +157,9 @@ class SimulatedDriver:
 
     def _wall_tick(self) -> int:
         if self._clock_start is None:
-            self._clock_start = time.monotonic()
+            # Half a period back: a loop that reads once a period then reads mid-period, where a
+            # little jitter does not make it read the same period twice or skip one.
+            self._clock_start = time.monotonic() - 0.5 * self.control_period
         return int((time.monotonic() - self._clock_start) / self.control_period)
 
     def read(self, timeout: float = 0.0) -> Measurement | None:
@@ -180,7 +186,7 @@ class SimulatedDriver:
         self.true_q.append(q)
         self.true_v.append(v)
         measured_q, measured_v = self.plant.measure(q, v, self.control_period)
-        return Measurement(t, measured_q, measured_v)
+        return Measurement(t, measured_q, measured_v if self.measures_velocity else None)
 
     def write(self, torque: np.ndarray) -> None:
         """Hold ``torque`` (lockstep: for the period just read, stepping the plant)."""
