@@ -7,8 +7,9 @@ monotonic times (one clock for both processes on one host):
 * state-to-command latency: from the arm publishing state k to the arm receiving the command
   that answers it (two DDS hops, the law and the publish); median, p99, max;
 * the controller's own share: from the state's arrival in its callback to its publish;
-* states lost (never reached the law: skipped stamps) and deadline misses (a state whose answer
-  came after the arm's next tick: that tick ran on the older command, one more tick of delay);
+* states lost (never reached the law: skipped stamps), commands lost (never reached the arm) and
+  deadline misses (a state whose answer came after the arm's next tick, or never: that tick ran on
+  the older command, one more tick of delay);
 * tracking: max |e| per joint against ``simulate --delay 1`` at the same period (the real-time
   protocol's one tick of delay with every command on time), as a ratio;
 * each node's CPU while the move runs, as a share of one core.
@@ -51,6 +52,24 @@ def _start(args, folder: Path, name: str, domain: str) -> subprocess.Popen:
 def _cpu(process) -> float:
     times = process.cpu_times()
     return times.user + times.system
+
+
+def _receipts(written: np.ndarray, times: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, int]:
+    """When the arm received each written command (NaN: never), matched in order by value; and how many were lost.
+
+    A command is matched by its exact values (doubles through DDS arrive unchanged): reliable
+    delivery keeps the order, but a writer's history of 10 can drop a command the arm did not
+    take in time.
+    """
+    out = np.full(len(written), np.nan)
+    j = 0
+    for i, command in enumerate(written):
+        k = j
+        while k < len(values) and not np.array_equal(values[k], command):
+            k += 1
+        if k < len(values):
+            out[i], j = times[k], k + 1
+    return out, int(np.isnan(out).sum())
 
 
 def ros_pair(rate: float, executor: str, timeout: float = 60.0) -> dict:
@@ -100,15 +119,16 @@ def ros_pair(rate: float, executor: str, timeout: float = 60.0) -> dict:
         log = load_result(folder / "ctl.npz")
         ctl_t, sim_t = np.load(folder / "ctl_t.npz"), np.load(folder / "sim_t.npz")
     publish = dict(zip(sim_t["stamp"].tolist(), sim_t["publish"].tolist(), strict=True))
-    stamps, arrival, written, received = ctl_t["stamp"], ctl_t["arrival"], ctl_t["written"], sim_t["command"]
-    if received.size != written.size:
-        raise RuntimeError(f"the arm received {received.size} commands, the controller wrote {written.size}")
-    answers = received[: stamps.size]  # the n-th command written answers the n-th state read (reliable, in order)
+    stamps, arrival, written = ctl_t["stamp"], ctl_t["arrival"], ctl_t["written"]
+    answers, lost_commands = _receipts(
+        ctl_t["written_values"][: stamps.size], sim_t["command"], sim_t["command_values"]
+    )
     published = np.array([publish[s] for s in stamps.tolist()])
-    latency = answers - published
+    answered = np.isfinite(answers)
+    latency = (answers - published)[answered]
     period_ns = round(period * 1e9)
     next_tick = published + period
-    misses = int(np.sum(answers > next_tick))
+    misses = int(np.sum(~answered | (answers > next_tick)))
     ticks_spanned = int((stamps[-1] - stamps[0]) // period_ns) + 1
     delay_1 = Scenario(control_period=period, plant={"delay_ticks": 1}).build().run()
     ours, theirs = tracking_metrics(log), tracking_metrics(delay_1)
@@ -124,6 +144,7 @@ def ros_pair(rate: float, executor: str, timeout: float = 60.0) -> dict:
         },
         "controller_share_ms": float(np.median(written[: stamps.size] - arrival) * 1e3),
         "states_lost": ticks_spanned - int(stamps.size),
+        "commands_lost": lost_commands,
         "deadline_misses": misses,
         "deadline_miss_fraction": misses / stamps.size,
         "trips": [trip["guard"] for trip in log.metadata["loop"]["trips"]],
@@ -148,7 +169,8 @@ def describe(row: dict) -> str:
     return (
         f"  {row['rate_hz']:>6g} Hz {row['executor']:<16} state-to-command {lat['median']:.2f} / {lat['p99']:.2f} / "
         f"{lat['max']:.2f} ms (median/p99/max; controller's share {row['controller_share_ms']:.2f}), "
-        f"lost {row['states_lost']}, misses {row['deadline_misses']}/{row['ticks']} "
+        f"lost {row['states_lost']} states {row['commands_lost']} commands, "
+        f"misses {row['deadline_misses']}/{row['ticks']} "
         f"({row['deadline_miss_fraction']:.1%}), max|e| x{ratio} of simulate --delay 1, "
         f"CPU controller {cpu['controller']:.2f} sim {cpu['sim']:.2f} core"
         + (f", TRIPPED {row['trips']}" if row["trips"] else "")

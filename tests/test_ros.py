@@ -311,3 +311,64 @@ def test_the_real_time_benchmark_measures_the_pair():
     assert 0 < row["controller_share_ms"] < latency["median"]  # a share of the round trip
     assert row["states_lost"] >= 0 and 0 <= row["deadline_misses"] <= row["ticks"]
     assert set(row["cpu_share"]) == {"controller", "sim"} and len(row["tracking_ratio_vs_delay_1"]) == 2
+
+
+TRAJECTORY_CLIENT = textwrap.dedent(
+    """
+    import json, sys, time
+    import rclpy
+    from builtin_interfaces.msg import Duration
+    from std_msgs.msg import String
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+    out = sys.argv[1]
+    rclpy.init()
+    node = rclpy.create_node("trajectory_client")
+    pub = node.create_publisher(JointTrajectory, "/scara_pin_controller/joint_trajectory", 10)
+    seen = []
+    node.create_subscription(String, "/scara_pin_controller/diagnostics", lambda m: seen.append(json.loads(m.data)), 10)
+    end = time.monotonic() + 30
+    while pub.get_subscription_count() == 0 and time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    message = JointTrajectory(joint_names=["joint2", "joint1"])  # not the model's order
+    for t, (q2, q1) in ((0.2, (0.1, 0.2)), (0.6, (0.3, 0.5))):
+        message.points.append(JointTrajectoryPoint(
+            positions=[q2, q1], velocities=[0.0, 0.0], time_from_start=Duration(sec=0, nanosec=int(t * 1e9))))
+    pub.publish(message)
+    while time.monotonic() < end and not (seen and seen[-1]["t"] > 0.9):
+        rclpy.spin_once(node, timeout_sec=0.05)
+    with open(out, "w") as f:
+        json.dump(seen, f)
+    """
+)
+
+
+def test_a_joint_trajectory_topic_drives_the_arm_and_diagnostics_report(procs, tmp_path):
+    from scara_pin.ros.dds import LOOPBACK_PROFILE
+
+    script = tmp_path / "client.py"
+    script.write_text(TRAJECTORY_CLIENT)
+    sim = procs.start("ros-sim", "--lockstep", name="sim")
+    controller = procs.start(
+        "ros-controller", "--trajectory-topic", "~/joint_trajectory", "--duration", "1.0", "--out", "ctl.npz",
+        "--stale-periods", "2000", "--diagnostics-rate", "20", name="ctl",
+    )  # fmt: skip
+    client = subprocess.Popen(
+        [sys.executable, str(script), str(tmp_path / "seen.json")],
+        env=procs.env(FASTDDS_DEFAULT_PROFILES_FILE=LOOPBACK_PROFILE),
+    )
+    procs.started.append(client)
+    assert procs.finish(controller) == 0, procs.log("ctl")
+    sim.send_signal(signal.SIGINT)
+    assert procs.finish(sim) == 0
+    assert client.wait(30) == 0
+    log = load_result(tmp_path / "ctl.npz")
+    assert log.metadata["ros"]["trajectories"] == {"accepted": 1, "rejected": 0}
+    assert log.metadata["loop"]["trips"] == []
+    np.testing.assert_allclose(log.reference.q[-1], [0.5, 0.3])  # the last point, in the model's order
+    assert np.abs(log.position[-1] - [0.5, 0.3]).max() < 5e-3  # and the arm got there
+    moving = np.flatnonzero(np.abs(log.reference.v).max(axis=1) > 0)
+    assert moving.size and 0 < log.t[moving[0]] < 0.9  # it started when the trajectory came, not at once
+    seen = json.loads((tmp_path / "seen.json").read_text())
+    assert len(seen) >= 5 and all(d["safety"] == "ok" for d in seen)
+    assert {"sigma", "saturated", "overruns", "states_lost", "dropped", "trip"} <= set(seen[-1])
+    assert len(seen[-1]["sigma"]) == 2

@@ -170,6 +170,7 @@ def _write(options: ControllerOptions, result, driver) -> None:
                         arrival=np.array(driver.arrival),
                         stamp=np.array(driver.stamps_read, dtype=np.int64),
                         written=np.array(driver.write_times),
+                        written_values=np.array(driver.written_values),
                     )
 
             outputs.stage(options.timing, timing)

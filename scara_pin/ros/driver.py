@@ -132,6 +132,7 @@ class RosDriver:
         self.arrival: list[float] = []  # monotonic time each state read arrived (for latency figures)
         self.write_times: list[float] = []  # monotonic time of each write
         self.stamps_read: list[int] = []  # the stamp [ns] of each state read
+        self.written_values: list[np.ndarray] = []  # each torque written (the model's order)
         self._arrived_at = 0.0
         self._read_at: float | None = None
         self.overruns = 0  # writes later than a control period after their read returned
@@ -194,6 +195,7 @@ class RosDriver:
         self.publisher.publish(self._message)
         now = self._clock()
         self.write_times.append(now)
+        self.written_values.append(np.array(torque, dtype=float))
         if self._read_at is not None:
             self.overruns += now - self._read_at > self._period
             self._read_at = None

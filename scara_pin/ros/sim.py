@@ -126,6 +126,7 @@ class _Arm:
         self.publish_times: list[float] = []
         self.publish_stamps: list[int] = []
         self.command_times: list[float] = []
+        self.command_values: list[np.ndarray] = []
         self.message = JointState()
         self.message.name = list(packer.joint_names)
         self.publisher = self.node.create_publisher(JointState, options.state_topic, published_state_qos())
@@ -141,6 +142,7 @@ class _Arm:
             self.drops(Drop.WRONG_LENGTH if wrong_length else Drop.NOT_FINITE, str(exc))
             return
         self.command_times.append(time.monotonic())
+        self.command_values.append(torque)
         self.received += 1
         self._command = torque
         self._fresh = True
@@ -229,6 +231,7 @@ def _save_timing(path: str, arm: _Arm) -> None:
             publish=np.array(arm.publish_times),
             stamp=np.array(arm.publish_stamps, dtype=np.int64),
             command=np.array(arm.command_times),
+            command_values=np.array(arm.command_values),
         )
 
 
