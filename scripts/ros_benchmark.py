@@ -11,7 +11,8 @@ monotonic times (one clock for both processes on one host):
   deadline misses (a state whose answer came after the arm's next tick, or never: that tick ran on
   the older command, one more tick of delay);
 * tracking: max |e| per joint against ``simulate --delay 1`` at the same period (the real-time
-  protocol's one tick of delay with every command on time), as a ratio;
+  protocol's one tick of delay with every command on time) run through the same control loop and
+  guards in lockstep, as a ratio, with both runs' trips (a trip's safe state does not track);
 * each node's CPU while the move runs, as a share of one core.
 
     python scripts/ros_benchmark.py [--rates 500,1000] [--executors events,single-threaded] [--json]
@@ -37,11 +38,12 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _start(args, folder: Path, name: str, domain: str) -> subprocess.Popen:
+def _start(args, folder: Path, name: str, domain: str, priority: int | None = None) -> subprocess.Popen:
     env = {k: v for k, v in os.environ.items() if not k.startswith(("ROS_", "FASTDDS_", "FASTRTPS_"))}
     env.update(ROS_DOMAIN_ID=domain, PYTHONWARNINGS="ignore", PYTHONPATH=str(ROOT))
+    prefix = [] if priority is None else ["chrt", "--fifo", str(priority)]
     return subprocess.Popen(
-        [sys.executable, "-m", "scara_pin.cli", *args],
+        [*prefix, sys.executable, "-m", "scara_pin.cli", *args],
         cwd=folder,
         env=env,
         stdout=open(folder / f"{name}.log", "w"),
@@ -72,22 +74,39 @@ def _receipts(written: np.ndarray, times: np.ndarray, values: np.ndarray) -> tup
     return out, int(np.isnan(out).sum())
 
 
-def ros_pair(rate: float, executor: str, timeout: float = 60.0) -> dict:
-    """One real-time run of the pair on the paper's move at ``rate`` Hz; the figures above."""
+def _delay_1(period: float):
+    """``simulate --delay 1`` through the control loop (the same guards as the node), in lockstep."""
+    import warnings
+
+    from scara_pin.loop import ControlLoop, SimulatedDriver
+    from scara_pin.scenario import Scenario
+
+    simulation = Scenario(control_period=period, plant={"delay_ticks": 1}).build()
+    driver = SimulatedDriver(simulation.effects, control_period=period, initial_position=simulation.reference.start)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        loop = ControlLoop(simulation.controller, simulation.reference, driver, control_period=period)
+    return loop.run(simulation.duration)
+
+
+def ros_pair(rate: float, executor: str, priority: int | None = None, timeout: float = 60.0) -> dict:
+    """One real-time run of the pair on the paper's move at ``rate`` Hz; the figures above.
+
+    ``priority``: run both nodes under ``chrt --fifo priority`` (SCHED_FIFO; needs the right to).
+    """
     import psutil
 
     from scara_pin.metrics import tracking_metrics
     from scara_pin.results import load_result
-    from scara_pin.scenario import Scenario
 
     period = 1.0 / rate
     domain = str(random.randrange(100, 230))
     with tempfile.TemporaryDirectory() as name:
         folder = Path(name)
         common = ["--control-period", repr(period), "--executor", executor]
-        sim = _start(["ros-sim", *common, "--out", "sim.npz", "--timing", "sim_t.npz"], folder, "sim", domain)
+        sim = _start(["ros-sim", *common, "--out", "sim.npz", "--timing", "sim_t.npz"], folder, "sim", domain, priority)
         controller = _start(
-            ["ros-controller", *common, "--out", "ctl.npz", "--timing", "ctl_t.npz"], folder, "ctl", domain
+            ["ros-controller", *common, "--out", "ctl.npz", "--timing", "ctl_t.npz"], folder, "ctl", domain, priority
         )
         try:
             end = time.monotonic() + timeout
@@ -130,12 +149,13 @@ def ros_pair(rate: float, executor: str, timeout: float = 60.0) -> dict:
     next_tick = published + period
     misses = int(np.sum(~answered | (answers > next_tick)))
     ticks_spanned = int((stamps[-1] - stamps[0]) // period_ns) + 1
-    delay_1 = Scenario(control_period=period, plant={"delay_ticks": 1}).build().run()
-    ours, theirs = tracking_metrics(log), tracking_metrics(delay_1)
+    baseline = _delay_1(period)
+    ours, theirs = tracking_metrics(log), tracking_metrics(baseline.result)
     wall = max(last_wall - start_wall, 1e-9)
     return {
         "rate_hz": rate,
         "executor": executor,
+        "priority": priority,
         "ticks": int(stamps.size),
         "latency_ms": {
             "median": float(np.median(latency) * 1e3),
@@ -148,18 +168,21 @@ def ros_pair(rate: float, executor: str, timeout: float = 60.0) -> dict:
         "deadline_misses": misses,
         "deadline_miss_fraction": misses / stamps.size,
         "trips": [trip["guard"] for trip in log.metadata["loop"]["trips"]],
+        "trips_of_delay_1": [trip.guard for trip in baseline.trips],
         "tracking_ratio_vs_delay_1": (ours.max_abs_position_error / theirs.max_abs_position_error).tolist(),
         "cpu_share": {k: (last_cpu[k] - start_cpu[k]) / wall for k in start_cpu},
     }
 
 
-def ros_rows(rates=(500.0, 1000.0), executors=("events", "single-threaded")) -> list[dict] | None:
+def ros_rows(
+    rates=(500.0, 1000.0), executors=("events", "single-threaded"), priority: int | None = None
+) -> list[dict] | None:
     """Every rate x executor, or None when rclpy cannot be imported."""
     try:
         import rclpy  # noqa: F401
     except ImportError:
         return None
-    return [ros_pair(rate, executor) for rate in rates for executor in executors]
+    return [ros_pair(rate, executor, priority) for rate in rates for executor in executors]
 
 
 def describe(row: dict) -> str:
@@ -167,13 +190,16 @@ def describe(row: dict) -> str:
     ratio = "/".join(f"{x:.2f}" for x in row["tracking_ratio_vs_delay_1"])
     cpu = row["cpu_share"]
     return (
-        f"  {row['rate_hz']:>6g} Hz {row['executor']:<16} state-to-command {lat['median']:.2f} / {lat['p99']:.2f} / "
+        f"  {row['rate_hz']:>6g} Hz {row['executor']:<16}"
+        + (f" SCHED_FIFO {row['priority']}" if row.get("priority") else "")
+        + f" state-to-command {lat['median']:.2f} / {lat['p99']:.2f} / "
         f"{lat['max']:.2f} ms (median/p99/max; controller's share {row['controller_share_ms']:.2f}), "
         f"lost {row['states_lost']} states {row['commands_lost']} commands, "
         f"misses {row['deadline_misses']}/{row['ticks']} "
         f"({row['deadline_miss_fraction']:.1%}), max|e| x{ratio} of simulate --delay 1, "
         f"CPU controller {cpu['controller']:.2f} sim {cpu['sim']:.2f} core"
-        + (f", TRIPPED {row['trips']}" if row["trips"] else "")
+        + (f", tripped {row['trips']}" if row["trips"] else "")
+        + (f" (simulate --delay 1 tripped {row['trips_of_delay_1']})" if row["trips_of_delay_1"] else "")
     )
 
 
@@ -181,9 +207,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rates", default="500,1000", help="comma-separated rates [Hz]")
     parser.add_argument("--executors", default="events,single-threaded", help="comma-separated executors")
+    parser.add_argument("--priority", type=int, help="run both nodes under chrt --fifo PRIORITY (SCHED_FIFO)")
     parser.add_argument("--json", action="store_true", help="print JSON rows")
     args = parser.parse_args()
-    rows = ros_rows(tuple(float(r) for r in args.rates.split(",")), tuple(args.executors.split(",")))
+    rows = ros_rows(tuple(float(r) for r in args.rates.split(",")), tuple(args.executors.split(",")), args.priority)
     if rows is None:
         print('ROS 2: rclpy cannot be imported (pip install "scara_pin[ros]"); rows skipped')
         return

@@ -4,6 +4,7 @@ None of these tests needs rclpy: messages are read through their fields, stand-i
 """
 
 import math
+import re
 import subprocess
 import sys
 from types import SimpleNamespace
@@ -336,3 +337,40 @@ def test_the_followed_reference_holds_then_follows_each_trajectory_from_its_star
     np.testing.assert_allclose(followed.sample(3.0).q, [0.15, 0.2])
     np.testing.assert_allclose(followed.sample(9.0).q, [0.0, 0.0])
     assert followed.duration == 3.5
+
+
+@pytest.mark.parametrize(
+    ("argv", "match"),
+    [
+        (["ros-controller", "--command-joints", "joint1,elbow"], "elbow"),
+        (["ros-controller", "--command-joints", "joint1"], "leave out"),
+        (["ros-controller", "--stale-periods", "0"], "stale-periods"),
+        (["ros-controller", "--diagnostics-rate", "0"], "diagnostics-rate"),
+        (["ros-controller", "--start-tolerance", "nan"], "start-tolerance"),
+        (["ros-controller", "--duration", "inf"], "duration"),
+        (["ros-controller", "--wait-for-states", "-1"], "wait-for-states"),
+        (["ros-controller", "--out", "run.csv"], r"\.npz"),
+        (["ros-controller", "--robot", "pandaa"], "pandaa"),
+        (["ros-controller", "--estimator", "psychic"], "estimator"),
+        (["ros-sim", "--rate", "0"], "rate"),
+        (["ros-sim", "--rate", "nan"], "rate"),
+        (["ros-sim", "--duration", "-1"], "duration"),
+        (["ros-sim", "--command-joints", "joint2,joint1,joint2"], "repeat"),
+        (["ros-sim", "--out", "/no/such/folder/arm.npz"], "does not exist"),
+    ],
+)
+def test_bad_ros_options_are_one_line_before_any_node(argv, match, capsys):
+    pytest.importorskip("rclpy", reason="the commands check rclpy first")
+    from scara_pin.cli import main
+
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and err.startswith("scara-pin: error:")
+    assert re.search(match, err), err
+    assert "rclpy" not in sys.modules or not _rclpy_initialised()
+
+
+def _rclpy_initialised() -> bool:
+    import rclpy
+
+    return rclpy.ok()

@@ -31,7 +31,7 @@ import numpy as np
 
 from ..errors import InvalidArgument, InvalidReference
 from ..trajectories import Reference, TimedPoints, Trajectory
-from .messages import NANOSECONDS, Drop, DropCounter, stamp_nanoseconds
+from .messages import NANOSECONDS, CommandPacker, Drop, DropCounter, stamp_nanoseconds
 
 __all__ = ["ControllerOptions", "FollowedTrajectory", "run_controller", "trajectory_from_message"]
 
@@ -72,6 +72,19 @@ def run_controller(scenario, options: ControllerOptions, log=None) -> int:
     if not (options.start_tolerance >= 0 and math.isfinite(options.start_tolerance)):
         raise InvalidArgument(f"--start-tolerance must be a finite number >= 0, got {options.start_tolerance}")
     estimator = _estimator(options.estimator, robot, period)
+    # Everything checkable is checked before ROS starts: bad input is one line, no node made.
+    CommandPacker(robot.joint_names, options.command_joints)
+    stale = options.stale_periods
+    if isinstance(stale, bool) or not isinstance(stale, int) or stale < 1:
+        raise InvalidArgument(f"--stale-periods must be a whole number >= 1, got {stale!r}")
+    if options.duration is not None and not (math.isfinite(options.duration) and options.duration > 0):
+        raise InvalidArgument(f"--duration must be a finite number > 0 [s], got {options.duration!r}")
+    if options.wait_for_states is not None and not (
+        math.isfinite(options.wait_for_states) and options.wait_for_states > 0
+    ):
+        raise InvalidArgument(f"--wait-for-states must be a finite number > 0 [s], got {options.wait_for_states!r}")
+    if options.safe_state not in ("damping", "zero"):
+        raise InvalidArgument(f"unknown safe state {options.safe_state!r}; known: damping, zero")
     if options.trajectory_topic is None:
         duration = options.duration if options.duration is not None else move.duration + scenario.hold
     else:
