@@ -138,16 +138,20 @@ def ros_pair(rate: float, executor: str, priority: int | None = None, timeout: f
         log = load_result(folder / "ctl.npz")
         ctl_t, sim_t = np.load(folder / "ctl_t.npz"), np.load(folder / "sim_t.npz")
     publish = dict(zip(sim_t["stamp"].tolist(), sim_t["publish"].tolist(), strict=True))
-    stamps, arrival, written = ctl_t["stamp"], ctl_t["arrival"], ctl_t["written"]
-    answers, lost_commands = _receipts(
-        ctl_t["written_values"][: stamps.size], sim_t["command"], sim_t["command_values"]
-    )
+    stamps, arrival = ctl_t["stamp"], ctl_t["arrival"]
+    receipts, lost_commands = _receipts(ctl_t["written_values"], sim_t["command"], sim_t["command_values"])
+    answered = ctl_t["answered"]  # per write, the state read it answers (-1: a safe or final command)
+    law = answered >= 0
+    answers = np.full(stamps.size, np.nan)
+    answers[answered[law]] = receipts[law]
+    written = np.full(stamps.size, np.nan)
+    written[answered[law]] = ctl_t["written"][law]
     published = np.array([publish[s] for s in stamps.tolist()])
-    answered = np.isfinite(answers)
-    latency = (answers - published)[answered]
+    received = np.isfinite(answers)
+    latency = (answers - published)[received]
     period_ns = round(period * 1e9)
     next_tick = published + period
-    misses = int(np.sum(~answered | (answers > next_tick)))
+    misses = int(np.sum(~received | (answers > next_tick)))
     ticks_spanned = int((stamps[-1] - stamps[0]) // period_ns) + 1
     baseline = _delay_1(period)
     ours, theirs = tracking_metrics(log), tracking_metrics(baseline.result)
@@ -162,7 +166,7 @@ def ros_pair(rate: float, executor: str, priority: int | None = None, timeout: f
             "p99": float(np.percentile(latency, 99) * 1e3),
             "max": float(latency.max() * 1e3),
         },
-        "controller_share_ms": float(np.median(written[: stamps.size] - arrival) * 1e3),
+        "controller_share_ms": float(np.nanmedian(written - arrival) * 1e3),
         "states_lost": ticks_spanned - int(stamps.size),
         "commands_lost": lost_commands,
         "deadline_misses": misses,

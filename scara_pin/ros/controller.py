@@ -92,7 +92,7 @@ def run_controller(scenario, options: ControllerOptions, log=None) -> int:
     with Session(
         "scara_pin_controller", allow_network=options.allow_network, executor=options.executor, log=log
     ) as session:
-        say = session._log
+        say = session.say
         from .driver import RosDriver
 
         node = session.node
@@ -184,6 +184,7 @@ def _write(options: ControllerOptions, result, driver) -> None:
                         stamp=np.array(driver.stamps_read, dtype=np.int64),
                         written=np.array(driver.write_times),
                         written_values=np.array(driver.written_values),
+                        answered=np.array(driver.answered, dtype=np.int64),
                     )
 
             outputs.stage(options.timing, timing)

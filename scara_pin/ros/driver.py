@@ -133,6 +133,8 @@ class RosDriver:
         self.write_times: list[float] = []  # monotonic time of each write
         self.stamps_read: list[int] = []  # the stamp [ns] of each state read
         self.written_values: list[np.ndarray] = []  # each torque written (the model's order)
+        self.answered: list[int] = []  # per write, the index of the state read it answers (-1: none)
+        self._answering = -1
         self._arrived_at = 0.0
         self._read_at: float | None = None
         self.overruns = 0  # writes later than a control period after their read returned
@@ -186,6 +188,7 @@ class RosDriver:
         self.stamps_read.append(state.stamp)
         self.arrival.append(self._arrived_at)
         self._read_at = self._clock()
+        self._answering = len(self.stamps_read) - 1
         q = self.robot.configuration(state.position) if self.robot.has_continuous else state.position
         return Measurement(self.stamps.seconds(state.stamp), q, state.velocity)
 
@@ -196,6 +199,8 @@ class RosDriver:
         now = self._clock()
         self.write_times.append(now)
         self.written_values.append(np.array(torque, dtype=float))
+        self.answered.append(self._answering)
+        self._answering = -1
         if self._read_at is not None:
             self.overruns += now - self._read_at > self._period
             self._read_at = None

@@ -40,7 +40,7 @@ class Session:
         rclpy = import_rclpy()
         from rclpy.signals import SignalHandlerOptions
 
-        self._log = log or (lambda line: print(line, file=sys.stderr, flush=True))
+        self.say = log or (lambda line: print(line, file=sys.stderr, flush=True))
         self.signal: int | None = None
         self.on_signal: Callable[[], object] | None = None
         self._previous: dict[int, object] = {}
@@ -69,8 +69,8 @@ class Session:
             InvalidArgument: the loopback profile was applied and a socket is bound elsewhere.
         """
         addresses = bound_addresses()
-        self._log(f"{self.node.get_name()}: {self.transport.description}; executor {self.executor_name}")
-        self._log(f"{self.node.get_name()}: bound {describe_bound(addresses)}")
+        self.say(f"{self.node.get_name()}: {self.transport.description}; executor {self.executor_name}")
+        self.say(f"{self.node.get_name()}: bound {describe_bound(addresses)}")
         if self.transport.restricted:
             check_loopback(addresses)
 
@@ -95,10 +95,6 @@ class Session:
         finally:
             for number, handler in self._previous.items():
                 signal.signal(number, handler)  # type: ignore[arg-type]
-
-    def exit_code(self) -> int:
-        """0: the node stopped as asked (a signal is how ROS stops a node); the log was written."""
-        return 0
 
     def __enter__(self) -> Session:
         return self

@@ -73,7 +73,7 @@ def run_sim(scenario, options: SimOptions, log=None) -> int:
     with Session("scara_pin_sim", allow_network=options.allow_network, executor=options.executor, log=log) as session:
         arm = _Arm(session, packer, options)
         session.announce()
-        session._log(
+        session.say(
             f"scara_pin_sim: {robot.name} ({len(robot.joint_names)} joints), "
             f" plant {scenario.plant.get('preset', 'ideal')}"
             f" at {rate:g} Hz, {'lockstep' if options.lockstep else 'real time'}; states on {options.state_topic}, "
@@ -96,7 +96,7 @@ def run_sim(scenario, options: SimOptions, log=None) -> int:
 
         atomic_write(options.timing, lambda tmp: _save_timing(tmp, arm))
     stats = arm.statistics()
-    session._log(
+    session.say(
         f"scara_pin_sim: {len(applied)} periods, {stats['commands_received']} commands, "
         f"{stats['deadline_misses']} deadline misses, {stats['commands_dropped']} dropped"
         + (f"; log {options.out}" if options.out else "")
