@@ -236,16 +236,14 @@ def _check_start(robot, position: np.ndarray, start: np.ndarray, tolerance: floa
 
 
 def _estimator(name: str | None, robot, period: float):
+    """The velocity estimator ``name`` for ``robot`` (:func:`scara_pin.estimation.estimator_for`), or None."""
     if name is None:
         return None
     try:
-        from ..estimation import ESTIMATORS
+        from ..estimation import estimator_for  # type: ignore[attr-defined]
     except ImportError:
         raise InvalidArgument("velocity estimators are not available in this version of scara_pin") from None
-    if name not in ESTIMATORS:
-        raise InvalidArgument(f"unknown estimator {name!r}; known: {', '.join(ESTIMATORS)}")
-    cls = ESTIMATORS[name]
-    return cls.for_robot(robot, period) if hasattr(cls, "for_robot") else cls(robot.nv)
+    return estimator_for(robot, name)
 
 
 class FollowedTrajectory(Trajectory):
