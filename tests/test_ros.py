@@ -326,15 +326,21 @@ TRAJECTORY_CLIENT = textwrap.dedent(
     pub = node.create_publisher(JointTrajectory, "/scara_pin_controller/joint_trajectory", 10)
     seen = []
     node.create_subscription(String, "/scara_pin_controller/diagnostics", lambda m: seen.append(json.loads(m.data)), 10)
-    end = time.monotonic() + 30
+    end = time.monotonic() + 50
     while pub.get_subscription_count() == 0 and time.monotonic() < end:
         rclpy.spin_once(node, timeout_sec=0.05)
     message = JointTrajectory(joint_names=["joint2", "joint1"])  # not the model's order
     for t, (q2, q1) in ((0.2, (0.1, 0.2)), (0.6, (0.3, 0.5))):
         message.points.append(JointTrajectoryPoint(
             positions=[q2, q1], velocities=[0.0, 0.0], time_from_start=Duration(sec=0, nanosec=int(t * 1e9))))
-    pub.publish(message)
-    while time.monotonic() < end and not (seen and seen[-1]["t"] > 0.9):
+    # A publisher can match before the subscriber has: publish again until the diagnostics say it came.
+    while time.monotonic() < end and not (seen and seen[-1]["trajectories"]["accepted"]):
+        pub.publish(message)
+        resend = time.monotonic() + 0.5
+        while time.monotonic() < resend and not (seen and seen[-1]["trajectories"]["accepted"]):
+            rclpy.spin_once(node, timeout_sec=0.05)
+    accepted_at = seen[-1]["t"] if seen else 0.0
+    while time.monotonic() < end and not (seen and seen[-1]["t"] > accepted_at + 0.9):
         rclpy.spin_once(node, timeout_sec=0.05)
     with open(out, "w") as f:
         json.dump(seen, f)
@@ -349,7 +355,7 @@ def test_a_joint_trajectory_topic_drives_the_arm_and_diagnostics_report(procs, t
     script.write_text(TRAJECTORY_CLIENT)
     sim = procs.start("ros-sim", "--lockstep", name="sim")
     controller = procs.start(
-        "ros-controller", "--trajectory-topic", "~/joint_trajectory", "--duration", "1.0", "--out", "ctl.npz",
+        "ros-controller", "--trajectory-topic", "~/joint_trajectory", "--out", "ctl.npz",
         "--stale-periods", "2000", "--diagnostics-rate", "20", name="ctl",
     )  # fmt: skip
     client = subprocess.Popen(
@@ -357,18 +363,19 @@ def test_a_joint_trajectory_topic_drives_the_arm_and_diagnostics_report(procs, t
         env=procs.env(FASTDDS_DEFAULT_PROFILES_FILE=LOOPBACK_PROFILE),
     )
     procs.started.append(client)
+    assert client.wait(60) == 0  # it saw the arm follow for 0.9 s after its trajectory came
+    controller.send_signal(signal.SIGINT)  # with a trajectory topic the node runs until stopped
     assert procs.finish(controller) == 0, procs.log("ctl")
     sim.send_signal(signal.SIGINT)
     assert procs.finish(sim) == 0
-    assert client.wait(30) == 0
     log = load_result(tmp_path / "ctl.npz")
     assert log.metadata["ros"]["trajectories"] == {"accepted": 1, "rejected": 0}
     assert log.metadata["loop"]["trips"] == []
     np.testing.assert_allclose(log.reference.q[-1], [0.5, 0.3])  # the last point, in the model's order
     assert np.abs(log.position[-1] - [0.5, 0.3]).max() < 5e-3  # and the arm got there
     moving = np.flatnonzero(np.abs(log.reference.v).max(axis=1) > 0)
-    assert moving.size and 0 < log.t[moving[0]] < 0.9  # it started when the trajectory came, not at once
+    assert moving.size and log.t[moving[0]] > 0  # it started when the trajectory came, not at once
     seen = json.loads((tmp_path / "seen.json").read_text())
     assert len(seen) >= 5 and all(d["safety"] == "ok" for d in seen)
-    assert {"sigma", "saturated", "overruns", "states_lost", "dropped", "trip"} <= set(seen[-1])
+    assert {"sigma", "saturated", "overruns", "states_lost", "dropped", "trip", "trajectories"} <= set(seen[-1])
     assert len(seen[-1]["sigma"]) == 2

@@ -420,6 +420,7 @@ class _Topics:
             "sigma": None if sigma is None else np.asarray(sigma, dtype=float).tolist(),
             "ticks": self._count,
             "overruns": self.driver.overruns,
+            "trajectories": dict(self.trajectories),
             "states_lost": self.driver.lost,
             "dropped": self.driver.drops.as_dict(),
             "time": time.time(),
