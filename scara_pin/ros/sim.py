@@ -3,11 +3,13 @@
 Every period it publishes the plant's measured state on ``/joint_states`` (stamped with the
 state's time) and steps the plant one period under a held command from ``--command-topic``:
 
-* real time (default): at tick ``k`` it publishes the state of ``k T`` and applies the newest
-  command received before that, as ros2_control's read-update-write cycle does (a command
-  published in answer to state ``k`` acts from tick ``k + 1``: one tick of delay, so a run with
-  every command on time is ``simulate --delay 1``; a command later than a period is one more
-  tick of delay, counted as a deadline miss).
+* real time (default): until the first command the arm is held where it is (brakes on, as a
+  real arm's before its controller starts; it would fall under gravity with zero torque). Then at
+  tick ``k`` it publishes the state of ``k T`` and applies the newest command received before
+  that, as ros2_control's read-update-write cycle does (a command published in answer to state
+  ``k`` acts from tick ``k + 1``: one tick of delay, so a run with every command on time is
+  ``simulate --delay 1``; a command later than a period is one more tick of delay, counted as a
+  deadline miss). With no new command it holds the last one.
 * ``--lockstep``: after publishing state ``k`` it waits for the command answering it and applies
   that over ``[k T, (k + 1) T]``: the loop ``simulate`` runs (no delay), reproducible whatever
   the host's load. The state is published again every :data:`REPUBLISH` seconds while no command
@@ -161,41 +163,50 @@ class _Arm:
 
     def run(self, driver, period: float, ticks: int | None) -> list[np.ndarray]:
         """Tick until ``ticks`` periods ran (None: until a signal); the torque applied each period."""
-        session, executor, robot = self.session, self.session.executor, driver.robot
-        zero = np.zeros(robot.nv)
+        session, robot = self.session, driver.robot
         applied: list[np.ndarray] = []
         epoch = self.node.get_clock().now().nanoseconds
         if self.options.lockstep:
             self._wait_for_subscriber()
         start = time.monotonic()
-        k = 0
-        while session.signal is None and (ticks is None or k <= ticks):
-            measurement = driver.read(0.0)
+        k = 0  # ticks of the wall clock (stamps); len(applied): periods the plant ran
+        braked = None
+        while session.signal is None and (ticks is None or len(applied) <= ticks):
+            measurement = driver.read(0.0) or braked  # None: the plant did not move since the last read
             stamp = epoch + round(k * period * NANOSECONDS)  # on StampClock's grid
             if self.options.lockstep:
                 self._publish(measurement, stamp, robot)
                 if not self._wait_for_command(measurement, stamp, robot):
                     break
                 torque = self._queue.popleft()  # the answer to this state, even if the next one came too
+            elif self._command is None:  # brakes on until the first command: the arm stays where it is
+                self._publish(measurement, stamp, robot)
+                braked = measurement
+                k += 1
+                self._sleep_until(start + k * period)
+                continue
             else:
-                torque = self._command if self._command is not None else zero
-                if self._command is not None and not self._fresh:  # no new command in the last period
+                torque = self._command
+                if not self._fresh:  # no new command in the last period
                     self.misses += 1
                 self._fresh = False
                 self._publish(measurement, stamp, robot)
             applied.append(np.array(torque, dtype=float))
-            if ticks is not None and k == ticks:
+            if ticks is not None and len(applied) > ticks:
                 break  # the last state's command is logged, not applied: as a simulation's last row
             driver.write(torque)
             k += 1
             if not self.options.lockstep:
-                deadline = start + k * period
-                while session.signal is None:
-                    remaining = deadline - time.monotonic()
-                    if remaining <= 0:
-                        break
-                    executor.spin_once(timeout_sec=remaining)
+                self._sleep_until(start + k * period)
         return applied
+
+    def _sleep_until(self, deadline: float) -> None:
+        """Handle commands until the monotonic clock reaches ``deadline`` (or a signal)."""
+        while self.session.signal is None:
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                return
+            self.session.executor.spin_once(timeout_sec=remaining)
 
     def _wait_for_subscriber(self) -> None:
         while self.session.signal is None and self.publisher.get_subscription_count() == 0:
