@@ -136,32 +136,82 @@ def test_a_ur5_through_the_same_pair(procs, tmp_path):
     assert_bit_for_bit(log, Scenario(robot="ur5", duration=0.25).build().run())
 
 
-def test_the_watchdog_trips_when_the_arm_dies_mid_move(procs, tmp_path):
+RESET_CLIENT = textwrap.dedent(
+    """
+    import time
+    import rclpy
+    from std_msgs.msg import Empty
+    rclpy.init()
+    node = rclpy.create_node("reset_client")
+    pub = node.create_publisher(Empty, "/scara_pin_controller/reset", 10)
+    end = time.monotonic() + 30
+    while pub.get_subscription_count() == 0 and time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    time.sleep(0.5)  # the subscriber's side of the match
+    pub.publish(Empty())
+    pub.wait_for_all_acked()
+    """
+)
+
+
+def test_the_watchdog_trips_when_the_arm_dies_mid_move_and_only_a_reset_resumes(procs, tmp_path):
+    from scara_pin.ros.dds import LOOPBACK_PROFILE
+
     stale = 25
-    sim = procs.start("ros-sim", "--lockstep", name="sim")
+    procs.start("ros-sim", "--lockstep", name="sim")
     controller = procs.start(
-        "ros-controller", "--out", "ctl.npz", "--stale-periods", str(stale), "--timing", "times.npz", name="ctl"
-    )
+        "ros-controller", "--out", "ctl.npz", "--stale-periods", str(stale), "--timing", "times.npz",
+        "--duration", "600", name="ctl",  # the move, then its goal held: it runs until stopped
+    )  # fmt: skip
     procs.wait_for("ctl", "running")
     time.sleep(0.7)
-    sim.kill()  # SIGKILL: no goodbye from the arm
-    sim.wait()
-    time.sleep(0.5)
+    procs.started[0].kill()  # SIGKILL: no goodbye from the arm
+    procs.started[0].wait()
+    procs.wait_for("ctl", "stale guard tripped")
+    time.sleep(0.3)
     assert controller.poll() is None  # it waits for states to come back and a reset
+    # The arm comes back (a new process, at the move's start): the safe state, not the law, until a reset.
+    procs.start("ros-sim", "--lockstep", name="sim2")
+    procs.wait_for("sim2", "lockstep")
+    time.sleep(1.5)
+    script = tmp_path / "reset.py"
+    script.write_text(RESET_CLIENT)
+    client = subprocess.Popen(
+        [sys.executable, str(script)], env=procs.env(FASTDDS_DEFAULT_PROFILES_FILE=LOOPBACK_PROFILE)
+    )
+    procs.started.append(client)
+    assert client.wait(40) == 0
+    time.sleep(1.0)
     controller.send_signal(signal.SIGINT)
     assert procs.finish(controller) == 0, procs.log("ctl")
     log = load_result(tmp_path / "ctl.npz")
     trips = log.metadata["loop"]["trips"]
-    assert [trip["guard"] for trip in trips] == ["stale"], trips
+    assert [trip["guard"] for trip in trips][:1] == ["stale"], trips
     assert trips[0]["value"] == stale  # tripped after exactly `stale` periods without a state
-    assert 0.05 < log.t[-1] < 1.9  # mid-move
+    assert 0.05 < trips[0]["t"] < 1.9  # mid-move
+    # After the reset the law ran again, far from its reference (the new arm is at the start): tracking trips.
+    assert [trip["guard"] for trip in trips] == ["stale", "tracking"], trips
+    law_ran = np.isfinite(log.sigma).all(axis=1)
+    before = log.t <= trips[0]["t"]
+    assert law_ran[before].all()
+    back = ~before & (log.t < trips[1]["t"])
+    assert back.any() and not law_ran[back][:-1].any()  # states back, tripped: safe torques only
     ros = log.metadata["ros"]
-    # One command per state, one safe command at the trip, then silence until the zero at SIGINT.
-    assert ros["commands_written"] == ros["states_received"] + 2
-    assert ros["last_command"] == [0.0, 0.0] and ros["stopped_by"] == "SIGINT"
+    # One command per state, one safe command at the stale trip, then silence until the arm came back.
+    assert ros["commands_written"] == ros["states_received"] + 2  # + the zero at SIGINT
+    assert ros["last_command"] == [0.0] * 2 and ros["stopped_by"] == "SIGINT"
     times = np.load(tmp_path / "times.npz")
     assert times["written"].size == ros["commands_written"]
-    assert "stale guard tripped" in procs.log("ctl")
+    assert "stale guard tripped" in procs.log("ctl") and "reset requested" in procs.log("ctl")
+
+
+def test_a_signal_before_the_first_state_shows_in_the_exit_code_and_writes_nothing(procs, tmp_path):
+    controller = procs.start("ros-controller", "--out", "ctl.npz", name="ctl")
+    procs.wait_for("ctl", "bound")
+    time.sleep(0.3)
+    controller.send_signal(signal.SIGTERM)
+    assert procs.finish(controller) == 128 + signal.SIGTERM
+    assert not (tmp_path / "ctl.npz").exists() and not list(tmp_path.glob(".*ctl*"))
 
 
 @pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM])

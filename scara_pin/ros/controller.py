@@ -139,7 +139,7 @@ def run_controller(scenario, options: ControllerOptions, log=None) -> int:
             "scara_pin_controller: first joint state received; running "
             + (f"{duration:g} s" if duration is not None else "until SIGINT/SIGTERM")
         )
-        extras = _Topics(node, loop, driver, reference, options, period)
+        extras = _Topics(node, loop, driver, reference, options, period, say)
         driver.on_write = extras.after_write
         outcome = loop.run(duration)
         driver.flush(1.0)  # the loop's last write (zero torque) reaches the effort controller
@@ -154,8 +154,6 @@ def run_controller(scenario, options: ControllerOptions, log=None) -> int:
         "trajectories": extras.trajectories,
         "last_command": driver.last_command,
     }
-    for trip in outcome.trips:
-        say(f"scara_pin_controller: {trip}")
     if options.out:
         _write(options, result, driver)
     say(
@@ -353,7 +351,7 @@ def trajectory_from_message(message, robot, start_of) -> tuple[float, TimedPoint
 class _Topics:
     """The node's other topics: trajectories in, diagnostics out, reset in."""
 
-    def __init__(self, node, loop, driver, reference, options: ControllerOptions, period: float) -> None:
+    def __init__(self, node, loop, driver, reference, options: ControllerOptions, period: float, say) -> None:
         from std_msgs.msg import Empty, String
 
         self.node, self.loop, self.driver, self.reference = node, loop, driver, reference
@@ -364,6 +362,8 @@ class _Topics:
         self._count = 0
         self._saturated_ticks = 0
         self._limit = np.asarray(loop.controller.robot.effort_limit)
+        self._reported = None
+        self._say = say
         self.diagnostics = node.create_publisher(String, "~/diagnostics", 10)
         node.create_subscription(Empty, "~/reset", self._on_reset, 10)
         if options.trajectory_topic is not None:
@@ -398,6 +398,10 @@ class _Topics:
         return 0.0 if clock.epoch is None or self.driver.last_stamp is None else clock.seconds(self.driver.last_stamp)
 
     def after_write(self, torque: np.ndarray) -> None:
+        trip = self.loop.trip
+        if trip is not None and trip is not self._reported:  # said at once, not at the end of the run
+            self._reported = trip
+            self._say(f"scara_pin_controller: {trip}; safe state until ~/reset")
         self._count += 1
         if np.any(np.abs(torque) >= self._limit):
             self._saturated_ticks += 1
