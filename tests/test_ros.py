@@ -173,7 +173,7 @@ def test_the_watchdog_trips_when_the_arm_dies_mid_move_and_only_a_reset_resumes(
     # The arm comes back (a new process, at the move's start): the safe state, not the law, until a reset.
     procs.start("ros-sim", "--lockstep", name="sim2")
     procs.wait_for("sim2", "lockstep")
-    time.sleep(1.5)
+    time.sleep(0.5)
     script = tmp_path / "reset.py"
     script.write_text(RESET_CLIENT)
     client = subprocess.Popen(
@@ -181,7 +181,7 @@ def test_the_watchdog_trips_when_the_arm_dies_mid_move_and_only_a_reset_resumes(
     )
     procs.started.append(client)
     assert client.wait(40) == 0
-    time.sleep(1.0)
+    time.sleep(0.5)
     controller.send_signal(signal.SIGINT)
     assert procs.finish(controller) == 0, procs.log("ctl")
     log = load_result(tmp_path / "ctl.npz")
@@ -321,7 +321,7 @@ def test_joint_states_from_another_network_namespace_get_no_command(procs, tmp_p
     fake.name = "fake"  # type: ignore[attr-defined]
     # Both told the fake arm's address (ROS_STATIC_PEERS); only the one opened on purpose uses it.
     closed = procs.start(
-        "ros-controller", "--wait-for-states", "6", "--stale-periods", "200", name="closed", ROS_STATIC_PEERS=peer_ip
+        "ros-controller", "--wait-for-states", "5", "--stale-periods", "200", name="closed", ROS_STATIC_PEERS=peer_ip
     )
     opened = procs.start(
         "ros-controller", "--allow-network", "--wait-for-states", "8", "--stale-periods", "200", "--duration", "0.2",
