@@ -6,6 +6,7 @@ Structure Position Control of an Industrial Robotic Manipulator".
 
 from .catalog import CATALOG, known_robot_names
 from .errors import (
+    ClusterError,
     DivergenceError,
     IncompleteModel,
     InvalidArgument,
@@ -17,6 +18,7 @@ from .errors import (
     MissingDependency,
     RobotNotFound,
     ScaraPinError,
+    UnknownFrame,
     UnknownJoint,
 )
 from .robot import JointKind, ModelProblem, Requirement, Robot, load_robot
@@ -25,6 +27,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "CATALOG",
+    "ClusterError",
     "DivergenceError",
     "IncompleteModel",
     "InvalidArgument",
@@ -40,6 +43,7 @@ __all__ = [
     "Robot",
     "RobotNotFound",
     "ScaraPinError",
+    "UnknownFrame",
     "UnknownJoint",
     "known_robot_names",
     "load_robot",

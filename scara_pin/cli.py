@@ -114,6 +114,7 @@ def _scenario_from_args(args: argparse.Namespace):
         ("mass_scale", "mass_scale"),
         ("plant_substeps", "plant_substeps"),
         ("integrator", "integrator"),
+        ("tool_frame", "tool_frame"),
     ):
         value = getattr(args, option, None)
         if value is not None:
@@ -138,7 +139,58 @@ def _scenario_from_args(args: argparse.Namespace):
         if value is not None:
             gains[name] = value
     changes["gains"] = gains
+    reference = _reference_from_args(args, scenario.reference)
+    if reference != scenario.reference:
+        changes["reference"] = reference
     return dataclasses.replace(scenario, **changes)
+
+
+def _reference_from_args(args: argparse.Namespace, reference):
+    """The scenario's ``[reference]`` changed by ``--kind``, ``--start``, ``--tool-pose`` and the tool speeds."""
+    import dataclasses
+
+    changes: dict = {}
+    for option in ("kind", "tool_speed", "tool_acceleration", "speed_scale"):
+        value = getattr(args, option, None)
+        if value is not None:
+            changes[option] = value
+    start = getattr(args, "start", None)
+    if start is not None:
+        changes["start"] = tuple(start) if isinstance(start, list) else (start,)
+    poses = getattr(args, "tool_pose", None)
+    if poses:
+        changes["tool_path"] = tuple({"position": pose} for pose in poses)
+        changes["goal"] = changes["waypoints"] = None
+    return dataclasses.replace(reference, **changes) if changes else reference
+
+
+def _point(text: str) -> list[float]:
+    """``--tool-pose X,Y[,Z]`` [m]."""
+    values = _numbers(text)
+    if not isinstance(values, list) or len(values) not in (2, 3):
+        raise argparse.ArgumentTypeError(f"a tool pose is X,Y or X,Y,Z [m], got '{text}'")
+    return values
+
+
+def _add_reference_options(parser: argparse.ArgumentParser, *, speed: bool) -> None:
+    from .planning import TIME_LAWS
+
+    group = parser.add_argument_group("the move (a tool path: --start and one --tool-pose per line segment)")
+    group.add_argument("--kind", choices=list(TIME_LAWS), help="the time law of the move [default: lspb]")
+    group.add_argument("--start", type=_numbers, metavar="Q,Q,...", help="start joint coordinates [rad or m]")
+    group.add_argument(
+        "--tool-pose",
+        action="append",
+        type=_point,
+        metavar="X,Y[,Z]",
+        help="a tool position to move to in a straight line [m] (repeatable; X,Y keeps the start's height)",
+    )
+    group.add_argument("--tool-speed", type=float, metavar="M/S", help="the tool's cruise speed on a tool path [m/s]")
+    group.add_argument("--tool-acceleration", type=float, metavar="M/S2", help="the tool's acceleration [m/s^2]")
+    if speed:
+        group.add_argument(
+            "--speed-scale", type=float, metavar="S", help="run the move S times as fast as planned [default: 1]"
+        )
 
 
 _PLANT_OPTIONS = {
@@ -191,7 +243,7 @@ def _add_plant_options(parser: argparse.ArgumentParser) -> None:
         group.add_argument(f"--{option}", dest="plant_" + option.replace("-", "_"), type=kind, help=text)
 
 
-def _format_summary(result, metrics) -> str:
+def _format_summary(result, metrics, tool=None) -> str:
     lines = [
         f"robot {result.robot}, controller {result.controller}, control period {result.control_period * 1e3:g} ms, "
         f"plant step {result.plant_step * 1e3:g} ms ({result.integrator}), {result.sim_time_s:.3f} s simulated "
@@ -208,15 +260,41 @@ def _format_summary(result, metrics) -> str:
             f"{metrics.torque_total_variation[i]:>12.1f}{metrics.saturated_fraction[i]:>6.0%}"
         )
     lines.append("units: rad, rad/s, N m (m, m/s, N for prismatic joints); TV(u) = sum |u[k+1] - u[k]|")
+    if tool is not None:
+        lines.append(_tool_line(tool))
     locked = result.metadata.get("robot", {}).get("locked_joints") or {}
     if locked:
         lines.insert(1, "locked joints: " + ", ".join(f"{name}={value:g}" for name, value in locked.items()))
     scale = result.metadata.get("reference_time_scale", 1.0)
     if scale != 1.0:
         lines.insert(1, f"default move slowed x{scale:.2f} to fit the effort limits")
+    move = _move_note(result)
+    if move:
+        lines.insert(1, move)
     for violation in result.joint_limit_violations:
         lines.append(_violation_line(violation))
     return "\n".join(lines)
+
+
+def _tool_line(tool) -> str:
+    return (
+        f"tool {tool.frame}: position error max {tool.max_position_error_mm:.3g} mm, "
+        f"rms {tool.rms_position_error_mm:.3g} mm, final {tool.final_position_error_mm:.3g} mm; "
+        f"orientation error max {tool.max_orientation_error_mrad:.3g} mrad, "
+        f"rms {tool.rms_orientation_error_mrad:.3g} mrad, final {tool.final_orientation_error_mrad:.3g} mrad"
+    )
+
+
+def _move_note(result) -> str:
+    """A line on a move other than a plain joint LSPB or quintic: its kind, path and duration."""
+    reference = result.metadata.get("scenario", {}).get("reference") or {}
+    duration = result.metadata.get("reference_duration")
+    kind, speed = reference.get("kind", "lspb"), reference.get("speed_scale", 1.0)
+    path = reference.get("tool_path")
+    if duration is None or (kind in ("lspb", "quintic") and not path and speed == 1.0):
+        return ""
+    what = f"{kind} move" + (f" along a tool path of {len(path)} segments" if path else "")
+    return f"reference: {what}, {duration:.4g} s" + (f" (x{speed:g} the planned speed)" if speed != 1.0 else "")
 
 
 def _plant_note(result) -> str:
@@ -233,8 +311,8 @@ def _violation_line(violation) -> str:
     )
 
 
-def summary_json(result, metrics) -> dict:
-    """The ``--json`` object: per-joint lists plus run facts."""
+def summary_json(result, metrics, tool=None) -> dict:
+    """The ``--json`` object: per-joint lists, the tool's ``tool_*`` figures, and run facts."""
     out = {
         "robot": result.robot,
         "controller": result.controller,
@@ -251,6 +329,8 @@ def summary_json(result, metrics) -> dict:
         "joint_limit_violations": [v._asdict() for v in result.joint_limit_violations],
     }
     out.update(metrics.as_dict())
+    if tool is not None:
+        out.update(tool.as_dict())
     return out
 
 
@@ -258,14 +338,14 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     import json
 
     from .loop import chattering_finding, torque_sweep_rate
-    from .metrics import tracking_metrics
+    from .metrics import tool_metrics, tracking_metrics, with_tool_path
 
     scenario = _scenario_from_args(args)
     _check_outputs(args)
     simulation = scenario.build()
     for warning in simulation.warnings:
         print(f"scara-pin: warning: {warning}", file=sys.stderr)
-    result = simulation.run()
+    result = with_tool_path(simulation.run(), simulation.controller.robot, scenario.tool_frame)
     for violation in result.joint_limit_violations:
         print(f"scara-pin: warning: {_violation_line(violation)}", file=sys.stderr)
     if simulation.effects.ideal:  # on its own model: what a hardware user must hear before the first run
@@ -275,12 +355,12 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         )
         if finding is not None:
             print(f"scara-pin: warning: {finding}", file=sys.stderr)
-    metrics = tracking_metrics(result)
+    metrics, tool = tracking_metrics(result), tool_metrics(result)
     _write_outputs(args, result, simulation.controller.robot)
     if args.json:
-        print(json.dumps(summary_json(result, metrics)))
+        print(json.dumps(summary_json(result, metrics, tool)))
     else:
-        print(_format_summary(result, metrics))
+        print(_format_summary(result, metrics, tool))
     _live_view(args, result, simulation.controller.robot)
     return 0
 
@@ -344,7 +424,7 @@ def _write_outputs(args: argparse.Namespace, result, robot=None) -> None:
             elif option == "plot":
                 from .viz import plot_result
 
-                outputs.stage(path, lambda tmp: plot_result(result, tmp))
+                outputs.stage(path, lambda tmp: plot_result(result, tmp, robot=robot))
             else:
                 from .viz import export_html, robot_for_result
 
@@ -354,6 +434,19 @@ def _write_outputs(args: argparse.Namespace, result, robot=None) -> None:
                     export_html(result, drawn, tmp)
 
                 outputs.stage(path, page)
+    for option, path in wanted:
+        if path:
+            _wrote(path, _OUTPUT_NAMES[option])
+
+
+_OUTPUT_NAMES = {"out": "result", "csv": "time series", "plot": "figure", "html": "playback page"}
+
+
+def _wrote(path, what: str) -> None:
+    """One line on stderr saying where an output went (stdout stays the summary or the JSON)."""
+    from pathlib import Path
+
+    print(f"scara-pin: wrote {what} {Path(path).resolve()}", file=sys.stderr)
 
 
 def _live_view(args: argparse.Namespace, result, robot=None) -> None:
@@ -368,6 +461,12 @@ def _live_view(args: argparse.Namespace, result, robot=None) -> None:
     try:
         scene.show_result(result)
         print(f"meshcat: {scene.url} (localhost only; Ctrl-C to stop)", file=sys.stderr, flush=True)
+        print(
+            "meshcat: the arm follows the run, the teal ghost the reference; tool path: orange line actual, "
+            "blue dots desired",
+            file=sys.stderr,
+            flush=True,
+        )
         deadline = None if args.view_seconds is None else time.monotonic() + args.view_seconds
         while deadline is None or time.monotonic() < deadline:
             time.sleep(0.1)
@@ -398,6 +497,20 @@ def _scales(text: str) -> list[float]:
     return values if isinstance(values, list) else [values]
 
 
+def _speed_scales(text: str) -> list[float]:
+    """``--speed-scale``: finite numbers > 0, comma-separated."""
+    from .trajectories.scaled import MAX_SPEED_SCALE
+
+    values = _scales(text)
+    bad = [v for v in values if not (0 < v <= MAX_SPEED_SCALE)]
+    if bad:
+        raise argparse.ArgumentTypeError(
+            f"speed scales must be finite numbers > 0 and <= {MAX_SPEED_SCALE:g} (1 = the move as planned), "
+            f"got '{text}'"
+        )
+    return values
+
+
 def _add_study_scenario_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", metavar="SCENARIO.toml", help="a TOML scenario; options given here override it")
     parser.add_argument("--robot", help="catalog name or URDF path [default: scara]")
@@ -409,7 +522,11 @@ def _add_study_scenario_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--controllers", type=_names, default=None, metavar="A,B,...", help="controllers [default: all registered]"
     )
+    parser.add_argument(
+        "--tool-frame", metavar="FRAME", help="frame whose task-space error is reported [default: the robot's tool]"
+    )
     _add_plant_options(parser)
+    _add_reference_options(parser, speed=False)
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
@@ -421,12 +538,15 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     if args.plot:
         _check_outputs(argparse.Namespace(plot=args.plot))
     base = _scenario_from_args(args)
-    controllers = args.controllers or list(CONTROLLERS)
+    controllers = list(CONTROLLERS) if args.controllers is None else args.controllers
+    if args.speed_scales is not None:
+        return _speed_study(args, base, controllers)
     rows = compare(base, controllers, args.mass_scales, batch=args.batch)
     if args.plot:
         from .viz import plot_comparison
 
         plot_comparison(rows, args.plot)
+        _wrote(args.plot, "figure")
     if args.json:
         print(json.dumps(rows))
         return 0
@@ -435,7 +555,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     error_width, variation_width = max(40, 9 * nv + 2), max(36, 8 * nv + 2)  # columns widen with the joints
     header = (
         f"{'controller':<12}{'mass':>6}  {'max|e| per joint [rad or m]':<{error_width}}"
-        f"{'TV(u) per joint':<{variation_width}}{'sat':>5}"
+        f"{'TV(u) per joint':<{variation_width}}{'sat':>5}{'tool max|e| [mm]':>18}{'[mrad]':>8}"
     )
     print(header)
     for row in rows:
@@ -444,8 +564,59 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         saturated = max(row["saturated_fraction"])
         print(
             f"{row['controller']:<12}{row['mass_scale']:>6g}  {errors:<{error_width}}{variation:<{variation_width}}"
-            f"{saturated:>5.0%}"
+            f"{saturated:>5.0%}{row['tool_max_position_error_mm']:>18.3g}{row['tool_max_orientation_error_mrad']:>8.3g}"
         )
+    return 0
+
+
+def _speed_study(args: argparse.Namespace, base, controllers: list[str]) -> int:
+    """``compare --speed-scale``: the grid over speeds, its table, the fastest speed within the tolerance."""
+    import json
+
+    from .studies import compare
+    from .studies.speed import fastest_within, motor_speed_limits
+
+    if not (args.tolerance > 0 and args.tolerance < float("inf")):
+        from .errors import InvalidArgument
+
+        raise InvalidArgument(f"--tolerance must be a finite number > 0 [mm], got {args.tolerance}")
+    robot = base.load_robot()
+    limits = motor_speed_limits(base, robot)
+    rows = compare(base, controllers, args.mass_scales, batch=args.batch, speed_scales=args.speed_scales)
+    fastest = fastest_within(rows, args.tolerance)
+    if args.plot:
+        from .viz.speed import plot_speed_study
+
+        plot_speed_study(rows, args.plot, tolerance_mm=args.tolerance, motor_limits=limits)
+        _wrote(args.plot, "figure")
+    if args.json:
+        print(json.dumps(rows))
+        return 0
+    first = rows[0]
+    print(
+        f"robot {first['robot']}, plant {first['plant']}, control period {first['control_period'] * 1e3:g} ms; "
+        f"the move ({base.reference.kind}) takes {limits.duration:.3g} s at speed x1"
+    )
+    print(
+        f"the motors allow it up to speed x{limits.at_share:.3g} within {limits.share:.0%} of each joint's effort "
+        f"and 90 % of its velocity limit (the rest left to the controller; bound by the {limits.binding}), "
+        f"x{limits.at_limit:.3g} at 100 %"
+    )
+    print(
+        f"{'controller':<12}{'speed':>6}{'mass':>6}{'move [s]':>10}{'tool max|e| [mm]':>18}{'[mrad]':>9}"
+        f"{'worst joint max|e|':>20}{'worst TV(u)':>13}{'sat':>6}"
+    )
+    for row in rows:
+        print(
+            f"{row['controller']:<12}{row['speed_scale']:>6g}{row['mass_scale']:>6g}{row['reference_duration']:>10.3g}"
+            f"{row['tool_max_position_error_mm']:>18.3g}{row['tool_max_orientation_error_mrad']:>9.3g}"
+            f"{max(row['max_abs_position_error']):>20.3e}{max(row['torque_total_variation']):>13.0f}"
+            f"{max(row['saturated_fraction']):>6.0%}"
+        )
+    print(f"fastest tested speed keeping the tool within {args.tolerance:g} mm (every slower one too):")
+    for entry in fastest:
+        speed = "none of the tested speeds" if entry["fastest_speed"] is None else f"x{entry['fastest_speed']:g}"
+        print(f"  {entry['controller']:<12} mass x{entry['mass_scale']:g}: {speed}")
     return 0
 
 
@@ -453,21 +624,16 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
     import json
 
     from .controllers import CONTROLLERS
-    from .errors import InvalidArgument
-    from .studies import close_executor, executor_for
-    from .studies.montecarlo import montecarlo, summarise, write_rows
+    from .studies import close_executor
+    from .studies.montecarlo import check_rows_output, montecarlo, summarise, write_rows
 
-    if args.out:
-        if not args.out.lower().endswith((".csv", ".parquet")):
-            raise InvalidArgument(f"--out must end in .csv or .parquet, got '{args.out}'")
-        from .files import check_writable
-
-        check_writable(args.out, "--out")
+    if args.out:  # its format, its writer and its folder, before the study
+        check_rows_output(args.out, "--out")
     if args.plot:
         _check_outputs(argparse.Namespace(plot=args.plot))
     base = _scenario_from_args(args)
-    controllers = args.controllers or list(CONTROLLERS)
-    executor = executor_for(args.workers, args.scheduler) if (args.scheduler or args.workers != 1) else None
+    controllers = list(CONTROLLERS) if args.controllers is None else args.controllers
+    executor = _study_executor(args)
     bar = None
     if not args.json and sys.stderr.isatty():
         try:
@@ -486,6 +652,11 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
             batch=args.batch,
             progress=None if bar is None else bar.update,
         )
+    except BaseException:
+        if executor is not None:  # cancel what waits and stop what runs: one Ctrl-C is enough
+            close_executor(executor, cancel=True)
+            executor = None
+        raise
     finally:
         if bar is not None:
             bar.close()
@@ -503,28 +674,49 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
     }
     if args.out:
         write_rows(rows, args.out, settings)
+        _wrote(args.out, "rows")
     if args.plot:
         from .viz import plot_distributions
 
         plot_distributions(rows, args.plot)
+        _wrote(args.plot, "figure")
     if args.json:
         print(json.dumps({"runs": args.runs, "seed": args.seed, "rows": rows, "summary": summary}))
         return 0
     print(f"{args.runs} random plants around robot {rows[0]['robot']}, seed {args.seed}")
-    print(f"{'controller':<12}{'max|e| median':>16}{'p95':>12}{'max':>12}{'TV(u) p95':>14}   (worst joint)")
+    print(
+        f"{'controller':<12}{'max|e| median':>16}{'p95':>12}{'max':>12}{'TV(u) p95':>14}   (worst joint)"
+        f"{'tool max|e| p95 [mm]':>24}"
+    )
     for controller, metrics in summary.items():
         error, variation = metrics["max_abs_position_error"], metrics["torque_total_variation"]
         print(
             f"{controller:<12}{max(error['median']):>16.3e}{max(error['p95']):>12.3e}{max(error['max']):>12.3e}"
-            f"{max(variation['p95']):>14.0f}"
+            f"{max(variation['p95']):>14.0f}{'':>16}{metrics['tool_max_position_error_mm']['p95']:>21.3g}"
         )
     return 0
+
+
+def _study_executor(args: argparse.Namespace):
+    """The executor ``--workers``, ``--scheduler`` and ``--cluster-timeout`` ask for (None: this process)."""
+    from .studies import executor_for
+
+    if args.scheduler is None and args.workers == 1:
+        return None
+    executor = executor_for(args.workers, args.scheduler, cluster_timeout=args.cluster_timeout)
+    if args.scheduler is not None:  # the command's failures are its one line, not Dask's logged tracebacks
+        import logging
+
+        for name in list(logging.root.manager.loggerDict):
+            if name == "distributed" or name.startswith("distributed."):
+                logging.getLogger(name).setLevel(logging.CRITICAL + 1)
+    return executor
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
     import json
 
-    from .studies import close_executor, executor_for
+    from .studies import close_executor
     from .studies.tune import scenario_toml, tune, write_scenario
 
     if args.out:
@@ -536,7 +728,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
             raise InvalidArgument(f"--out must end in .toml, got '{args.out}'")
         check_writable(args.out, "--out")
     base = _scenario_from_args(args)
-    executor = executor_for(args.workers, args.scheduler) if (args.scheduler or args.workers != 1) else None
+    executor = _study_executor(args)
 
     def report(iteration: int, cost: float) -> None:
         if not args.json:
@@ -554,6 +746,11 @@ def _cmd_tune(args: argparse.Namespace) -> int:
             progress=report,
             batch=args.batch,
         )
+    except BaseException:
+        if executor is not None:
+            close_executor(executor, cancel=True)
+            executor = None
+        raise
     finally:
         if executor is not None:
             close_executor(executor)
@@ -615,7 +812,11 @@ def _add_simulate_options(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--plant-substeps", type=int, metavar="N", help="plant steps per control period [default: 1]")
     parser.add_argument("--integrator", choices=["rk4", "euler"], help="plant integrator [default: rk4]")
+    parser.add_argument(
+        "--tool-frame", metavar="FRAME", help="frame whose task-space error is reported [default: the robot's tool]"
+    )
     _add_plant_options(parser)
+    _add_reference_options(parser, speed=True)
     gains = parser.add_argument_group("gains (a number, or one per joint comma-separated)")
     _add_gain_options(gains, lambda text, owners, flag: f"{'/'.join(owners)}: {text}")
     out = parser.add_argument_group("outputs")
@@ -794,6 +995,17 @@ def _add_ros_scenario_options(parser: argparse.ArgumentParser, *, plant: bool) -
         gains = parser.add_argument_group("gains (a number, or one per joint comma-separated)")
         _add_gain_options(gains, lambda text, owners, flag: f"{'/'.join(owners)}: {text}")
 
+def _add_cluster_timeout(parser: argparse.ArgumentParser) -> None:
+    from .studies.runner import CLUSTER_TIMEOUT
+
+    parser.add_argument(
+        "--cluster-timeout",
+        type=float,
+        default=CLUSTER_TIMEOUT,
+        metavar="S",
+        help=f"give up reaching the scheduler, or waiting with no worker, after S s [default: {CLUSTER_TIMEOUT:g}]",
+    )
+
 
 class _OneLineParser(argparse.ArgumentParser):
     """Usage errors as one line on stderr and exit code 2."""
@@ -833,6 +1045,21 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="B",
         help=f"cells per lockstep batch [default: {DEFAULT_BATCH}]",
     )
+    compare.add_argument(
+        "--speed-scale",
+        dest="speed_scales",
+        type=_speed_scales,
+        default=None,
+        metavar="S,S,...",
+        help="the speed study: run the move at these scales of its time law (1 = as planned)",
+    )
+    compare.add_argument(
+        "--tolerance",
+        type=float,
+        default=1.0,
+        metavar="MM",
+        help="the speed study's tolerance of the tool's position error [mm] [default: 1]",
+    )
     compare.add_argument("--json", action="store_true", help="print a JSON list of rows")
     compare.add_argument("--plot", metavar="FIG.png", help="the controllers side by side (PNG, SVG or PDF)")
     compare.set_defaults(func=_cmd_compare)
@@ -842,6 +1069,7 @@ def build_parser() -> argparse.ArgumentParser:
     study.add_argument("--seed", type=int, default=0, metavar="S", help="the study's seed [default: 0]")
     study.add_argument("--workers", type=int, default=None, metavar="K", help="local processes [default: all cores]")
     study.add_argument("--scheduler", metavar="ADDRESS", help="run on this Dask scheduler (tcp://host:8786)")
+    _add_cluster_timeout(study)
     study.add_argument(
         "--batch",
         type=int,
@@ -863,6 +1091,7 @@ def build_parser() -> argparse.ArgumentParser:
     tuner.add_argument("--population", type=int, default=8, metavar="N", help="candidates per generation [default: 8]")
     tuner.add_argument("--workers", type=int, default=None, metavar="K", help="local processes [default: all cores]")
     tuner.add_argument("--scheduler", metavar="ADDRESS", help="run on this Dask scheduler")
+    _add_cluster_timeout(tuner)
     tuner.add_argument(
         "--batch",
         type=int,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 __all__ = [
+    "ClusterError",
     "DivergenceError",
     "IncompleteModel",
     "InvalidArgument",
@@ -14,6 +15,7 @@ __all__ = [
     "MissingDependency",
     "RobotNotFound",
     "ScaraPinError",
+    "UnknownFrame",
     "UnknownJoint",
 ]
 
@@ -58,9 +60,17 @@ class UnknownJoint(ScaraPinError, LookupError):
     """A joint name does not exist in the robot model."""
 
 
+class UnknownFrame(ScaraPinError, LookupError):
+    """A frame name does not exist in the robot model."""
+
+
 class DivergenceError(ScaraPinError, RuntimeError):
     """A simulation left the physically meaningful region (non-finite or far past a limit)."""
 
 
 class MissingDependency(ScaraPinError, ImportError):
     """An optional dependency is not installed; the message gives the pip line."""
+
+
+class ClusterError(ScaraPinError, ConnectionError):
+    """A study's cluster cannot be reached, or lost what the study needs (its workers, its scheduler)."""

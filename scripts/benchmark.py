@@ -40,6 +40,7 @@ import pinocchio as pin
 
 from scara_pin import load_robot
 from scara_pin.controllers import CONTROLLERS
+from scara_pin.metrics import tool_path
 from scara_pin.scenario import Scenario
 from scara_pin.trajectories import Reference
 
@@ -118,7 +119,9 @@ def real_time_factor(repeat: int) -> dict:
         same_step.append(sim / wall)
         wall, sim = plain_rk4_loop(scenario, 1e-4)
         fine_step.append(sim / wall)
-    coarse = scenario.build().run()
+    simulation = scenario.build()
+    coarse = simulation.run()
+    tool = best_of(lambda: tool_path(coarse, simulation.controller.robot), 1, repeat)
     import dataclasses
 
     fine = dataclasses.replace(scenario, plant_substeps=10).build().run()
@@ -128,6 +131,7 @@ def real_time_factor(repeat: int) -> dict:
         "plain_rk4_0p1ms_rtf": max(fine_step),
         "max_q_difference_vs_10x_finer_rad": float(np.abs(coarse.q - fine.q).max()),
         "max_v_difference_vs_10x_finer_rad_s": float(np.abs(coarse.v - fine.v).max()),
+        "tool_path_over_run": tool / (coarse.sim_time_s / max(ours)),
     }
 
 
@@ -166,6 +170,31 @@ def loop_overhead(repeat: int) -> dict:
         "loop_no_guards_us": bare_s / ticks * 1e6,
         "vs_compute_us": law_s / ticks * 1e6,
     }
+
+
+def reference_builds(repeat: int) -> dict:
+    """Building a reference (IK, time law, the torque check at 1 ms) against the paper run it would feed."""
+    import dataclasses
+
+    from scara_pin.scenario import load_scenario
+
+    scenario = Scenario()
+    robot = scenario.load_robot()
+    out = {"paper_run_s": best_of(lambda: scenario.build(robot).run(), 1, repeat)}
+    pick = load_scenario("scara_pick_place")
+
+    def kind(name: str) -> Scenario:
+        return dataclasses.replace(scenario, reference=dataclasses.replace(scenario.reference, kind=name))
+
+    cells = {
+        "lspb": scenario,
+        "jerk_limited": kind("jerk-limited"),
+        "time_optimal": kind("time-optimal"),
+        "pick_place_tool_path_time_optimal": pick,
+    }
+    for name, cell in cells.items():
+        out[f"{name}_s"] = best_of(lambda cell=cell: cell.trajectory(robot), 1, repeat)
+    return out
 
 
 def mujoco_paper_case(repeat: int) -> dict | None:
@@ -338,6 +367,7 @@ def main() -> None:
     report["simulation"] = real_time_factor(args.repeat)
     report["mujoco"] = mujoco_paper_case(args.repeat)
     report["loop"] = loop_overhead(args.repeat)
+    report["references"] = reference_builds(max(1, args.repeat // 2))
     report["batch"] = batch_speed(args.batch_size, args.repeat)
     report["montecarlo_cli"] = montecarlo_cli(args.cli_runs)
     if not args.no_study:
@@ -364,6 +394,16 @@ def main() -> None:
         f"What the 1 ms step buys: the plain loop at 0.1 ms runs {sim['plain_rk4_0p1ms_rtf']:.1f}x real time; "
         f"at 1 ms the plant stays within max |dq| {sim['max_q_difference_vs_10x_finer_rad']:.1e} rad, "
         f"max |dv| {sim['max_v_difference_vs_10x_finer_rad_s']:.1e} rad/s of a 10x finer step"
+    )
+    print(
+        f"The tool's error (forward kinematics of every logged tick, actual and desired) costs "
+        f"{sim['tool_path_over_run']:.3f}x the paper run it measures"
+    )
+    builds = report["references"]
+    run = builds["paper_run_s"]
+    print(
+        "Building a reference, as a share of the paper run (1.91 s simulated) it feeds: "
+        + ", ".join(f"{k[:-2].replace('_', ' ')} {v / run:.2f}x" for k, v in builds.items() if k != "paper_run_s")
     )
     mj = report["mujoco"]
     if mj is None:

@@ -41,6 +41,27 @@ def test_simulate_json_defaults_to_the_paper_case(capsys):
     assert out["sim_time_s"] == pytest.approx(2 * np.sqrt(0.5) + 0.5, abs=1e-3)
 
 
+def test_simulate_reports_the_tool_error_in_json_and_summary(capsys):
+    assert main(["simulate", "--json", "--controller", "pd", "--duration", "0.3"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["tool_frame"] == "link4"
+    # The SCARA's yaw error is |e1 + e2|, no more than the sum of the joint errors [mrad].
+    assert 0 < out["tool_max_orientation_error_mrad"] <= 1e3 * sum(out["max_abs_position_error"]) + 1e-9
+    assert 0 < out["tool_max_position_error_mm"] <= 1e3 * 0.5 * sum(out["max_abs_position_error"]) + 1e-9
+    assert main(["simulate", "--controller", "pd", "--duration", "0.3", "--tool-frame", "link2"]) == 0
+    assert "\ntool link2: position error max " in capsys.readouterr().out
+
+
+def test_compare_rows_carry_the_tool_error(tmp_path, capsys):
+    figure = tmp_path / "compare.png"
+    assert main(["compare", "--json", "--controllers", "pd,vs-eq", "--duration", "0.3", "--plot", str(figure)]) == 0
+    captured = capsys.readouterr()
+    assert captured.err.splitlines() == [f"scara-pin: wrote figure {figure.resolve()}"]
+    rows = json.loads(captured.out)
+    assert [row["tool_frame"] for row in rows] == ["link4", "link4"]
+    assert rows[1]["tool_max_position_error_mm"] < rows[0]["tool_max_position_error_mm"]
+
+
 def test_simulate_writes_a_loadable_result(tmp_path, capsys):
     path = tmp_path / "run.npz"
     assert main(["simulate", "--controller", "pid", "--kp", "2000,400", "--duration", "0.2", "--out", str(path)]) == 0
@@ -60,6 +81,9 @@ def test_simulate_writes_a_loadable_result(tmp_path, capsys):
         (["simulate", "--out", "run.txt"], "--out must end in .npz"),
         (["simulate", "--kp", "abc", "--controller", "pd"], "expected a number"),
         (["simulate", "--robot", "scara-4dof", "--lock", "elbow=1"], "unknown joint 'elbow'"),
+        (["simulate", "--tool-frame", "tcp"], "unknown frame 'tcp'; frames of scara are ['base_link'"),
+        (["simulate", "--tool-frame", ""], "tool_frame must be a non-empty string"),
+        (["compare", "--tool-frame", "tcp"], "unknown frame 'tcp'"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(argv, match, capsys):
@@ -88,11 +112,36 @@ def test_simulate_writes_figure_and_page_then_view_replays(tmp_path, capsys):
     run, figure, page = tmp_path / "run.npz", tmp_path / "fig.png", tmp_path / "page.html"
     assert main(["simulate", "--duration", "0.3", "--out", str(run), "--plot", str(figure), "--html", str(page)]) == 0
     assert figure.read_bytes()[:4] == b"\x89PNG" and "MeshCat.Viewer" in page.read_text()
+    wrote = [line for line in capsys.readouterr().err.splitlines() if " wrote " in line]
+    assert wrote == [
+        f"scara-pin: wrote result {run.resolve()}",
+        f"scara-pin: wrote figure {figure.resolve()}",
+        f"scara-pin: wrote playback page {page.resolve()}",
+    ]
     replay = tmp_path / "replay.html"
     assert main(["view", str(run), "--html", str(replay)]) == 0
+    assert f"scara-pin: wrote playback page {replay.resolve()}" in capsys.readouterr().err
     assert replay.stat().st_size == pytest.approx(page.stat().st_size, rel=0.05)
     assert main(["view", str(run), "--view-seconds", "0.2"]) == 0
     assert "meshcat: http://127.0.0.1:" in capsys.readouterr().err
+
+
+def test_view_of_a_version_1_file_computes_the_tool_path(tmp_path, capsys):
+    run, page = tmp_path / "old.npz", tmp_path / "old.html"
+    assert main(["simulate", "--controller", "pd", "--duration", "0.3", "--out", str(run), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    with np.load(run) as archive:
+        arrays = {key: archive[key] for key in archive.files if not key.startswith("tool_")}
+    header = json.loads(str(arrays["header"]))
+    header["format_version"] = 1
+    del header["tool_frame"]
+    arrays["header"] = np.array(json.dumps(header))
+    np.savez(run, **arrays)
+    assert load_result(run).tool is None
+    assert main(["view", str(run), "--html", str(page)]) == 0
+    text = page.read_text()
+    assert "tool path (link4), actual" in text
+    assert f"tool error: max {summary['tool_max_position_error_mm']:.3g} mm" in text
 
 
 def test_view_of_missing_file_is_one_line(capsys):
@@ -300,6 +349,39 @@ def test_parquet_without_pyarrow_says_how_to_get_it(tmp_path, capsys, monkeypatc
     assert main(argv) == 2
     assert "pip install pyarrow" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    "argv, match",
+    [
+        (["--sensor-seed", "-1", "--encoder-counts", "4096"], "[plant] seed must be a whole number >= 0, got -1"),
+        (["--delay", "1e12"], "argument --delay: invalid int value: '1e12'"),
+        (["--friction-coulomb", "nan"], "[plant] friction.coulomb must be a number or a list of numbers >= 0"),
+        (["--actuator-lag=-1e-3"], "[plant] actuator_lag must be a number or a list of numbers >= 0 [s]"),
+        (["--armature", "1,2,3"], "plant armature must be a number or 2 numbers, got [1.0, 2.0, 3.0]"),
+        (["--payload-mass=-2"], "[plant] payload.mass must be a finite number >= 0 [kg]"),
+        (["--velocity-cutoff", "50"], "velocity_cutoff needs encoder_counts"),
+        (["--encoder-counts", "0"], "[plant] encoder_counts must be a number or a list of numbers > 0"),
+        (["--plant", "realistic", "--friction-coulomb", "20"], "must be >= coulomb"),
+    ],
+)
+def test_bad_plant_flags_are_one_line_before_the_run(argv, match, capsys):
+    assert main(["simulate", "--duration", "0.05", *argv]) == 2
+    one_error_line(capsys, match)
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["--plant", "realistic", "--sensor-noise", "2e-5"],  # issue 18: the preset has the encoder
+        ["--plant", "realistic", "--velocity-cutoff", "50"],
+        ["--plant", "realistic", "--friction-coulomb", "5,2"],  # the preset's breakaway and viscous stay
+        ["--plant", "realistic", "--sensor-seed", "3", "--delay", "2", "--payload-mass", "1.5"],
+    ],
+)
+def test_plant_flags_change_a_preset(argv, capsys):
+    assert main(["simulate", "--duration", "0.05", "--json", *argv]) == 0
+    assert json.loads(capsys.readouterr().out)["controller"] == "vs"
 
 
 def test_simulate_warns_a_hardware_user_of_a_chattering_law(capsys):

@@ -44,7 +44,7 @@ class FilteredDifference(VelocityEstimator):
             raise InvalidArgument(f"the difference's cutoff must be a number > 0 [Hz] or None, got {cutoff!r}")
         self.cutoff = None if cutoff is None else float(cutoff)
         self._cutoffs: list[float] | None = None  # a batch's, per member
-        self._weights: dict[float, float | np.ndarray] = {}
+        self._weights: dict[float, tuple[float | np.ndarray, float | np.ndarray]] = {}
         self.reset()
 
     @classmethod
@@ -61,14 +61,20 @@ class FilteredDifference(VelocityEstimator):
         self._last = position
         self._velocity = None if position is None else np.zeros_like(position)
 
-    def filter_weight(self, dt: float) -> float | np.ndarray:
-        """``a = exp(-2 pi fc dt)`` (a column of them, one per member, for a batch), kept per ``dt``."""
+    def filter_weight(self, dt: float) -> tuple[float | np.ndarray, float | np.ndarray]:
+        """``(a, 1 - a)``, ``a = exp(-2 pi fc dt)`` (columns, one row per member, for a batch), kept per ``dt``.
+
+        ``1 - a`` by ``expm1``: for a cutoff far below the sampling rate the subtraction would cancel.
+        """
         weight = self._weights.get(dt)
         if weight is None:
+            cutoffs = [float(self.cutoff or 0.0)] if self._cutoffs is None else self._cutoffs
+            exponents = [-2.0 * math.pi * cutoff * dt for cutoff in cutoffs]
+            keep, take = [math.exp(x) for x in exponents], [-math.expm1(x) for x in exponents]
             if self._cutoffs is None:
-                weight = math.exp(-2.0 * math.pi * float(self.cutoff or 0.0) * dt)
+                weight = (keep[0], take[0])
             else:
-                weight = np.array([[math.exp(-2.0 * math.pi * cutoff * dt)] for cutoff in self._cutoffs])
+                weight = (np.array(keep)[:, None], np.array(take)[:, None])
             if len(self._weights) < 64:  # a steady loop has a handful of periods; a jittery one is not cached
                 self._weights[dt] = weight
         return weight
@@ -79,10 +85,9 @@ class FilteredDifference(VelocityEstimator):
         else:
             velocity = self._difference(position, self._last) / dt
             if self.cutoff is not None:
-                a = self._weights.get(dt)
-                if a is None:
-                    a = self.filter_weight(dt)
-                velocity = a * self._velocity + (1.0 - a) * velocity
+                weight = self._weights.get(dt)
+                keep, take = self.filter_weight(dt) if weight is None else weight
+                velocity = keep * self._velocity + take * velocity
         self._last = position
         self._velocity = velocity
         return velocity

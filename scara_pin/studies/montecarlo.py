@@ -10,6 +10,13 @@ inertia times 0.8-1.2 (model error of +-20 %, inside the +-30 % the gains cover)
 the tool of 0-10 % of the arm's moving mass; and the friction of the base plant (the preset's,
 e.g. ``realistic``) times 0.5-1.5, or, on an ideal base, no friction.
 
+The draws compose with the base plant the scenario configures (its preset and ``[plant]`` table,
+the plant flags): the drawn link scales multiply the base's, the drawn payload mass is added to
+the base's payload at its centre (at the tool frame when there is none; the base's own inertia
+is kept), the friction scale multiplies the base's friction (``"urdf"`` friction included), and
+the base's actuator lag, encoder, noise, velocity filter, delay, armature and mass scale stay as
+they are. The one thing replaced is the sensor noise seed: each run's own.
+
 Runs are grouped into tasks of ``batch`` runs (default :data:`~scara_pin.studies.runner.DEFAULT_BATCH`);
 a task runs each controller on its runs' plants as one lockstep batch
 (:class:`~scara_pin.simulation.BatchSimulation`), whose members are bit for bit the runs alone, so
@@ -23,19 +30,18 @@ import csv
 import io
 import json
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..controllers import CONTROLLERS
 from ..errors import InvalidArgument, MissingDependency
 from ..files import atomic_write
 from ..scenario import Scenario
-from .runner import DEFAULT_BATCH, batches, map_tasks, run_batch
+from .runner import DEFAULT_BATCH, batches, check_controllers, check_count, check_study_size, map_tasks, run_batch
 
-__all__ = ["DEFAULT_BATCH", "RANGES", "draw_plant", "montecarlo", "summarise", "write_rows"]
+__all__ = ["DEFAULT_BATCH", "RANGES", "check_rows_output", "draw_plant", "montecarlo", "summarise", "write_rows"]
 
 RANGES = {
     "link_mass_scale": (0.8, 1.2),
@@ -53,6 +59,10 @@ METRICS = (
     "torque_total_variation",
     "saturated_fraction",
 )
+"""Per-joint metrics of a row (lists), summarised and written per joint."""
+
+TOOL_METRICS = ("tool_max_position_error_mm", "tool_max_orientation_error_mrad")
+"""The tool frame's metrics of a row (numbers), summarised and written beside the joints'."""
 
 
 def run_seeds(seed: int, runs: int) -> list[int]:
@@ -76,9 +86,13 @@ def draw_plant(base: Scenario, run_seed: int, robot=None) -> dict[str, Any]:
     base_inertias = base_masses if spec.link_inertia_scales is None else np.asarray(spec.link_inertia_scales)
     plant["link_mass_scales"] = tuple((mass_scales * base_masses).tolist())
     plant["link_inertia_scales"] = tuple((inertia_scales * base_inertias).tolist())
-    plant["payload"] = {"mass": payload}
-    if isinstance(spec.friction, dict):
-        plant["friction"] = {key: _scaled(key, value, friction_scale, robot.nv) for key, value in spec.friction.items()}
+    base_payload = dict(spec.payload or {})
+    plant["payload"] = {**base_payload, "mass": float(base_payload.get("mass", 0.0)) + payload}
+    friction = spec.friction
+    if friction == "urdf":  # the URDF's <dynamics damping friction>, scaled like any other table
+        friction = {"viscous": tuple(robot.joint_damping.tolist()), "coulomb": tuple(robot.joint_friction.tolist())}
+    if isinstance(friction, Mapping):
+        plant["friction"] = {key: _scaled(key, value, friction_scale, robot.nv) for key, value in friction.items()}
     plant["seed"] = run_seed % 2**31
     return plant
 
@@ -121,16 +135,18 @@ def montecarlo(
 ) -> list[dict[str, Any]]:
     """Every controller on ``runs`` random plants; rows in (run, controller) order.
 
+    Every input is checked before any run: the controllers (a non-empty list of distinct names),
+    the counts, the seed (>= 0), every controller's scenario (it builds), and the memory the
+    batches' logs and the rows need.
+
     Raises:
-        InvalidArgument: unknown controllers, ``runs`` or ``batch`` not a whole number >= 1.
+        InvalidArgument: any of these.
     """
-    unknown = [name for name in controllers if name not in CONTROLLERS]
-    if unknown or not controllers:
-        raise InvalidArgument(f"unknown controllers {unknown}; known: {', '.join(CONTROLLERS)}")
-    if isinstance(runs, bool) or not isinstance(runs, int) or runs < 1:
-        raise InvalidArgument(f"runs must be a whole number >= 1, got {runs!r}")
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise InvalidArgument(f"seed must be a whole number >= 0, got {seed!r}")
+    controllers = check_controllers(controllers)
+    check_count("runs", runs)
+    check_count("seed", seed, minimum=0)
+    check_count("batch", batch)
+    check_study_size([base.with_controller(name) for name in controllers], min(batch, runs), runs * len(controllers))
     seeds = list(enumerate(run_seeds(seed, runs)))
     data = base.as_dict()
     tasks = [(data, list(controllers), group) for group in batches(seeds, batch)]
@@ -143,9 +159,9 @@ def montecarlo(
     return [row for chunk in chunks for row in chunk]
 
 
-def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, dict[str, dict[str, list[float]]]]:
-    """Per controller and metric: ``median``, ``p95`` and ``max`` over runs, per joint."""
-    out: dict[str, dict[str, dict[str, list[float]]]] = {}
+def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, dict[str, dict[str, Any]]]:
+    """Per controller and metric: ``median``, ``p95`` and ``max`` over runs, per joint (the tool's: one number)."""
+    out: dict[str, dict[str, dict[str, Any]]] = {}
     for controller in dict.fromkeys(row["controller"] for row in rows):
         mine = [row for row in rows if row["controller"] == controller]
         out[controller] = {}
@@ -156,15 +172,52 @@ def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, dict[str, dict[str, l
                 "p95": np.percentile(values, 95, axis=0).tolist(),
                 "max": values.max(axis=0).tolist(),
             }
+        for metric in TOOL_METRICS:
+            if all(metric in row for row in mine):
+                numbers = np.array([row[metric] for row in mine], dtype=float)
+                out[controller][metric] = {
+                    "median": float(np.median(numbers)),
+                    "p95": float(np.percentile(numbers, 95)),
+                    "max": float(numbers.max()),
+                }
     return out
 
 
 def _flat(rows: Sequence[dict[str, Any]]) -> tuple[list[str], list[list[Any]]]:
-    """One column per scalar and per joint of each metric."""
+    """One column per scalar and per joint of each metric, then the tool's."""
     joints = rows[0]["joint_names"]
-    columns = ["controller", "run", "run_seed"] + [f"{m}_{j}" for m in METRICS for j in joints]
-    table = [[row["controller"], row["run"], row["run_seed"], *(x for m in METRICS for x in row[m])] for row in rows]
+    tool = [m for m in TOOL_METRICS if all(m in row for row in rows)]
+    columns = ["controller", "run", "run_seed"] + [f"{m}_{j}" for m in METRICS for j in joints] + tool
+    table = [
+        [row["controller"], row["run"], row["run_seed"], *(x for m in METRICS for x in row[m]), *(row[m] for m in tool)]
+        for row in rows
+    ]
     return columns, table
+
+
+ROW_FORMATS = (".csv", ".parquet")
+"""The file formats of :func:`write_rows`, by extension."""
+
+
+def check_rows_output(path: str | Path, option: str = "--out") -> Path:
+    """Before the study: ``path`` has a known extension, its writer is installed, its folder takes a file.
+
+    Raises:
+        InvalidArgument: another extension, or a path that cannot be written.
+        MissingDependency: Parquet without pyarrow.
+    """
+    from ..files import check_writable
+
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in ROW_FORMATS:
+        raise InvalidArgument(f"{option} must end in .csv or .parquet, got '{path}'")
+    if suffix == ".parquet":
+        try:
+            import pyarrow.parquet  # noqa: F401
+        except ImportError:
+            raise MissingDependency("Parquet needs pyarrow; pip install pyarrow (or write .csv)") from None
+    return check_writable(path, option)
 
 
 def write_rows(rows: Sequence[dict[str, Any]], path: str | Path, settings: dict[str, Any]) -> Path:
@@ -206,4 +259,6 @@ def p95_of_worst_joint(summary: dict, controller: str, metric: str = "max_abs_po
 
 def finite(rows: Sequence[dict[str, Any]]) -> bool:
     """Every metric of every row is finite (no diverged run slipped through)."""
-    return all(math.isfinite(x) for row in rows for m in METRICS for x in row[m])
+    return all(math.isfinite(x) for row in rows for m in METRICS for x in row[m]) and all(
+        math.isfinite(row[m]) for row in rows for m in TOOL_METRICS if m in row
+    )
