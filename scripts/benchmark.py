@@ -19,6 +19,9 @@ These machines are shared and noisy: compare ratios, not absolute times.
 * The control loop's own cost (:class:`scara_pin.loop.ControlLoop` in lockstep with the simulated
   driver, the paper's case): per tick beside :class:`~scara_pin.simulation.Simulation` on the same
   job, with the default guards and with none, and that overhead beside the bare ``vs`` call.
+* ROS 2 (when rclpy imports; ``scripts/ros_benchmark.py``): ``ros-sim`` and ``ros-controller`` as
+  two processes over DDS in real time at 500 Hz and 1 kHz with each executor: state-to-command
+  latency, states lost, deadline misses, tracking against ``simulate --delay 1``, CPU per node.
 * What the 1 ms step buys, separately: the same plain loop at 0.1 ms (ten times the work), and
   the paper's case at 1 ms against a 10x finer plant step (max state difference).
 
@@ -358,6 +361,7 @@ def main() -> None:
     parser.add_argument("--no-study", action="store_true", help="skip the Monte Carlo throughput figures")
     parser.add_argument("--batch-size", type=int, default=64, help="members of the timed lockstep batch")
     parser.add_argument("--cli-runs", type=int, default=256, help="runs of the timed montecarlo command")
+    parser.add_argument("--no-ros", action="store_true", help="skip the ROS 2 rows")
     args = parser.parse_args()
     report = {robot: controller_ticks(robot, args.repeat) for robot in ("scara", "panda")}
     report["simulation"] = real_time_factor(args.repeat)
@@ -368,6 +372,10 @@ def main() -> None:
     report["montecarlo_cli"] = montecarlo_cli(args.cli_runs)
     if not args.no_study:
         report["study"] = study_throughput(args.study_runs)
+    if not args.no_ros:
+        from ros_benchmark import ros_rows
+
+        report["ros"] = ros_rows()
     if args.json:
         print(json.dumps(report, indent=2))
         return
@@ -442,6 +450,15 @@ def main() -> None:
             print("  Dask: distributed not installed (pip install 'scara_pin[study]'); row skipped")
         else:
             print(f"  Dask cluster of 2 local workers: {dask:.2f} runs/s ({dask / two:.2f}x the 2-process pool)")
+    if "ros" in report:
+        from ros_benchmark import describe
+
+        if report["ros"] is None:
+            print('ROS 2: rclpy cannot be imported (pip install "scara_pin[ros]"); rows skipped')
+        else:
+            print("ROS 2 pair in real time over DDS (paper's move, vs; one run each):")
+            for row in report["ros"]:
+                print(describe(row))
 
 
 if __name__ == "__main__":

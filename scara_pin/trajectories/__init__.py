@@ -1,7 +1,7 @@
 """Reference trajectories: LSPB (the paper's eq. 24), quintic, waypoints, jerk-limited, time-optimal, tool paths.
 
-Jerk-limited moves use Ruckig and time-optimal ones TOPP-RA; :class:`TimeScaled` runs any of them
-faster or slower.
+Timed points are what a ``trajectory_msgs/JointTrajectory`` carries. Jerk-limited moves use
+Ruckig and time-optimal ones TOPP-RA; :class:`TimeScaled` runs any of them faster or slower.
 """
 
 from .base import PointToPoint, Reference, Trajectory
@@ -12,6 +12,7 @@ from .piecewise import Piecewise
 from .quintic import Quintic
 from .scaled import TimeScaled
 from .time_optimal import TimeOptimalLaw
+from .timed import TimedPoints
 from .tool_path import ToolPath, ToolWaypoint
 
 __all__ = [
@@ -25,6 +26,7 @@ __all__ = [
     "Reference",
     "TimeOptimalLaw",
     "TimeScaled",
+    "TimedPoints",
     "ToolPath",
     "ToolWaypoint",
     "Trajectory",
