@@ -999,6 +999,7 @@ def _add_ros_scenario_options(parser: argparse.ArgumentParser, *, plant: bool) -
         gains = parser.add_argument_group("gains (a number, or one per joint comma-separated)")
         _add_gain_options(gains, lambda text, owners, flag: f"{'/'.join(owners)}: {text}")
 
+
 def _add_cluster_timeout(parser: argparse.ArgumentParser) -> None:
     from .studies.runner import CLUSTER_TIMEOUT
 

@@ -40,7 +40,7 @@ import numpy as np
 
 from ..boxqp import solve_box_qp, solve_spd
 from ..errors import InvalidArgument
-from ..estimation import FilteredDifference, VelocityEstimator
+from ..estimation import FilteredDifference, VelocityEstimator, per_joint
 from ..robot import Robot
 
 __all__ = [
@@ -56,24 +56,6 @@ __all__ = [
 def shrink(x: np.ndarray, threshold: np.ndarray) -> np.ndarray:
     """Soft-thresholding ``sgn(x) max(|x| - threshold, 0)``: the projection behind friction and relays."""
     return np.sign(x) * np.maximum(np.abs(x) - threshold, 0.0)
-
-
-def _per_joint(name: str, value, nv: int, *, positive: bool = False) -> np.ndarray:
-    if isinstance(value, (str, bytes, bool)) or value is None:
-        raise InvalidArgument(f"{name} must be a number or one number per joint, got {value!r}")
-    try:
-        array = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InvalidArgument(f"{name} must be a number or one number per joint, got {value!r}") from None
-    if array.ndim == 0:
-        array = np.full(nv, float(array))
-    if array.shape != (nv,):
-        raise InvalidArgument(f"{name} must be a scalar or have {nv} entries (one per joint), got {array.shape}")
-    if not np.all(np.isfinite(array)) or np.any(array < 0) or (positive and np.any(array <= 0)):
-        relation = "> 0" if positive else ">= 0"
-        raise InvalidArgument(f"{name} must be finite and {relation} for every joint, got {array.tolist()}")
-    array.flags.writeable = False
-    return array
 
 
 def project_box_velocity(
@@ -139,14 +121,14 @@ class JointFriction:
         coupled: bool = True,
     ) -> None:
         nv = robot.nv
-        self.viscous = _per_joint("friction viscous", viscous, nv)
-        self.coulomb = _per_joint("friction coulomb", coulomb, nv)
-        self.static = self.coulomb if static is None else _per_joint("friction static", static, nv)
+        self.viscous = per_joint("friction viscous", viscous, nv, positive=False)
+        self.coulomb = per_joint("friction coulomb", coulomb, nv, positive=False)
+        self.static = self.coulomb if static is None else per_joint("friction static", static, nv, positive=False)
         if np.any(self.static < self.coulomb):
             raise InvalidArgument(
                 f"friction static {self.static.tolist()} must be >= coulomb {self.coulomb.tolist()} on every joint"
             )
-        self.stribeck_velocity = _per_joint("friction stribeck_velocity", stribeck_velocity, nv, positive=True)
+        self.stribeck_velocity = per_joint("friction stribeck_velocity", stribeck_velocity, nv, positive=True)
         self.coupled = bool(coupled)
 
     @classmethod
@@ -207,7 +189,7 @@ class ActuatorLag:
     """
 
     def __init__(self, robot: Robot, time_constant) -> None:
-        self.time_constant = _per_joint("actuator time_constant", time_constant, robot.nv)
+        self.time_constant = per_joint("actuator time_constant", time_constant, robot.nv, positive=False)
         self.torque = np.zeros(robot.nv)
         self._coefficients: dict[float, tuple[np.ndarray, np.ndarray]] = {}
 
@@ -287,10 +269,10 @@ class Encoder:
         velocity_estimator: VelocityEstimator | None = None,
     ) -> None:
         nv = robot.nv
-        counts = _per_joint("sensor counts", counts, nv, positive=True)
+        counts = per_joint("sensor counts", counts, nv, positive=True)
         prismatic = np.array([kind.value == "prismatic" for kind in robot.joint_kinds])
         self.resolution = np.where(prismatic, 1.0 / counts, 2.0 * math.pi / counts)
-        self.noise = _per_joint("sensor noise", noise, nv)
+        self.noise = per_joint("sensor noise", noise, nv, positive=False)
         if velocity_estimator is None:
             try:
                 velocity_estimator = FilteredDifference.for_robot(robot, cutoff=velocity_cutoff)
