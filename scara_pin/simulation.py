@@ -33,7 +33,8 @@ from .results import SimulationResult, limit_violations, logged_positions
 from .robot import Robot, is_real_number
 from .trajectories import Reference, Trajectory
 
-__all__ = ["BatchSimulation", "Integrator", "Simulation", "simulate"]  # Integrator re-exported from .plant
+# Integrator is re-exported from .plant.
+__all__ = ["BatchSimulation", "Integrator", "Simulation", "physical_memory", "simulate", "tick_count"]
 
 
 class Simulation:
@@ -108,7 +109,7 @@ class Simulation:
             raise InvalidArgument(f"control_period {control_period} s is longer than the duration {duration} s")
         if isinstance(plant_substeps, bool) or not isinstance(plant_substeps, (int, np.integer)) or plant_substeps < 1:
             raise InvalidArgument(f"plant_substeps must be an integer >= 1, got {plant_substeps!r}")
-        self.n_ticks = _tick_count(float(duration), float(control_period), plant, effects.batch or 1)
+        self.n_ticks = tick_count(float(duration), float(control_period), plant, effects.batch or 1)
         self.plant = plant
         self.effects = effects
         self.integrator = effects.rigid_body.integrator  # a given Plant brings its own
@@ -431,7 +432,7 @@ def _with_robot(metadata: dict | None, plant: Robot) -> dict:
     return out
 
 
-def _tick_count(duration: float, control_period: float, plant: Robot, batch: int = 1) -> int:
+def tick_count(duration: float, control_period: float, plant: Robot, batch: int = 1) -> int:
     """Ticks of a run, refused when their logs cannot fit in this machine's memory."""
     ratio = duration / control_period
     if not math.isfinite(ratio) or ratio > 1e15:
@@ -442,7 +443,7 @@ def _tick_count(duration: float, control_period: float, plant: Robot, batch: int
     # q, v, tau, sigma, saturated and the sampled reference (q, v, a), float64 each.
     per_tick = 8 * (plant.nq + 4 * plant.nv) * batch + 8 * 3 * plant.nv
     needed = (ticks + 1) * per_tick
-    available = _physical_memory()
+    available = physical_memory()
     if needed > 0.5 * available:
         raise InvalidArgument(
             f"duration {duration} s at a control period of {control_period} s is {ticks} ticks; their logs need "
@@ -452,7 +453,7 @@ def _tick_count(duration: float, control_period: float, plant: Robot, batch: int
     return ticks
 
 
-def _physical_memory() -> float:
+def physical_memory() -> float:
     """Bytes of physical memory (a large default where the system does not say)."""
     try:
         return float(os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))

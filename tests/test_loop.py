@@ -205,6 +205,7 @@ def test_the_clock_paced_loop_runs_against_the_wall_clock_driver(scara):
         ({"give_up_after": -1.0}, "give_up_after must be a finite number > 0"),
         ({"final_torque": "hold"}, "final_torque must be 'zero' or 'safe'"),
         ({"estimator": object()}, "estimator must have reset"),
+        ({"duration": 1e9}, "their logs need .* GiB, more than half of this machine's"),
     ],
 )
 def test_bad_loop_arguments_are_named(scara, change, message):

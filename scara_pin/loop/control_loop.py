@@ -31,6 +31,7 @@ from ..metrics import with_tool_path
 from ..results import SimulationResult, limit_violations, logged_positions
 from ..robot import is_real_number
 from ..safety import Guard, SafeCommand, SafeState, TickView, Trip, default_guards
+from ..simulation import tick_count
 from ..trajectories import Reference, Trajectory
 from .preflight import HardwareWarning, preflight
 
@@ -214,11 +215,14 @@ class ControlLoop:
         """The trip the loop is in, or None."""
         return self._tripped
 
-    @staticmethod
-    def _duration(duration) -> float | None:
-        if duration is not None and not (is_real_number(duration) and 0 < duration < math.inf):
+    def _duration(self, duration) -> float | None:
+        """A run's duration, checked: a finite number > 0 whose log fits in memory, or None (until stop())."""
+        if duration is None:
+            return None
+        if not (is_real_number(duration) and 0 < duration < math.inf):
             raise InvalidArgument(f"duration must be a finite number > 0 [s] or None, got {duration!r}")
-        return None if duration is None else float(duration)
+        tick_count(float(duration), self.control_period, self.controller.robot)  # its log must fit in memory
+        return float(duration)
 
     def run(self, duration: float | EllipsisType | None = ...) -> LoopResult:
         """Run until the measured time reaches ``duration`` [s] (None: until :meth:`stop`; default :attr:`duration`).

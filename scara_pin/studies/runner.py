@@ -152,14 +152,14 @@ def check_study_size(cells: Sequence[Any], members: int, rows: int) -> None:
         InvalidArgument: a batch's logs or the rows need more than half of this machine's memory
             (the message gives the sizes); or any error a cell's build raises.
     """
-    from ..simulation import _physical_memory, _tick_count
+    from ..simulation import physical_memory, tick_count
 
     robot = cells[0].load_robot()
     for cell in cells:
         simulation = cell.build(robot)
-        _tick_count(simulation.duration, simulation.control_period, robot, members)
+        tick_count(simulation.duration, simulation.control_period, robot, members)
     needed = rows * (ROW_BYTES + ROW_JOINT_BYTES * robot.nv)
-    available = _physical_memory()
+    available = physical_memory()
     if needed > 0.5 * available:
         raise InvalidArgument(
             f"the study keeps {rows} rows, about {needed / 2**30:.3g} GiB, more than half of this machine's "
