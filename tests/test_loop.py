@@ -6,7 +6,7 @@ import pytest
 
 import scara_pin
 from scara_pin.controllers import ImplicitSlidingMode, PDController, SlidingModeController
-from scara_pin.errors import InvalidArgument
+from scara_pin.errors import InvalidArgument, InvalidState
 from scara_pin.loop import ControlLoop, HardwareWarning, Measurement, SimulatedDriver, chatter_rate, preflight
 from scara_pin.scenario import scenario_from_dict
 from scara_pin.trajectories import LSPB
@@ -332,3 +332,28 @@ def test_the_readme_integration_runs_as_written(tmp_path, monkeypatch, capsys):
     assert np.abs(run.result.position_error).max() < 0.02  # realistic plant, velocity from positions
     assert (tmp_path / "ur5_run.npz").stat().st_size > 0 and (tmp_path / "ur5_run.png").stat().st_size > 10_000
     assert "trips: []" in capsys.readouterr().out
+
+
+def test_the_log_keeps_its_own_copy_of_a_state_the_driver_reuses(scara):
+    reference = LSPB([0.2, 0.1], [0.3, -0.2], 1.0, 4.0)
+    controller = PDController(scara, kp=[900.0, 300.0], kd=[60.0, 25.0])
+    buffer = np.array([0.2, 0.1])
+
+    class Reusing(_Stamped):  # an SDK that fills one array in place every frame
+        def read(self, timeout):
+            measurement = super().read(timeout)
+            if measurement is None:
+                return None
+            buffer[:] = [0.2 + measurement.t, 0.1]
+            return measurement._replace(q=buffer)
+
+    run = ControlLoop(controller, reference, Reusing(scara, [0.0, 1e-3, 2e-3]), check=False).run(2e-3)
+    np.testing.assert_allclose(run.result.q[:, 0], [0.2, 0.201, 0.202])
+
+
+def test_a_driver_giving_the_wrong_state_size_is_refused_naming_the_shapes(scara):
+    reference = LSPB([0.2, 0.1], [0.3, -0.2], 1.0, 4.0)
+    controller = PDController(scara, kp=[900.0, 300.0], kd=[60.0, 25.0])
+    driver = _Stamped(scara, [0.0, 1e-3], q=np.zeros(3))
+    with pytest.raises(InvalidState, match=r"the driver's q has shape \(3,\), the model needs \(2,\)"):
+        ControlLoop(controller, reference, driver, check=False).run(1e-3)

@@ -302,10 +302,14 @@ class ControlLoop:
                 dt = period if t_prev is None else t - t_prev
                 if t_prev is not None and dt > 1.5 * period:
                     late += 1
-                q = measurement.q
+                q = np.array(measurement.q, dtype=float)  # the loop's own copy: a driver may reuse its buffer
+                if q.shape != (robot.nq,):
+                    raise InvalidState(f"the driver's q has shape {q.shape}, the model needs ({robot.nq},)")
                 position = q if plain else robot.coordinates(q)
                 if measurement.v is not None:
-                    v = measurement.v
+                    v = np.array(measurement.v, dtype=float)
+                    if v.shape != (robot.nv,):
+                        raise InvalidState(f"the driver's v has shape {v.shape}, the model needs ({robot.nv},)")
                 elif t_prev is None:
                     estimator.reset(position)
                     v = np.zeros(robot.nv)
