@@ -248,7 +248,7 @@ def _save_timing(path: str, arm: _Arm) -> None:
 
 def _true_log(driver, applied, robot, reference, scenario, spec, period, wall, statistics):
     """The plant's true state and the torque applied each period, as a result file."""
-    from ..results import SimulationResult, limit_violations
+    from ..results import SimulationResult, limit_violations, logged_positions
     from ..trajectories import Reference
 
     rows = len(applied)
@@ -256,10 +256,9 @@ def _true_log(driver, applied, robot, reference, scenario, spec, period, wall, s
     q = np.array(driver.true_q[:rows]).reshape(rows, robot.nq)
     v = np.array(driver.true_v[:rows]).reshape(rows, robot.nv)
     tau = np.array(applied).reshape(rows, robot.nv)
-    position = robot.coordinates(q) if robot.has_continuous else q
-    if robot.has_continuous and rows:
-        position = np.unwrap(position, axis=0)
     ref = reference.sample_many(t)
+    # Continuous joints unwrapped on the reference's turn, as a simulation's log has them.
+    position = logged_positions(robot, q, ref.q[0]) if rows else robot.coordinates(q)
     return SimulationResult(
         robot=robot.name,
         controller="ros",
