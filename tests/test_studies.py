@@ -489,11 +489,10 @@ def test_a_worker_lost_mid_study_is_retried_on_the_others(tmp_path, cluster_of):
     assert numbers(rows) == numbers(montecarlo(Scenario(hold=0.1, duration=4.0), ["vs"], 6, 0))
 
 
-def test_a_study_whose_workers_are_all_lost_ends_in_one_line_and_writes_nothing(tmp_path, cluster_of):
+def lose_mid_study(tmp_path, cluster, process, timeout: float):
+    """Run a study on ``cluster``, kill ``process`` once it is busy; the study's exit code, stderr and seconds after."""
     import time
 
-    cluster = cluster_of(1)
-    out = tmp_path / "rows.csv"
     proc = study(
         tmp_path,
         "--scheduler",
@@ -507,18 +506,24 @@ def test_a_study_whose_workers_are_all_lost_ends_in_one_line_and_writes_nothing(
         "--duration",
         "20",
         "--out",
-        str(out),
+        str(tmp_path / "rows.csv"),
     )
     try:
         cluster.wait_until_busy()
         lost = time.monotonic()
-        cluster.kill(cluster.workers[0])
-        _, err = proc.communicate(timeout=60)
+        cluster.kill(process)
+        _, err = proc.communicate(timeout=timeout)
         elapsed = time.monotonic() - lost
     finally:
         if proc.poll() is None:
             proc.kill()
-    assert proc.returncode == 2, err
+    return proc.returncode, err, elapsed
+
+
+def test_a_study_whose_workers_are_all_lost_ends_in_one_line_and_writes_nothing(tmp_path, cluster_of):
+    cluster = cluster_of(1)
+    code, err, elapsed = lose_mid_study(tmp_path, cluster, cluster.workers[0], timeout=60)
+    assert code == 2, err
     assert err.count("\n") == 1 and "has had no worker for 3 s (lost worker(s) ['tcp://127.0.0.1:" in err, err
     assert re.search(r"\]\): \d+ of 8 tasks unfinished\n$", err), err
     assert 3.0 <= elapsed < 3.0 + 10.0
@@ -588,35 +593,9 @@ def test_one_sigint_ends_a_study_at_once_and_writes_nothing(tmp_path, cluster_of
 
 
 def test_a_study_whose_scheduler_is_lost_ends_in_one_line_and_writes_nothing(tmp_path, cluster_of):
-    import time
-
     cluster = cluster_of(1)
-    out = tmp_path / "rows.csv"
-    proc = study(
-        tmp_path,
-        "--scheduler",
-        cluster.address,
-        "--cluster-timeout",
-        "3",
-        "--runs",
-        "8",
-        "--batch",
-        "1",
-        "--duration",
-        "20",
-        "--out",
-        str(out),
-    )
-    try:
-        cluster.wait_until_busy()
-        lost = time.monotonic()
-        cluster.kill(cluster.scheduler)
-        _, err = proc.communicate(timeout=90)
-        elapsed = time.monotonic() - lost
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 2, err
+    code, err, elapsed = lose_mid_study(tmp_path, cluster, cluster.scheduler, timeout=90)
+    assert code == 2, err
     assert err.count("\n") == 1 and f"lost the Dask scheduler at {cluster.address}" in err, err
     assert elapsed < 3.0 + 10.0, (err, elapsed)
     assert list(tmp_path.iterdir()) == []
