@@ -62,14 +62,7 @@ def test_rule_gains_on_the_papers_arm_and_move_do_not_chatter(scara):
 def test_arm_too_weak_for_its_weight_is_reported(tmp_path):
     from scara_pin import load_robot
 
-    urdf = tmp_path / "weak.urdf"
-    urdf.write_text(
-        """<robot name="weak"><link name="base"/>
-        <link name="arm"><inertial><origin xyz="0.5 0 0"/><mass value="10"/>
-        <inertia ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial></link>
-        <joint name="shoulder" type="revolute"><parent link="base"/><child link="arm"/><axis xyz="0 1 0"/>
-        <limit lower="-1" upper="1" effort="5" velocity="1"/></joint></robot>"""
-    )
+    urdf = pendulum_urdf(tmp_path / "weak.urdf", mass=10, inertia=0.1, effort=5)
     robot = load_robot(urdf)
     reference = Scenario(robot=str(urdf)).trajectory(robot)
     with pytest.raises(IncompleteModel, match=r"\['shoulder'\] cannot hold the arm against gravity"):
@@ -249,16 +242,21 @@ def test_super_twisting_rule_by_hand(load, name):
     assert gains["k1"] == [50.0] * robot.nv and gains["k2"] == [1.0] * robot.nv
 
 
+def pendulum_urdf(path, *, mass: float, inertia: float, effort: float):
+    """One link 0.5 m out on a horizontal shoulder axis (gravity m g 0.5 at q = 0), written to ``path``."""
+    path.write_text(
+        f"""<robot name="{path.stem}"><link name="base"/>
+        <link name="arm"><inertial><origin xyz="0.5 0 0"/><mass value="{mass}"/>
+        <inertia ixx="{inertia}" iyy="{inertia}" izz="{inertia}" ixy="0" ixz="0" iyz="0"/></inertial></link>
+        <joint name="shoulder" type="revolute"><parent link="base"/><child link="arm"/><axis xyz="0 1 0"/>
+        <limit lower="-1" upper="1" effort="{effort}" velocity="1"/></joint></robot>"""
+    )
+    return path
+
+
 @pytest.mark.parametrize("controller", ["sta", "pd", "ct", "vs-eq"])
 def test_gravity_room_is_checked_for_every_law(tmp_path, controller):
-    urdf = tmp_path / "weak.urdf"
-    urdf.write_text(
-        """<robot name="weak"><link name="base"/>
-        <link name="arm"><inertial><origin xyz="0.5 0 0"/><mass value="10"/>
-        <inertia ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial></link>
-        <joint name="shoulder" type="revolute"><parent link="base"/><child link="arm"/><axis xyz="0 1 0"/>
-        <limit lower="-1" upper="1" effort="5" velocity="1"/></joint></robot>"""
-    )
+    urdf = pendulum_urdf(tmp_path / "weak.urdf", mass=10, inertia=0.1, effort=5)
     with pytest.raises(IncompleteModel, match=r"\['shoulder'\] cannot hold the arm against gravity"):
         Scenario(robot=str(urdf), controller=controller).build()
 
@@ -287,14 +285,7 @@ def test_the_stated_tolerance_is_the_laws_layer_bound_by_hand(load, controller):
 @pytest.mark.parametrize("controller", ["sta", "pd", "vs-eq"])
 def test_a_motor_that_cannot_also_drive_through_the_plants_friction_is_named_before_the_run(tmp_path, controller):
     """Gravity 1 kg x 9.81 x 0.5 m = 4.9 N m fits 90 % of 5.7 N m (5.13); with the realistic friction it does not."""
-    urdf = tmp_path / "tight.urdf"
-    urdf.write_text(
-        """<robot name="tight"><link name="base"/>
-        <link name="arm"><inertial><origin xyz="0.5 0 0"/><mass value="1"/>
-        <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
-        <joint name="shoulder" type="revolute"><parent link="base"/><child link="arm"/><axis xyz="0 1 0"/>
-        <limit lower="-1" upper="1" effort="5.7" velocity="1"/></joint></robot>"""
-    )
+    urdf = pendulum_urdf(tmp_path / "tight.urdf", mass=1, inertia=0.01, effort=5.7)
     realistic = Scenario(robot=str(urdf), controller=controller, plant={"preset": "realistic"}).build()
     (line,) = [w for w in realistic.warnings if "the motor cannot give" in w]
     assert line.startswith("joint shoulder: the motor cannot give the ") and "of its effort limit 5.7" in line
