@@ -90,7 +90,7 @@ nav:
           - catalog: reference/catalog.md
           - urdf: reference/urdf.md
           - dynamics: reference/dynamics.md
-          - models.scara: reference/models.md
+          - models: reference/models.md
           - paper: reference/paper.md
       - References:
           - trajectories: reference/trajectories.md

@@ -9,6 +9,10 @@ reference (``[Robot][scara_pin.robot.Robot]``):
   ``:meth:`sample``` in a trajectory's docstring means that class's method, as in Sphinx) and
   linked; a name that resolves to nothing is linked as written, so that ``mkdocs build --strict``
   fails on it: a reference to nothing is a broken reference;
+* a name that exists but is not public (``_control``, a constant left out of ``__all__``) is set
+  as code: the reference shows public names only, so there is nothing to link to;
+* ``:func:`` of a name that is both a submodule and the function the package exports from it
+  (``scara_pin.studies.compare``) means the function;
 * a name outside scara_pin (numpy, pinocchio, the built-ins) is set as code: the build is
   offline and reads no other project's inventory.
 
@@ -23,8 +27,19 @@ from typing import Any
 
 import griffe
 
-ROLE = re.compile(r":(?:py:)?(?:mod|class|func|meth|attr|data|exc|obj|const|type):`(~?)([^`<>]+?)`")
+ROLE = re.compile(r":(?:py:)?(mod|class|func|meth|attr|data|exc|obj|const|type):`(~?)([^`<>]+?)`")
 PACKAGE = "scara_pin"
+
+
+def _find(package: griffe.Object, path: str) -> griffe.Object | griffe.Alias | None:
+    """The object at ``path`` inside ``package`` (through aliases), or None where there is none."""
+    found: griffe.Object | griffe.Alias = package
+    for part in path.split(".")[1:]:
+        try:
+            found = found.members[part]
+        except (KeyError, griffe.AliasResolutionError, griffe.CyclicAliasError):
+            return None
+    return found
 
 
 def _resolve(obj: griffe.Object, name: str) -> str | None:
@@ -39,28 +54,36 @@ def _resolve(obj: griffe.Object, name: str) -> str | None:
     return f"{path}.{rest}" if rest else path
 
 
-def rewrite(obj: griffe.Object, text: str) -> str:
+def rewrite(package: griffe.Object, obj: griffe.Object, text: str) -> str:
     """``text`` with every Sphinx role replaced by a cross-reference or by code.
 
     Args:
+        package: The loaded scara_pin package, where resolved paths are looked up.
         obj: The object whose docstring ``text`` is: names resolve in its scope.
         text: The docstring.
 
     Returns:
-        The docstring with autorefs references (names of scara_pin) and code spans (others).
+        The docstring with autorefs references (public names of scara_pin) and code spans (others).
     """
 
     def replace(match: re.Match[str]) -> str:
-        short, name = match.group(1) == "~", match.group(2).strip().rstrip("()")
+        role, short, name = match.group(1), match.group(2) == "~", match.group(3).strip().rstrip("()")
         shown = name.rsplit(".", 1)[-1] if short else name
         path = _resolve(obj, name)
         if path is None:
             if hasattr(builtins, name) or "." in name:
                 return f"`{shown}`"  # a built-in, or another package's dotted name
             return f"[`{shown}`][{name}]"  # resolves to nothing: the strict build reports it
-        if path == PACKAGE or path.startswith(PACKAGE + "."):
-            return f"[`{shown}`][{path}]"
-        return f"`{shown}`"
+        if not (path == PACKAGE or path.startswith(PACKAGE + ".")):
+            return f"`{shown}`"
+        target = _find(package, path)
+        if target is None:
+            return f"[`{shown}`][{path}]"  # nothing there: the strict build reports it
+        if role != "mod" and target.is_module and target.name in target.members:
+            path = f"{path}.{target.name}"  # the function named like its module
+        elif not target.is_public:
+            return f"`{shown}`"
+        return f"[`{shown}`][{path}]"
 
     return ROLE.sub(replace, text)
 
@@ -81,5 +104,5 @@ class SphinxRoles(griffe.Extension):
         while stack:
             obj = stack.pop()
             if obj.docstring is not None:
-                obj.docstring.value = rewrite(obj, obj.docstring.value)
+                obj.docstring.value = rewrite(pkg, obj, obj.docstring.value)
             stack.extend(member for member in obj.members.values() if not member.is_alias)  # type: ignore[misc]

@@ -1,7 +1,8 @@
 """The paper's case: parameters (23) and (25), reference (24), and the figures it reports.
 
 Mendes, Kraus and de Pieri (2002), section "Simulation" and "Experiment". Everything here is
-data restated from the paper; :func:`paper_scenario` turns it into a runnable scenario.
+data restated from the paper; the shipped scenario ``paper`` (``load_scenario("paper")``, see
+:func:`scara_pin.scenario.load_scenario`) runs it.
 """
 
 from __future__ import annotations

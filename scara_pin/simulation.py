@@ -277,7 +277,8 @@ class BatchSimulation(Simulation):
 
     Each member's result is bit for bit what :class:`Simulation` gives for that plant alone
     (same controller settings, same reference, same options): the loop is the same, on arrays
-    with a leading batch axis.
+    with a leading batch axis. Arguments not listed here are as for :class:`Simulation`; the
+    initial state is every member's.
 
     Args:
         plants: the members: robots of one kinematic structure, or :class:`~scara_pin.plant.Plant`
@@ -285,7 +286,6 @@ class BatchSimulation(Simulation):
         controller: the controller (reset for the batch when the run starts).
         reference: the desired trajectory every member follows.
         metadata: facts saved with every result, or one dict per member.
-        Others as for :class:`Simulation`; the initial state is every member's.
 
     Raises:
         InvalidArgument: no plants, plants of other arms, or plants with other effects on.

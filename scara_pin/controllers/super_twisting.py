@@ -54,7 +54,8 @@ class SuperTwistingController(Controller):
 
     Args:
         robot: the controller's model.
-        k1, k2: the surface, as for :class:`~scara_pin.controllers.SlidingModeController`.
+        k1: the surface, as for :class:`~scara_pin.controllers.SlidingModeController`.
+        k2: the surface, as for :class:`~scara_pin.controllers.SlidingModeController`.
         alpha: square-root gain, > 0 [rad/s^2 per sqrt(rad/s)].
         beta: integral gain, > 0 [rad/s^3] (m for prismatic joints).
         gravity_compensation: add ``G(q)``.

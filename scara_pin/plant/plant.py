@@ -273,7 +273,10 @@ class Plant:
     Args:
         robot: the plant's rigid body.
         integrator: the rigid-body integrator.
-        friction, actuator, encoder, delay: the effects; ``None`` is off.
+        friction: the joint friction; ``None`` is off.
+        actuator: the actuator lag; ``None`` is off.
+        encoder: the encoder; ``None`` is off.
+        delay: the computation delay; ``None`` is off.
     """
 
     def __init__(

@@ -1,6 +1,6 @@
 """``scara-pin ros-controller``: any controller as a ROS 2 node on ros2_control's effort interface.
 
-The node runs :class:`~scara_pin.loop.ControlLoop` (safety included) with :class:`RosDriver`:
+The node runs :class:`~scara_pin.loop.ControlLoop` (safety included) with :class:`~scara_pin.ros.driver.RosDriver`:
 ``sensor_msgs/JointState`` in (joints matched by name), ``std_msgs/Float64MultiArray`` out on
 ``--command-topic`` in ``--command-joints`` order, paced by the joint states. The reference is
 the scenario's move (``--config``), or the ``trajectory_msgs/JointTrajectory`` messages received

@@ -88,7 +88,8 @@ class RosDriver:
         measures_velocity: False when the loop estimates velocities (messages without velocities
             are then used); True drops them.
         command_joints: the effort controller's joints in its order (default: the model's).
-        state_topic, command_topic: the topics.
+        state_topic: the joint states' topic.
+        command_topic: the effort commands' topic.
         report: where a dropped message's reason goes, once per reason.
         clock: the monotonic clock [s] (for the read's timeout).
     """

@@ -18,7 +18,6 @@ class TorqueRateLimit(Guard):
     between its bounds every tick); with ``trip=True`` it trips instead when the law asks for more.
 
     Args:
-        nv: joint count.
         rate: the largest torque rate per joint (or one for all), > 0 [N m/s or N/s].
         joint_names: names for the trip message.
         trip: trip instead of limiting.

@@ -56,7 +56,7 @@ class ToolWaypoint(NamedTuple):
 
     Attributes:
         position: [x, y, z] or [x, y] (start height) in the world frame [m].
-        orientation: ``None``, a yaw [rad], or [roll, pitch, yaw] [rad].
+        orientation: ``None``, a yaw [rad], or [roll, pitch, yaw], each in [rad].
         via: a point the arc to this pose passes through ([x, y, z] or [x, y]); ``None`` for a line.
     """
 
