@@ -129,3 +129,28 @@ def test_the_reference_shows_every_public_name(site):
             if not any(f"{scope}.{name}" in anchors for scope in scopes):
                 missing.append(f"{module}.{name}")
     assert not missing, f"public names with no entry in the API reference (add them to docs/reference/): {missing}"
+
+
+def test_the_role_extension_links_names_of_the_package_and_sets_the_rest_as_code():
+    """The extension behind the strict build: a role naming nothing must stay a (broken) link."""
+    griffe = pytest.importorskip("griffe")
+    spec = importlib.util.spec_from_file_location("sphinx_roles", DOCS / "sphinx_roles.py")
+    assert spec is not None and spec.loader is not None
+    roles = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(roles)
+    package = griffe.load("scara_pin", search_paths=[str(ROOT)], resolve_aliases=False)
+    scope = package["simulation.BatchSimulation"]
+
+    def rewrite(text: str) -> str:
+        return roles.rewrite(package, scope, text)
+
+    assert rewrite(":class:`Simulation`") == "[`Simulation`][scara_pin.simulation.Simulation]"  # the module's scope
+    assert rewrite(":class:`~scara_pin.plant.Plant`") == "[`Plant`][scara_pin.plant.Plant]"
+    assert rewrite(":meth:`run`") == "[`run`][scara_pin.simulation.BatchSimulation.run]"  # the class's scope
+    assert rewrite(":func:`~scara_pin.studies.compare`") == "[`compare`][scara_pin.studies.compare.compare]"
+    assert rewrite(":mod:`~scara_pin.studies.compare`") == "[`compare`][scara_pin.studies.compare]"
+    assert rewrite(":class:`numpy.ndarray` :exc:`ValueError`") == "`numpy.ndarray` `ValueError`"  # not ours: code
+    assert rewrite(":data:`scara_pin.ik._MAX_STEP`") == "`scara_pin.ik._MAX_STEP`"  # not public: nothing to link
+    # Names that are nowhere stay links, to nothing, so that the strict build reports them.
+    assert rewrite(":class:`Simulaton`") == "[`Simulaton`][Simulaton]"
+    assert rewrite(":func:`scara_pin.robot.load_robt`") == "[`scara_pin.robot.load_robt`][scara_pin.robot.load_robt]"
