@@ -18,7 +18,8 @@ class ComputedTorqueController(Controller):
 
     Args:
         robot: the controller's model.
-        kp: [1/s^2], > 0. kd: [1/s], >= 0.
+        kp: [1/s^2], > 0.
+        kd: [1/s], >= 0.
     """
 
     name = "ct"

@@ -24,7 +24,9 @@ class PIDController(Controller):
 
     Args:
         robot: the controller's model.
-        kp: proportional gain, > 0. ki: integral gain, >= 0. kd: derivative gain, >= 0.
+        kp: proportional gain, > 0.
+        ki: integral gain, >= 0.
+        kd: derivative gain, >= 0.
     """
 
     name = "pid"
