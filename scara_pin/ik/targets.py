@@ -1,17 +1,11 @@
-"""Inverse kinematics of the tool frame: damped least squares on the Pinocchio model.
-
-Why our own solve and not pink: pink needs a QP solver through qpsolvers, and none is installed
-with the project's dependencies; a tool path is solved once, when its trajectory is built, from a
-seed a fraction of a millimetre away (the previous sample), where Newton steps on the damped
-pseudo-inverse converge in two or three iterations. Joint limits are checked on the solution (and
-reported by name) rather than enforced inside the solve: a path that needs a joint past its limit
-is an error of the path, not something to bend silently.
+"""What an IK solve aims at and how its error is measured: the tool target, its task rows and Jacobian.
 
 A target names what the tool must do (:class:`ToolTarget`): its position always [m]; its
 orientation fully (a rotation matrix), by its yaw alone (the angle about the world z axis, all a
 SCARA's wrist can set), or not at all. The task rows are those and no others, so a 2-DOF SCARA
 places x and y (its height is fixed by the locked quill: a target at another height is
-unreachable) and a 4-DOF SCARA places x, y, z and yaw.
+unreachable) and a 4-DOF SCARA places x, y, z and yaw. Every solver in :mod:`scara_pin.ik` solves
+these same rows, so they differ only in how they step, not in what they aim at.
 """
 
 from __future__ import annotations
@@ -22,29 +16,23 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from .errors import InvalidReference
-from .robot import Robot
+from ..errors import InvalidReference
+from ..robot import Robot
 
 __all__ = [
     "IK_TOLERANCE",
     "IKSolution",
     "ToolTarget",
     "singular_direction",
-    "solve_ik",
     "task_error",
     "task_jacobian",
+    "task_rows",
     "tool_pose",
     "tool_yaw",
 ]
 
 IK_TOLERANCE = 1e-9
 """Largest residual of a solved pose: position [m] and orientation [rad]."""
-
-_DAMPING = 1e-6
-"""Damping of the least-squares step (squared, [m^2]): negligible away from singularities."""
-
-_MAX_STEP = 0.3
-"""Largest joint step of one iteration [rad or m]: keeps Newton on the seed's branch."""
 
 
 class ToolTarget(NamedTuple):
@@ -120,6 +108,11 @@ def task_jacobian(robot: Robot, coordinates, target: ToolTarget, frame: int | No
     model, data = robot.model, robot.data
     q = robot.configuration(coordinates)
     jacobian = pin.computeFrameJacobian(model, data, q, frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+    return task_rows(jacobian, target)
+
+
+def task_rows(jacobian: np.ndarray, target: ToolTarget) -> np.ndarray:
+    """The rows of a world-aligned 6 x nv frame Jacobian (linear, then angular) that ``target`` uses."""
     if target.rotation is not None:
         return jacobian
     if target.yaw is not None:
@@ -127,60 +120,18 @@ def task_jacobian(robot: Robot, coordinates, target: ToolTarget, frame: int | No
     return jacobian[:3]
 
 
-def solve_ik(
-    robot: Robot,
-    target: ToolTarget,
-    seed,
-    *,
-    frame: int | None = None,
-    tolerance: float = IK_TOLERANCE,
-    max_iterations: int = 200,
-) -> IKSolution:
-    """Damped least squares from ``seed`` to ``target``; the solution nearest the seed's branch.
+def within(error: np.ndarray, tolerance: float) -> bool:
+    """Whether a :func:`task_error` is solved: position rows and orientation rows each within ``tolerance``."""
+    return bool(np.linalg.norm(error[:3]) <= tolerance and (error.size == 3 or np.linalg.norm(error[3:]) <= tolerance))
 
-    Each step is ``dq = J^T (J J^T + lambda^2 I)^-1 e`` on the task rows, with
-    ``lambda^2 = 1e-6 + |e|^2 / 2``, clipped to :data:`_MAX_STEP` and halved until it reduces the
-    error. An unreachable target ends at the nearest pose the arm reaches (not converged); the
-    caller reports it.
-    """
-    frame = robot.tool_frame() if frame is None else frame
-    coordinates = np.array(seed, dtype=float)
-    jacobian = task_jacobian(robot, coordinates, target, frame)
-    error = task_error(target, robot.data.oMf[frame])
-    iterations = 0
-    while iterations < max_iterations and not _within(error, tolerance):
-        iterations += 1
-        # Damping grows with the error (Sugihara's Levenberg-Marquardt): quick far from a target
-        # the arm cannot reach, where a fixed small damping crawls along the workspace boundary.
-        damping = _DAMPING + 0.5 * float(error @ error)
-        step = jacobian.T @ np.linalg.solve(jacobian @ jacobian.T + damping * np.eye(target.rows), error)
-        largest = np.abs(step).max()
-        if largest > _MAX_STEP:
-            step *= _MAX_STEP / largest
-        size = float(np.linalg.norm(error))
-        for _ in range(40):  # a step that does not reduce the error is halved (near a stretched arm it overshoots)
-            candidate = coordinates + step
-            candidate_jacobian = task_jacobian(robot, candidate, target, frame)
-            candidate_error = task_error(target, robot.data.oMf[frame])
-            if float(np.linalg.norm(candidate_error)) < size:
-                break
-            step = 0.5 * step
-        else:
-            break  # no step reduces the error: the nearest the arm gets
-        coordinates, jacobian, error = candidate, candidate_jacobian, candidate_error
+
+def solution(coordinates: np.ndarray, error: np.ndarray, iterations: int, tolerance: float) -> IKSolution:
+    """The :class:`IKSolution` at ``coordinates`` whose :func:`task_error` is ``error``."""
     position_error = float(np.linalg.norm(error[:3]))
     orientation_error = float(np.linalg.norm(error[3:])) if error.size > 3 else 0.0
     return IKSolution(
-        coordinates,
-        position_error,
-        orientation_error,
-        iterations,
-        position_error <= tolerance and orientation_error <= tolerance,
+        coordinates, position_error, orientation_error, iterations, position_error <= tolerance and orientation_error <= tolerance
     )
-
-
-def _within(error: np.ndarray, tolerance: float) -> bool:
-    return bool(np.linalg.norm(error[:3]) <= tolerance and (error.size == 3 or np.linalg.norm(error[3:]) <= tolerance))
 
 
 def singular_direction(jacobian: np.ndarray) -> tuple[float, np.ndarray]:
