@@ -109,6 +109,9 @@ class PinkSolver(IKSolver):
             raise InvalidArgument(f"posture_cost must be a positive finite number, got {posture_cost!r}")
         self._pink = pink
         self.qp_solver = qp_solver
+        # DAQP holds constraints to 1e-6 by default: a joint would end up to 1e-6 rad past its
+        # limit (measured on Panda), which the caller's check (1e-12) refuses.
+        self._qp_settings = {"primal_tol": 1e-12} if qp_solver == "daqp" else {}
         model = robot.model
         velocity_limit = np.asarray(robot.velocity_limit, dtype=float)
         usable = np.isfinite(velocity_limit) & (velocity_limit > 0)
@@ -160,6 +163,7 @@ class PinkSolver(IKSolver):
                     damping=1e-12,
                     limits=self.limits,
                     safety_break=False,
+                    **self._qp_settings,
                 )
             except self._pink.exceptions.NoSolutionFound:
                 break  # the QP is infeasible only if the limits are: reported as not converged

@@ -6,9 +6,9 @@ blending): a straight line, or the circular arc through a ``via`` point. Along a
 position moves at a uniform rate of arc length and the orientation at a uniform rate of angle
 (``R(u) = R0 exp(u log(R0^T R1))``), both with the segment parameter ``u`` in [0, 1].
 
-The segment is solved by damped least squares (:mod:`scara_pin.ik`) at knots at most 1 mm and
-1 mrad apart, each from the previous solution, so the arm stays on its starting branch (elbow up
-stays elbow up); a cubic spline through the knots is the joint path. Everything that would make
+The segment is solved by inverse kinematics (:mod:`scara_pin.ik`: damped least squares by
+default, pink's QP with ``ik="pink"``) at knots at most 1 mm and 1 mrad apart, each from the
+previous solution, so the arm stays on its starting branch (elbow up stays elbow up); a cubic spline through the knots is the joint path. Everything that would make
 the path impossible is found here, before any run, and named: a pose out of reach (the nearest
 distance the arm gets), a segment that leaves the workspace on the way, a configuration near a
 singularity (the joint whose motion the arm loses), a joint past its limit, a zero-length
@@ -31,7 +31,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import InvalidReference
-from ..ik import ToolTarget, singular_direction, solve_ik, task_jacobian, tool_pose, tool_yaw
+from ..ik import DEFAULT_IK_SOLVER, ToolTarget, make_solver, singular_direction, task_jacobian, tool_pose, tool_yaw
 from ..robot import Robot
 from .path import JointPath
 
@@ -89,12 +89,24 @@ class ToolPath:
         start: start joint coordinates [rad or m] (the tool starts where they put it).
         waypoints: the poses to visit, at least one.
         frame: the tool frame's index (default: :meth:`Robot.tool_frame`).
+        ik: the IK solver, a name of :data:`scara_pin.ik.IK_SOLVERS`: ``"dls"`` (the default) or
+            ``"pink"`` (joint limits held inside its QP, and a redundant arm pulled toward the
+            ``start`` posture in the tool's null space; needs ``pip install scara_pin[ik]``).
 
     Raises:
         InvalidReference: an empty path, a bad waypoint, or a path the arm cannot follow.
+        InvalidArgument: an unknown ``ik`` (the message lists the known ones).
+        MissingDependency: ``ik="pink"`` without the ``ik`` extra.
     """
 
-    def __init__(self, robot: Robot, start, waypoints: Sequence[ToolWaypoint], frame: int | None = None) -> None:
+    def __init__(
+        self,
+        robot: Robot,
+        start,
+        waypoints: Sequence[ToolWaypoint],
+        frame: int | None = None,
+        ik: str = DEFAULT_IK_SOLVER,
+    ) -> None:
         if not waypoints:
             raise InvalidReference("a tool path needs at least one waypoint; got an empty path")
         self.robot = robot
@@ -103,6 +115,7 @@ class ToolPath:
         _check_limits(robot, start, "the start")
         self.start = start
         self.start_pose = tool_pose(robot, start, self.frame)
+        self.solver = make_solver(ik, robot, self.frame, **({"posture": start} if ik == "pink" else {}))
         self.base, self.reach = workspace_sphere(robot, self.frame)
         height = float(self.start_pose.translation[2])
         segments = []
@@ -129,8 +142,9 @@ class ToolPath:
                 f"tool pose {index} {_where(end)} is outside the workspace: {distance:.4g} m from the arm's base "
                 f"{_where(ToolTarget(self.base))}, which the tool reaches to at most {self.reach:.4g} m"
             )
-        direct = solve_ik(robot, end, seed, frame=frame)
+        direct = self.solver.solve(end, seed)
         if not direct.converged:
+            _check_held_limits(robot, direct.coordinates, f"tool pose {index} {_where(end)}")
             turn = f" and {direct.orientation_error * 1e3:.1f} mrad" if end.rows > 3 else ""
             raise InvalidReference(
                 f"tool pose {index} {_where(end)} is out of reach: the nearest the arm gets is "
@@ -143,8 +157,10 @@ class ToolPath:
         for k in range(1, u.size):
             guess = knots[k - 1] if k == 1 else 2 * knots[k - 1] - knots[k - 2]
             target = targets(u[k])
-            solution = solve_ik(robot, target, guess, frame=frame)
+            solution = self.solver.solve(target, guess)
             if not solution.converged:
+                where = f"segment {index} (to tool pose {index}) at {u[k]:.0%} of the way"
+                _check_held_limits(robot, solution.coordinates, where)
                 raise InvalidReference(
                     f"segment {index} (to tool pose {index}) leaves the workspace at {u[k]:.0%} of the way, "
                     f"tool at {_where(target)}: the arm gets no nearer than {solution.position_error * 1e3:.2f} mm"
@@ -197,6 +213,19 @@ def _check_limits(robot: Robot, coordinates: np.ndarray, where: str) -> None:
         raise InvalidReference(
             f"{where} needs joint {robot.joint_names[i]} = {coordinates[i]:.6g}, outside its limits "
             f"[{robot.position_lower[i]:.4g}, {robot.position_upper[i]:.4g}]"
+        )
+
+
+def _check_held_limits(robot: Robot, coordinates: np.ndarray, where: str) -> None:
+    """A solver that holds the limits (pink) stops at one where the path needs more: name the joint."""
+    lower, upper = robot.position_lower, robot.position_upper
+    margin = 1e-6 * np.where(np.isfinite(upper - lower), upper - lower, 0.0)
+    held = np.isfinite(upper - lower) & ((coordinates <= lower + margin) | (coordinates >= upper - margin))
+    if held.any():
+        i = int(np.flatnonzero(held)[0])
+        raise InvalidReference(
+            f"{where} needs joint {robot.joint_names[i]} past its limits "
+            f"[{robot.position_lower[i]:.4g}, {robot.position_upper[i]:.4g}] (the IK holds it at {coordinates[i]:.6g})"
         )
 
 
