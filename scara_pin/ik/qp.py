@@ -123,7 +123,8 @@ class PinkSolver(IKSolver):
         self.limits = [ConfigurationLimit(model), VelocityLimit(model, velocity_limit)]
         self._lower = np.where(np.isfinite(robot.position_lower), robot.position_lower, -np.inf)
         self._upper = np.where(np.isfinite(robot.position_upper), robot.position_upper, np.inf)
-        self._configuration = pink.Configuration(model, model.createData(), robot.configuration(robot.neutral_coordinates()))
+        neutral = robot.configuration(robot.neutral_coordinates())
+        self._configuration = pink.Configuration(model, model.createData(), neutral)
         self._tool = _tool_task(Task, model, self.frame)
         self._tasks: list = [self._tool]
         if self.posture is not None:

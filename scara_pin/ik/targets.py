@@ -129,9 +129,8 @@ def solution(coordinates: np.ndarray, error: np.ndarray, iterations: int, tolera
     """The :class:`IKSolution` at ``coordinates`` whose :func:`task_error` is ``error``."""
     position_error = float(np.linalg.norm(error[:3]))
     orientation_error = float(np.linalg.norm(error[3:])) if error.size > 3 else 0.0
-    return IKSolution(
-        coordinates, position_error, orientation_error, iterations, position_error <= tolerance and orientation_error <= tolerance
-    )
+    converged = position_error <= tolerance and orientation_error <= tolerance
+    return IKSolution(coordinates, position_error, orientation_error, iterations, converged)
 
 
 def singular_direction(jacobian: np.ndarray) -> tuple[float, np.ndarray]:

@@ -6,9 +6,9 @@ blending): a straight line, or the circular arc through a ``via`` point. Along a
 position moves at a uniform rate of arc length and the orientation at a uniform rate of angle
 (``R(u) = R0 exp(u log(R0^T R1))``), both with the segment parameter ``u`` in [0, 1].
 
-The segment is solved by inverse kinematics (:mod:`scara_pin.ik`: damped least squares by
-default, pink's QP with ``ik="pink"``) at knots at most 1 mm and 1 mrad apart, each from the
-previous solution, so the arm stays on its starting branch (elbow up stays elbow up); a cubic spline through the knots is the joint path. Everything that would make
+The segment is solved by IK (:mod:`scara_pin.ik`, ``ik="dls"`` or ``"pink"``) at knots at most 1 mm and
+1 mrad apart, each from the previous solution, so the arm stays on its starting branch (elbow up
+stays elbow up); a cubic spline through the knots is the joint path. Everything that would make
 the path impossible is found here, before any run, and named: a pose out of reach (the nearest
 distance the arm gets), a segment that leaves the workspace on the way, a configuration near a
 singularity (the joint whose motion the arm loses), a joint past its limit, a zero-length
