@@ -127,6 +127,8 @@ class PinkSolver(IKSolver):
         self._configuration = pink.Configuration(model, model.createData(), neutral)
         self._tool = _tool_task(Task, model, self.frame)
         self._tasks: list = [self._tool]
+        # pink's plain PostureTask is measured as pink runs it: both tasks to the end, no finish.
+        self._polish = project_posture
         if self.posture is not None:
             if project_posture:
                 self._tasks.append(_null_space_posture_task(Task, self._tool, self.posture, posture_cost))
@@ -141,7 +143,8 @@ class PinkSolver(IKSolver):
         With a posture, the steps first serve both tasks until they settle (the largest step below
         :data:`POSTURE_SETTLED`, or half the iterations spent), then the tool task alone finishes:
         the posture's null-space motion is linearised, so while it moves far the tool strays from
-        the target by the square of the step.
+        the target by the square of the step. With ``project_posture=False`` both tasks run to
+        the end (until the steps settle), as pink runs them.
         """
         coordinates = np.clip(self._check(target, seed), self._lower, self._upper)
         configuration, robot, tool = self._configuration, self.robot, self._tool
@@ -152,7 +155,7 @@ class PinkSolver(IKSolver):
         tasks = self._tasks
         iterations = 0
         while iterations < self.max_iterations:
-            if len(tasks) == 1 and within(error, self.tolerance):
+            if (len(tasks) == 1 or not self._polish) and within(error, self.tolerance):
                 break
             iterations += 1
             try:
@@ -170,9 +173,13 @@ class PinkSolver(IKSolver):
                 break  # the QP is infeasible only if the limits are: reported as not converged
             step = velocity * self.step_time
             largest = float(np.abs(step).max())
-            if len(tasks) > 1 and (largest < POSTURE_SETTLED or iterations >= self.max_iterations // 2):
+            if (
+                self._polish
+                and len(tasks) > 1
+                and (largest < POSTURE_SETTLED or iterations >= self.max_iterations // 2)
+            ):
                 tasks = tasks[:1]
-            elif not largest > _STALLED:
+            elif not largest > (_STALLED if self._polish else POSTURE_SETTLED):
                 break  # the nearest the arm gets inside its limits
             coordinates = coordinates + step
             configuration.update(robot.configuration(coordinates))

@@ -31,7 +31,16 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import InvalidReference
-from ..ik import DEFAULT_IK_SOLVER, ToolTarget, make_solver, singular_direction, task_jacobian, tool_pose, tool_yaw
+from ..ik import (
+    DEFAULT_IK_SOLVER,
+    IKSolver,
+    ToolTarget,
+    make_solver,
+    singular_direction,
+    task_jacobian,
+    tool_pose,
+    tool_yaw,
+)
 from ..robot import Robot
 from .path import JointPath
 
@@ -91,7 +100,8 @@ class ToolPath:
         frame: the tool frame's index (default: :meth:`Robot.tool_frame`).
         ik: the IK solver, a name of :data:`scara_pin.ik.IK_SOLVERS`: ``"dls"`` (the default) or
             ``"pink"`` (joint limits held inside its QP, and a redundant arm pulled toward the
-            ``start`` posture in the tool's null space; needs ``pip install scara_pin[ik]``).
+            ``start`` posture in the tool's null space; needs ``pip install scara_pin[ik]``), or
+            a solver built by :func:`scara_pin.ik.make_solver` for this arm and frame.
 
     Raises:
         InvalidReference: an empty path, a bad waypoint, or a path the arm cannot follow.
@@ -105,7 +115,7 @@ class ToolPath:
         start,
         waypoints: Sequence[ToolWaypoint],
         frame: int | None = None,
-        ik: str = DEFAULT_IK_SOLVER,
+        ik: str | IKSolver = DEFAULT_IK_SOLVER,
     ) -> None:
         if not waypoints:
             raise InvalidReference("a tool path needs at least one waypoint; got an empty path")
@@ -115,7 +125,10 @@ class ToolPath:
         _check_limits(robot, start, "the start")
         self.start = start
         self.start_pose = tool_pose(robot, start, self.frame)
-        self.solver = make_solver(ik, robot, self.frame, **({"posture": start} if ik == "pink" else {}))
+        if isinstance(ik, IKSolver):
+            self.solver = ik
+        else:
+            self.solver = make_solver(ik, robot, self.frame, **({"posture": start} if ik == "pink" else {}))
         self.base, self.reach = workspace_sphere(robot, self.frame)
         height = float(self.start_pose.translation[2])
         segments = []
