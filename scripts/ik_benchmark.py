@@ -211,7 +211,8 @@ def main(argv=None) -> int:
                     f"{row['posture_distance']:.3f} | {row['seconds'] / base:.1f}x |"
                 )
             else:
-                print(f"| {name} | {label} | no: {row['error']} | | | | {row['seconds'] / base:.1f}x |")
+                reason = row["error"].split(": ", 1)[-1]  # the path's own message, without the pose it names
+                print(f"| {name} | {label} | refused ({reason}) | | | | |")
     print(f"\n## Random reachable full poses, {count} per arm and seed; time per solve as a ratio to dls\n")
     print("| arm, seed | solver | success | limits held | from posture [rad] | time per solve | median tool error |")
     print("|---|---|---|---|---|---|---|")

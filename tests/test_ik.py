@@ -5,9 +5,12 @@ Limits are checked on the solutions against the robot's limit arrays, independen
 
 from __future__ import annotations
 
+import json
 import math
 import re
+import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -243,3 +246,28 @@ def test_a_pink_tool_path_reaches_every_knot_and_names_a_held_limit(load, scara4
     # z = 0.05 needs a 0.45 m quill (the limit is 0.4 m): the QP holds joint3 there and says so.
     with pytest.raises(InvalidReference, match=r"needs joint joint3 past its limits \[0.14, 0.4\]"):
         ToolPath(scara4, (0.3, 1.2, 0.2, 0.0), [ToolWaypoint((0.25, 0.32, 0.05))], ik="pink")
+
+
+def test_the_posture_task_keeps_every_joint_inside_its_limits(load, rng):
+    # The QP solver's own feasibility tolerance (DAQP: 1e-6) would let a joint end 3e-8 rad past its
+    # limit on the 26th of these poses; the solver is asked for 1e-12.
+    panda = load("panda")
+    ik = make_solver("pink", panda, posture=mid_range(panda))
+    for _ in range(30):
+        goal = rng.uniform(panda.position_lower, panda.position_upper)
+        target = tool_pose(panda, goal)
+        seed = np.clip(goal + rng.uniform(-0.1, 0.1, panda.nv), panda.position_lower, panda.position_upper)
+        q = ik.solve(ToolTarget(target.translation, target.rotation), seed).coordinates
+        assert inside_limits(panda, q)
+
+
+def test_the_benchmark_script_runs_quick():
+    script = Path(__file__).resolve().parents[1] / "scripts" / "ik_benchmark.py"
+    proc = subprocess.run([sys.executable, script, "--quick", "--json"], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads(proc.stdout)
+    # What the measurement must show whatever the machine: every path built by dls and pink to 1e-9.
+    for rows in report["paths"].values():
+        for solver in ("dls", "pink", "pink+posture"):
+            assert rows[solver]["built"] and rows[solver]["tool_error"] < 1e-9 and rows[solver]["limits_held"]
+    assert all(rows["pink"]["limits_held"] == 1.0 for rows in report["poses"].values())
