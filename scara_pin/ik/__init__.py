@@ -6,14 +6,14 @@
   posture task for redundant arms.
 
 Why the default stays ``"dls"`` is measured, by ``scripts/ik_benchmark.py`` (the README's tool-path
-section has the table): on the project's tool paths (knots 1 mm apart, each solved from the
-previous one) both reach every knot to 1e-9 m and hold every limit, and the least-squares solve is
-several times faster; a path that needs a joint past its limit is an error of the path, which the
-least-squares solve reports by joint name where the QP would bend the tool off the path at the
-limit instead. pink is the better solver from a far seed on a redundant arm (it ends inside the
-limits where least squares lands outside them, and its posture task keeps the arm near a chosen
-posture): ask for it there, ``solve_ik(..., solver="pink", posture=...)`` or
-``ToolPath(..., ik="pink")``.
+section has the table): on the project's six tool paths (knots 1 mm apart, each solved from the
+previous one) both build every path, reach every knot to 9.7e-10 m or better and hold every limit,
+and the least-squares build is 1.6-2.4x faster (3-8.5x against pink with its posture task); a path
+that needs a joint past its limit is refused by both, naming the joint. pink is the better solve
+from a far seed (on 100 Panda poses seeded at mid-range it ends inside the limits every time and
+succeeds on 79 %, where least squares lands outside them on 37 % and succeeds on 62 %) and when a
+redundant arm should keep a posture: ask for it there, ``solve_ik(..., solver="pink",
+posture=...)`` or ``ToolPath(..., ik="pink")``.
 """
 
 from __future__ import annotations

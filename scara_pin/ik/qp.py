@@ -13,7 +13,7 @@ clip does).
 The posture task is projected onto the tool task's null space (error ``N (q - q_posture)``,
 Jacobian ``N = I - J^+ J``), so it moves only the joints the tool does not need: pink's plain
 ``PostureTask`` in the same cost pulls the tool off its target in proportion to its weight
-(``scripts/ik_benchmark.py`` measures it: millimetres on Panda at a posture cost of 1e-3), which
+(``scripts/ik_benchmark.py`` measures it: about 1e-5 m on Panda at a posture cost of 1e-3), which
 a tool path held to 1e-9 m cannot take. ``project_posture=False`` uses the plain task, for that
 measurement.
 
