@@ -1,7 +1,7 @@
 """Inverse kinematics of the tool frame: two solvers on the Pinocchio model, one set of task rows.
 
 - ``"dls"`` (:class:`DampedLeastSquares`, the default): scara_pin's own damped least squares.
-- ``"pink"`` (:class:`PinkSolver`, the ``ik`` extra: ``pip install scara_pin[ik]``): pink's QP
+- ``"pink"`` (:class:`~scara_pin.ik.qp.PinkSolver`, the ``ik`` extra: ``pip install scara_pin[ik]``): pink's QP
   with a maintained QP solver (DAQP through qpsolvers), joint limits held inside the QP and a
   posture task for redundant arms.
 
