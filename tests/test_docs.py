@@ -150,7 +150,8 @@ def test_the_role_extension_links_names_of_the_package_and_sets_the_rest_as_code
     assert rewrite(":func:`~scara_pin.studies.compare`") == "[`compare`][scara_pin.studies.compare.compare]"
     assert rewrite(":mod:`~scara_pin.studies.compare`") == "[`compare`][scara_pin.studies.compare]"
     assert rewrite(":class:`numpy.ndarray` :exc:`ValueError`") == "`numpy.ndarray` `ValueError`"  # not ours: code
-    assert rewrite(":data:`scara_pin.feasibility._SAMPLE_PERIOD`") == "`scara_pin.feasibility._SAMPLE_PERIOD`"  # not public: nothing to link
+    private = "scara_pin.feasibility._SAMPLE_PERIOD"
+    assert rewrite(f":data:`{private}`") == f"`{private}`"  # not public: nothing to link
     # Names that are nowhere stay links, to nothing, so that the strict build reports them.
     assert rewrite(":class:`Simulaton`") == "[`Simulaton`][Simulaton]"
     assert rewrite(":func:`scara_pin.robot.load_robt`") == "[`scara_pin.robot.load_robt`][scara_pin.robot.load_robt]"
