@@ -63,6 +63,8 @@ shrinks it as ``T^2``.
 
 from __future__ import annotations
 
+import functools
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -74,23 +76,34 @@ from .robot import Robot
 from .trajectories import Trajectory
 
 __all__ = [
+    "ASSUMED_ACTUATOR_LAG",
+    "ASSUMED_DELAY_TICKS",
+    "ASSUMED_VELOCITY_CUTOFF",
     "DEFAULT_BANDWIDTH",
     "DYNAMICS_SAMPLES",
     "FRICTION_BREAKAWAY_SHARE",
     "FRICTION_VISCOUS_SHARE",
+    "LOOP_MARGIN",
     "MODEL_ERROR",
     "TOLERANCE_FLOOR",
     "TOLERANCE_SHARE",
     "Coverage",
     "DynamicsEnvelope",
+    "FrictionLimit",
+    "LoopDesign",
     "boundary_layer_contraction",
     "check_gravity_room",
     "coupled_friction",
     "default_gains",
     "dynamics_envelope",
     "friction_allowance",
+    "friction_limit",
+    "friction_findings",
     "is_paper_scara",
     "layer_bound",
+    "layer_stiffness",
+    "loop_design",
+    "loop_radius",
     "rule_gains",
     "sampled_loop_gain",
     "switching_coverage",
@@ -171,6 +184,143 @@ def sampled_loop_gain(envelope: DynamicsEnvelope, velocity_gain: np.ndarray, con
     return float(max(np.abs(np.linalg.eigvals(p)).max() for p in products))
 
 
+ASSUMED_DELAY_TICKS = 1
+"""Computation delay the rules assume when not told the loop's [ticks]: the realistic preset's."""
+
+ASSUMED_ACTUATOR_LAG = 1e-3
+"""Torque lag the rules assume when not told the loop's [s]: the realistic preset's first-order lag."""
+
+ASSUMED_VELOCITY_CUTOFF = 100.0
+"""Velocity low-pass the rules assume when not told the loop's [Hz]: the realistic preset's drive."""
+
+LOOP_MARGIN = 1.5
+"""The designed loop stays stable for a plant inertia from ``1 / LOOP_MARGIN`` to ``LOOP_MARGIN`` times
+the model's lightest: the +-30 % model error (``1 / 0.7 = 1.43``) with a little room."""
+
+_MAX_DESIGN_DELAY = 20
+
+
+class LoopDesign(NamedTuple):
+    """The stiffest boundary layer a joint's sampled loop allows (:func:`loop_design`), dimensionless.
+
+    Attributes:
+        surface_rate: ``lambda T = k1 T / k2``, the surface's decay per tick.
+        loop_gain: explicit laws: ``T K h``, the layer's velocity gain ``K = u0 k2 / eps`` times ``T``
+            over the joint's lightest inertia ``1 / h``; ``vs-implicit``: ``rho``, the share of the
+            one-tick (deadbeat) correction its projection applies, ``c T h u0 / (eps + c T h u0)``.
+        stiffness: the layer's position stiffness times ``T^2 h`` (explicit ``lambda T x T K h``,
+            implicit ``rho lambda T / (1 + lambda T)``).
+    """
+
+    surface_rate: float
+    loop_gain: float
+    stiffness: float
+
+
+def loop_radius(
+    implicit: bool,
+    surface_rate: float,
+    loop_gain: float,
+    delay_ticks: int,
+    lag_ticks: float,
+    velocity_keep: float,
+    inertia_ratio: float = 1.0,
+) -> float:
+    """Spectral radius of one tick of a joint's loop inside the boundary layer (linear; stable below 1).
+
+    The joint is a rigid inertia (the model's, scaled by ``inertia_ratio`` for the plant) in units where
+    the period and the model's inertia are 1. Each tick: the position is read, the velocity estimated
+    as the drive does (``v <- a v + (1 - a) dq``, ``a = velocity_keep``), the law computes a torque, which
+    acts ``delay_ticks`` later, held, through a first-order lag of ``lag_ticks`` periods (exactly
+    integrated). The explicit law (``vs``, ``vs-eq``) is ``u = -g (lambda e + e')``; ``vs-implicit``
+    first predicts through the torques in flight with the model (no lag: it is not told one) and
+    applies ``-(g / c)(lambda e + c e')``, ``c = 1 + lambda`` (module doc of
+    :mod:`scara_pin.controllers.implicit`), ``g = rho``.
+    """
+    size = 5 + delay_ticks  # q, v, lagged torque, velocity estimate, last position, torques in flight
+    x = np.eye(size)
+    q, v, torque, estimate, last = x[0], x[1], x[2], x[3], x[4]
+    in_flight = [x[5 + i] for i in range(delay_ticks)]  # oldest first
+    estimate = velocity_keep * estimate + (1.0 - velocity_keep) * (q - last)
+    if implicit:
+        predicted_q, predicted_v = q, estimate
+        for command in in_flight:
+            predicted_v = predicted_v + command
+            predicted_q = predicted_q + predicted_v
+        c = 1.0 + surface_rate
+        command = -(loop_gain / c) * (surface_rate * predicted_q + c * predicted_v)
+    else:
+        command = -loop_gain * (surface_rate * q + estimate)
+    acting = in_flight[0] if delay_ticks else command
+    in_flight = [*in_flight[1:], command] if delay_ticks else []
+    if lag_ticks > 0:
+        decay = math.exp(-1.0 / lag_ticks)
+        once = lag_ticks * -math.expm1(-1.0 / lag_ticks)  # integral of the decay over the tick
+        twice = lag_ticks * (1.0 - once)  # its double integral
+        new_q = q + v + (0.5 * acting + twice * (torque - acting)) / inertia_ratio
+        new_v = v + (acting + once * (torque - acting)) / inertia_ratio
+        new_torque = acting + decay * (torque - acting)
+    else:
+        new_q = q + v + 0.5 * acting / inertia_ratio
+        new_v = v + acting / inertia_ratio
+        new_torque = acting
+    step = np.array([new_q, new_v, new_torque, estimate, q, *in_flight])
+    return float(np.abs(np.linalg.eigvals(step)).max())
+
+
+@functools.lru_cache(maxsize=64)
+def loop_design(
+    implicit: bool, delay_ticks: int, lag_ticks: float, velocity_keep: float, margin: float = LOOP_MARGIN
+) -> LoopDesign:
+    """The surface rate and layer gain of the stiffest layer stable within ``margin`` (:func:`loop_radius`).
+
+    For a rigid joint the loop depends on ``K T h`` and ``lambda T`` only, so one design serves every
+    joint: ``K = loop_gain / (T h)``, a stiffness ``stiffness / (T^2 h)`` that scales with the
+    joint's inertia and with the inverse square of the period. Over 31 surface rates from 0.005 to 1
+    per tick, the largest gain (by bisection) whose loop is stable for plant inertias of ``1 / margin``,
+    1 and ``margin`` times the model's; the rate of the stiffest.
+
+    Raises:
+        InvalidArgument: a delay of more than 20 ticks (the rules do not model it), a negative lag,
+            a velocity filter outside [0, 1), or a margin below 1.
+    """
+    if not 0 <= delay_ticks <= _MAX_DESIGN_DELAY:
+        raise InvalidArgument(f"the gain rules model 0 to {_MAX_DESIGN_DELAY} ticks of delay, got {delay_ticks}")
+    if not (math.isfinite(lag_ticks) and lag_ticks >= 0):
+        raise InvalidArgument(f"the actuator lag must be >= 0 periods, got {lag_ticks}")
+    if not 0 <= velocity_keep < 1:
+        raise InvalidArgument(f"the velocity filter's pole must be in [0, 1), got {velocity_keep}")
+    if not margin >= 1:
+        raise InvalidArgument(f"the loop margin must be >= 1, got {margin}")
+    ratios = (1.0 / margin, 1.0, margin)
+
+    def stable(rate: float, gain: float) -> bool:
+        return all(loop_radius(implicit, rate, gain, delay_ticks, lag_ticks, velocity_keep, r) < 1.0 for r in ratios)
+
+    best = LoopDesign(0.0, 0.0, 0.0)
+    for rate in np.geomspace(0.005, 1.0, 31):
+        low, high = 0.0, 1.0 if implicit else 4.0  # rho <= 1: the projection corrects at most in one tick
+        if stable(rate, high):
+            low = high
+        else:
+            for _ in range(16):
+                middle = 0.5 * (low + high)
+                low, high = (middle, high) if stable(rate, middle) else (low, middle)
+        stiffness = low * rate / (1.0 + rate) if implicit else low * rate
+        if stiffness > best.stiffness:
+            best = LoopDesign(float(rate), float(low), float(stiffness))
+    return best
+
+
+def design_for(
+    controller: str, control_period: float, delay_ticks: int, actuator_lag: float, velocity_cutoff: float | None
+) -> LoopDesign:
+    """:func:`loop_design` for a law (``vs-implicit`` or an explicit one) told this loop (units: s, Hz)."""
+    keep = 0.0 if velocity_cutoff is None else math.exp(-2.0 * math.pi * velocity_cutoff * control_period)
+    # Rounded so that loops equal to within 1e-6 share the cached design.
+    return loop_design(controller == "vs-implicit", int(delay_ticks), round(actuator_lag / control_period, 6), round(keep, 6))
+
+
 def is_paper_scara(robot: Robot) -> bool:
     """True for the paper's 2-DOF SCARA (catalog name ``scara``)."""
     return robot.name == "scara" and robot.joint_names == ("joint1", "joint2") and robot.source == "generated"
@@ -192,7 +342,15 @@ def check_gravity_room(robot: Robot, envelope: DynamicsEnvelope) -> np.ndarray:
 
 
 def default_gains(
-    controller: str, robot: Robot, reference: Trajectory, control_period: float, model_error: float = MODEL_ERROR
+    controller: str,
+    robot: Robot,
+    reference: Trajectory,
+    control_period: float,
+    model_error: float = MODEL_ERROR,
+    *,
+    delay_ticks: int = ASSUMED_DELAY_TICKS,
+    actuator_lag: float = ASSUMED_ACTUATOR_LAG,
+    velocity_cutoff: float | None = ASSUMED_VELOCITY_CUTOFF,
 ) -> dict:
     """Gains for ``controller`` by the rules of this module.
 
@@ -202,26 +360,37 @@ def default_gains(
         reference: the motion to follow (the rules sample it).
         control_period: the controller's sampling period [s].
         model_error: relative error of the model's masses and inertias the switching gain covers.
+        delay_ticks: the loop's computation delay [ticks] (default: the realistic preset's).
+        actuator_lag: the drive's first-order torque lag [s] (default: the realistic preset's).
+        velocity_cutoff: the drive's velocity low-pass [Hz], None for none (default: the realistic
+            preset's). These three set the sliding-mode layer's stiffness (:func:`loop_design`).
 
     Raises:
         IncompleteModel: the arm cannot hold itself against gravity within 90 % of its limits.
-        InvalidArgument: unknown controller name.
+        InvalidArgument: unknown controller name, or a loop the rules do not model.
     """
     if controller in ("vs", "vs-implicit") and is_paper_scara(robot):
         return {key: list(value) for key, value in PAPER_GAINS.items()}
     check_gravity_room(robot, dynamics_envelope(robot, reference))  # every law, whatever its rule
-    return rule_gains(controller, robot, reference, control_period, model_error)
+    loop = {"delay_ticks": delay_ticks, "actuator_lag": actuator_lag, "velocity_cutoff": velocity_cutoff}
+    return rule_gains(controller, robot, reference, control_period, model_error, **loop)
 
 
 def rule_gains(
-    controller: str, robot: Robot, reference: Trajectory, control_period: float, model_error: float = MODEL_ERROR
+    controller: str,
+    robot: Robot,
+    reference: Trajectory,
+    control_period: float,
+    model_error: float = MODEL_ERROR,
+    *,
+    delay_ticks: int = ASSUMED_DELAY_TICKS,
+    actuator_lag: float = ASSUMED_ACTUATOR_LAG,
+    velocity_cutoff: float | None = ASSUMED_VELOCITY_CUTOFF,
 ) -> dict:
     """Gains for ``controller`` by this module's rules, for any arm (the paper's SCARA too).
 
     Arguments and errors as for :func:`default_gains`.
     """
-    if controller == "vs-implicit":  # the same law, discretised otherwise: the same gains
-        controller = "vs"
     envelope = dynamics_envelope(robot, reference)
     omega = DEFAULT_BANDWIDTH
     m = envelope.inertia_diagonal
@@ -235,20 +404,27 @@ def rule_gains(
         return {"kp": kp.tolist(), "kd": kd.tolist()}
     if controller == "ct":
         return {"kp": [omega**2] * robot.nv, "kd": [2 * omega] * robot.nv}
-    if controller in ("vs", "vs-eq"):
-        k1 = np.full(robot.nv, _SURFACE_RATE_PER_SAMPLE / control_period)
+    if controller in ("vs", "vs-eq", "vs-implicit"):
+        design = design_for(controller, control_period, delay_ticks, actuator_lag, velocity_cutoff)
+        k1 = np.full(robot.nv, design.surface_rate / control_period)
         k2 = np.ones(robot.nv)
         effort = robot.working_limits().effort
         room = check_gravity_room(robot, envelope)
         friction = coupled_friction(envelope, friction_allowance(effort, envelope.peak_velocity))
-        if controller == "vs":
+        if controller in ("vs", "vs-implicit"):
             wanted = 2.0 * envelope.feedforward_torque + model_error * envelope.max_gravity
         else:
             wanted = model_error * (envelope.feedforward_torque + envelope.max_gravity)
         u0 = np.minimum(wanted + friction + 0.05 * effort, room)
-        velocity_gain = 1.0 / envelope.mobility
-        velocity_gain *= _LOOP_GAIN / sampled_loop_gain(envelope, velocity_gain, control_period)
-        eps = u0 * k2 / velocity_gain
+        if controller == "vs-implicit":
+            # Its layer in the predicted sigma is eps + c T h u0 wide (controllers/implicit.py): the share
+            # rho of the one-tick correction it applies is c T h u0 / (eps + c T h u0).
+            c = k1 * control_period + k2
+            eps = c * control_period * envelope.mobility * u0 * (1.0 / design.loop_gain - 1.0)
+        else:
+            velocity_gain = 1.0 / envelope.mobility  # the layer's K, scaled over the coupled sampled loop
+            velocity_gain *= design.loop_gain / sampled_loop_gain(envelope, velocity_gain, control_period)
+            eps = u0 * k2 / velocity_gain
         return {"k1": k1.tolist(), "k2": k2.tolist(), "switching_gain": u0.tolist(), "boundary_layer": eps.tolist()}
     from .controllers import CONTROLLERS
 
