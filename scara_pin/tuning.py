@@ -97,8 +97,8 @@ __all__ = [
     "default_gains",
     "dynamics_envelope",
     "friction_allowance",
-    "friction_limit",
     "friction_findings",
+    "friction_limit",
     "is_paper_scara",
     "layer_bound",
     "layer_stiffness",
@@ -312,13 +312,14 @@ def loop_design(
     return best
 
 
-def design_for(
+def _design_for(
     controller: str, control_period: float, delay_ticks: int, actuator_lag: float, velocity_cutoff: float | None
 ) -> LoopDesign:
     """:func:`loop_design` for a law (``vs-implicit`` or an explicit one) told this loop (units: s, Hz)."""
     keep = 0.0 if velocity_cutoff is None else math.exp(-2.0 * math.pi * velocity_cutoff * control_period)
     # Rounded so that loops equal to within 1e-6 share the cached design.
-    return loop_design(controller == "vs-implicit", int(delay_ticks), round(actuator_lag / control_period, 6), round(keep, 6))
+    lag_ticks = round(actuator_lag / control_period, 6)
+    return loop_design(controller == "vs-implicit", int(delay_ticks), lag_ticks, round(keep, 6))
 
 
 def is_paper_scara(robot: Robot) -> bool:
@@ -405,7 +406,7 @@ def rule_gains(
     if controller == "ct":
         return {"kp": [omega**2] * robot.nv, "kd": [2 * omega] * robot.nv}
     if controller in ("vs", "vs-eq", "vs-implicit"):
-        design = design_for(controller, control_period, delay_ticks, actuator_lag, velocity_cutoff)
+        design = _design_for(controller, control_period, delay_ticks, actuator_lag, velocity_cutoff)
         k1 = np.full(robot.nv, design.surface_rate / control_period)
         k2 = np.ones(robot.nv)
         effort = robot.working_limits().effort
@@ -536,6 +537,78 @@ def tracking_tolerance(
     """
     bound = layer_bound(controller, robot, reference, parameters, control_period, model_error)
     return None if bound is None else np.maximum(bound, TOLERANCE_FLOOR)
+
+
+def layer_stiffness(controller: str, parameters: dict, mobility, control_period: float) -> np.ndarray | None:
+    """The position stiffness of a sliding-mode law's boundary layer per joint [N m/rad or N/m], or None.
+
+    Explicit laws (``vs``, ``vs-eq``): ``u0 k1 / eps`` (inside the layer ``u = -(u0 / eps) sigma``);
+    ``vs-implicit``: ``u0 k1 / (eps + c T h u0)``, its layer in the predicted sigma, at the joint's
+    worst mobility ``h`` (the lightest configuration). The reciprocal of ``layer_bound / u0``.
+    """
+    if "boundary_layer" not in parameters:
+        return None
+    k1, k2 = np.asarray(parameters["k1"], dtype=float), np.asarray(parameters["k2"], dtype=float)
+    u0 = np.asarray(parameters["switching_gain"], dtype=float)
+    width = np.asarray(parameters["boundary_layer"], dtype=float) * np.ones_like(u0)
+    if controller == "vs-implicit":
+        width = width + (k1 * control_period + k2) * control_period * np.asarray(mobility, dtype=float) * u0
+    with np.errstate(divide="ignore"):
+        return np.where(width > 0, u0 * k1 / np.where(width > 0, width, 1.0), np.inf)
+
+
+class FrictionLimit(NamedTuple):
+    """What a joint's friction does to a sliding-mode law inside its layer (:func:`friction_limit`).
+
+    Attributes:
+        stiffness: the layer's position stiffness the loop allows [N m/rad or N/m].
+        friction: the friction the joint must beat, breakaway plus viscous at the reference's peak
+            speed (:func:`friction_allowance`) [N m or N].
+        error: ``friction / stiffness``, the position error at which the layer's torque beats it
+            [rad or m].
+    """
+
+    stiffness: np.ndarray
+    friction: np.ndarray
+    error: np.ndarray
+
+
+def friction_limit(controller: str, robot: Robot, reference: Trajectory, parameters: dict, control_period: float):
+    """The error friction holds a sliding-mode law's joints at inside the layer, or None (no layer).
+
+    Inside the boundary layer the law is a spring of :func:`layer_stiffness`; a joint whose friction
+    (what ``--plant realistic`` puts in, :func:`friction_allowance`) exceeds the spring's force lags
+    until the error reaches ``friction / stiffness``. Where the loop's lag limits the stiffness
+    (:func:`loop_design`) and the joint is light against its effort limit, that is large; on the
+    catalog and held-out arms it gives the realistic run's error on such joints within a factor 2
+    (``scripts/arm_table.py --light``).
+    """
+    envelope = dynamics_envelope(robot, reference)
+    stiffness = layer_stiffness(controller, parameters, envelope.mobility, control_period)
+    if stiffness is None:
+        return None
+    friction = friction_allowance(robot.working_limits().effort, envelope.peak_velocity)
+    return FrictionLimit(stiffness, friction, friction / stiffness)
+
+
+def friction_findings(
+    controller: str,
+    robot: Robot,
+    reference: Trajectory,
+    parameters: dict,
+    control_period: float,
+    threshold: float = 0.05,
+) -> list[str]:
+    """One line per joint that friction holds more than ``threshold`` off [rad or m] (:func:`friction_limit`)."""
+    limit = friction_limit(controller, robot, reference, parameters, control_period)
+    if limit is None:
+        return []
+    return [
+        f"joint {robot.joint_names[i]}: at a {control_period * 1e3:g} ms period the loop allows a layer stiffness "
+        f"of {limit.stiffness[i]:.3g} (its inertia, the delay and the lag), against {limit.friction[i]:.3g} of "
+        f"friction: expect it up to {limit.error[i]:.2g} behind on a plant with that friction"
+        for i in np.flatnonzero(limit.error > threshold)
+    ]
 
 
 class Coverage(NamedTuple):

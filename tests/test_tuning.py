@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -11,11 +13,14 @@ from scara_pin.metrics import tracking_metrics
 from scara_pin.scenario import Scenario
 from scara_pin.trajectories import LSPB
 from scara_pin.tuning import (
+    ASSUMED_ACTUATOR_LAG,
+    ASSUMED_DELAY_TICKS,
     DEFAULT_BANDWIDTH,
     DYNAMICS_SAMPLES,
     boundary_layer_contraction,
     default_gains,
     dynamics_envelope,
+    loop_design,
     rule_gains,
     sampled_loop_gain,
     switching_coverage,
@@ -39,24 +44,31 @@ def test_paper_gains_exceed_the_chattering_threshold_at_the_start(scara):
 
 
 @pytest.mark.parametrize("name", ["ur5", "panda", "kinova", "scara-4dof"])
-def test_vs_rule_puts_the_sampled_loop_gain_at_one(load, name):
+def test_vs_rule_puts_the_sampled_loop_gain_at_the_loop_design(load, name):
     robot = load(name)
     reference = Scenario(robot=name).trajectory(robot)
     gains = default_gains("vs", robot, reference, 1e-3)
+    design = loop_design(False, ASSUMED_DELAY_TICKS, ASSUMED_ACTUATOR_LAG / 1e-3, math.exp(-2 * math.pi * 0.1))
     velocity_gain = np.array(gains["switching_gain"]) * np.array(gains["k2"]) / np.array(gains["boundary_layer"])
-    assert sampled_loop_gain(dynamics_envelope(robot, reference), velocity_gain, 1e-3) == pytest.approx(1.0)
-    np.testing.assert_allclose(gains["k1"], 50.0)
+    sampled = sampled_loop_gain(dynamics_envelope(robot, reference), velocity_gain, 1e-3)
+    assert sampled == pytest.approx(design.loop_gain, rel=1e-6)
+    np.testing.assert_allclose(gains["k1"], design.surface_rate / 1e-3)
     envelope = dynamics_envelope(robot, reference)
     assert np.all(np.array(gains["switching_gain"]) + envelope.max_gravity <= 0.9 * robot.effort_limit + 1e-9)
 
 
 def test_rule_gains_on_the_papers_arm_and_move_do_not_chatter(scara):
-    rule = rule_gains("vs", scara, Scenario().trajectory(scara), 1e-3)
-    assert rule["k1"] == [50.0, 50.0]
-    metrics = tracking_metrics(Scenario(gains=rule).build().run())
+    reference = Scenario().trajectory(scara)
     paper_metrics = tracking_metrics(Scenario().build().run())
+    # Designed for the loop it assumes (a tick of delay, a lag, a filtered velocity): soft on the ideal plant.
+    metrics = tracking_metrics(Scenario(gains=rule_gains("vs", scara, reference, 1e-3)).build().run())
     assert metrics.torque_total_variation.max() < 500.0 < paper_metrics.torque_total_variation.min()
-    assert np.all(metrics.max_abs_position_error < paper_metrics.max_abs_position_error)
+    assert np.all(metrics.max_abs_position_error < 2.0 * paper_metrics.max_abs_position_error)
+    # Told the ideal plant's loop, the same rule is ten times closer than the paper's gains.
+    ideal = rule_gains("vs", scara, reference, 1e-3, delay_ticks=0, actuator_lag=0.0, velocity_cutoff=None)
+    metrics = tracking_metrics(Scenario(gains=ideal).build().run())
+    assert metrics.torque_total_variation.max() < 1000.0 < paper_metrics.torque_total_variation.min()
+    assert np.all(metrics.max_abs_position_error < 0.1 * paper_metrics.max_abs_position_error)
 
 
 def test_arm_too_weak_for_its_weight_is_reported(tmp_path):
@@ -121,25 +133,32 @@ def worst_radius(inverses, gain, period):
 
 
 @pytest.mark.parametrize("name, period", [("ur5", 1e-3), ("panda", 2e-3), ("scara-4dof", 5e-4)])
-@pytest.mark.parametrize("controller", ["vs", "vs-eq"])
+@pytest.mark.parametrize("controller", ["vs", "vs-eq", "vs-implicit"])
 def test_sliding_mode_rule_by_hand(load, name, period, controller):
     robot = load(name)
     reference = Scenario(robot=name).trajectory(robot)
     gains = {k: np.array(v) for k, v in rule_gains(controller, robot, reference, period).items()}
     env = envelope_by_hand(robot, reference)
     effort = robot.effort_limit
-    np.testing.assert_allclose(gains["k1"], 0.05 / period, rtol=1e-12)
+    # The loop the rules assume untold: one tick of delay, a 1 ms lag, a 100 Hz velocity filter.
+    design = loop_design(controller == "vs-implicit", 1, 1e-3 / period, math.exp(-2 * math.pi * 100 * period))
+    np.testing.assert_allclose(gains["k1"], design.surface_rate / period, rtol=1e-12)
     np.testing.assert_allclose(gains["k2"], 1.0)
     room = 0.9 * effort - env["g"]
-    if controller == "vs":
+    if controller in ("vs", "vs-implicit"):
         u0 = np.minimum(2.0 * env["tau_ff"] + 0.3 * env["g"] + env["friction"] + 0.05 * effort, room)
     else:
         u0 = np.minimum(0.3 * (env["tau_ff"] + env["g"]) + env["friction"] + 0.05 * effort, room)
     np.testing.assert_allclose(gains["switching_gain"], u0, rtol=1e-9)
+    if controller == "vs-implicit":
+        # The share rho of the one-tick correction: c T h u0 / (eps + c T h u0), c = k1 T + k2.
+        wide = (gains["k1"] * period + 1.0) * period * env["h"] * u0
+        np.testing.assert_allclose(wide / (gains["boundary_layer"] + wide), design.loop_gain, rtol=1e-9)
+        return
     velocity_gain = gains["switching_gain"] * gains["k2"] / gains["boundary_layer"]
-    # K_i proportional to 1 / h_i, scaled so that the worst T H^-1 K has spectral radius 1.
+    # K_i proportional to 1 / h_i, scaled so that the worst T H^-1 K has the design's spectral radius.
     np.testing.assert_allclose(velocity_gain * env["h"], (velocity_gain * env["h"])[0], rtol=1e-9)
-    assert worst_radius(env["inverses"], velocity_gain, period) == pytest.approx(1.0, rel=1e-9)
+    assert worst_radius(env["inverses"], velocity_gain, period) == pytest.approx(design.loop_gain, rel=1e-9)
 
 
 def test_switching_gain_cap_binds_on_a_move_that_needs_more_than_the_room(scara):
