@@ -406,7 +406,13 @@ def rule_gains(
     if controller == "ct":
         return {"kp": [omega**2] * robot.nv, "kd": [2 * omega] * robot.nv}
     if controller in ("vs", "vs-eq", "vs-implicit"):
-        design = _design_for(controller, control_period, delay_ticks, actuator_lag, velocity_cutoff)
+        if controller == "vs-implicit":
+            design = _design_for(controller, control_period, delay_ticks, actuator_lag, velocity_cutoff)
+        else:
+            # The explicit laws keep the sign-flip bound (T H^-1 K = 1, 5 % a tick): the loop design
+            # would halve their chattering on a realistic loop but soften them on an ideal one, and
+            # the loop a run meets is not told to the rules yet (module doc).
+            design = LoopDesign(_SURFACE_RATE_PER_SAMPLE, _LOOP_GAIN, _SURFACE_RATE_PER_SAMPLE * _LOOP_GAIN)
         k1 = np.full(robot.nv, design.surface_rate / control_period)
         k2 = np.ones(robot.nv)
         effort = robot.working_limits().effort

@@ -13,10 +13,9 @@ from scara_pin.metrics import tracking_metrics
 from scara_pin.scenario import Scenario
 from scara_pin.trajectories import LSPB
 from scara_pin.tuning import (
-    ASSUMED_ACTUATOR_LAG,
-    ASSUMED_DELAY_TICKS,
     DEFAULT_BANDWIDTH,
     DYNAMICS_SAMPLES,
+    LoopDesign,
     boundary_layer_contraction,
     default_gains,
     dynamics_envelope,
@@ -44,31 +43,25 @@ def test_paper_gains_exceed_the_chattering_threshold_at_the_start(scara):
 
 
 @pytest.mark.parametrize("name", ["ur5", "panda", "kinova", "scara-4dof"])
-def test_vs_rule_puts_the_sampled_loop_gain_at_the_loop_design(load, name):
+def test_vs_rule_puts_the_sampled_loop_gain_at_one(load, name):
     robot = load(name)
     reference = Scenario(robot=name).trajectory(robot)
     gains = default_gains("vs", robot, reference, 1e-3)
-    design = loop_design(False, ASSUMED_DELAY_TICKS, ASSUMED_ACTUATOR_LAG / 1e-3, math.exp(-2 * math.pi * 0.1))
     velocity_gain = np.array(gains["switching_gain"]) * np.array(gains["k2"]) / np.array(gains["boundary_layer"])
     sampled = sampled_loop_gain(dynamics_envelope(robot, reference), velocity_gain, 1e-3)
-    assert sampled == pytest.approx(design.loop_gain, rel=1e-6)
-    np.testing.assert_allclose(gains["k1"], design.surface_rate / 1e-3)
+    assert sampled == pytest.approx(1.0, rel=1e-9)  # the explicit laws' sign-flip bound
+    np.testing.assert_allclose(gains["k1"], 50.0)
     envelope = dynamics_envelope(robot, reference)
     assert np.all(np.array(gains["switching_gain"]) + envelope.max_gravity <= 0.9 * robot.effort_limit + 1e-9)
 
 
 def test_rule_gains_on_the_papers_arm_and_move_do_not_chatter(scara):
-    reference = Scenario().trajectory(scara)
+    rule = rule_gains("vs", scara, Scenario().trajectory(scara), 1e-3)
+    assert rule["k1"] == [50.0, 50.0]
+    metrics = tracking_metrics(Scenario(gains=rule).build().run())
     paper_metrics = tracking_metrics(Scenario().build().run())
-    # Designed for the loop it assumes (a tick of delay, a lag, a filtered velocity): soft on the ideal plant.
-    metrics = tracking_metrics(Scenario(gains=rule_gains("vs", scara, reference, 1e-3)).build().run())
     assert metrics.torque_total_variation.max() < 500.0 < paper_metrics.torque_total_variation.min()
-    assert np.all(metrics.max_abs_position_error < 2.0 * paper_metrics.max_abs_position_error)
-    # Told the ideal plant's loop, the same rule is ten times closer than the paper's gains.
-    ideal = rule_gains("vs", scara, reference, 1e-3, delay_ticks=0, actuator_lag=0.0, velocity_cutoff=None)
-    metrics = tracking_metrics(Scenario(gains=ideal).build().run())
-    assert metrics.torque_total_variation.max() < 1000.0 < paper_metrics.torque_total_variation.min()
-    assert np.all(metrics.max_abs_position_error < 0.1 * paper_metrics.max_abs_position_error)
+    assert np.all(metrics.max_abs_position_error < paper_metrics.max_abs_position_error)
 
 
 def test_arm_too_weak_for_its_weight_is_reported(tmp_path):
@@ -141,7 +134,10 @@ def test_sliding_mode_rule_by_hand(load, name, period, controller):
     env = envelope_by_hand(robot, reference)
     effort = robot.effort_limit
     # The loop the rules assume untold: one tick of delay, a 1 ms lag, a 100 Hz velocity filter.
-    design = loop_design(controller == "vs-implicit", 1, 1e-3 / period, math.exp(-2 * math.pi * 100 * period))
+    if controller == "vs-implicit":
+        design = loop_design(True, 1, 1e-3 / period, math.exp(-2 * math.pi * 100 * period))
+    else:  # the explicit laws: 5 % a tick, T H^-1 K at the sign-flip bound
+        design = LoopDesign(0.05, 1.0, 0.05)
     np.testing.assert_allclose(gains["k1"], design.surface_rate / period, rtol=1e-12)
     np.testing.assert_allclose(gains["k2"], 1.0)
     room = 0.9 * effort - env["g"]
@@ -156,7 +152,7 @@ def test_sliding_mode_rule_by_hand(load, name, period, controller):
         np.testing.assert_allclose(wide / (gains["boundary_layer"] + wide), design.loop_gain, rtol=1e-9)
         return
     velocity_gain = gains["switching_gain"] * gains["k2"] / gains["boundary_layer"]
-    # K_i proportional to 1 / h_i, scaled so that the worst T H^-1 K has the design's spectral radius.
+    # K_i proportional to 1 / h_i, scaled so that the worst T H^-1 K has spectral radius 1.
     np.testing.assert_allclose(velocity_gain * env["h"], (velocity_gain * env["h"])[0], rtol=1e-9)
     assert worst_radius(env["inverses"], velocity_gain, period) == pytest.approx(design.loop_gain, rel=1e-9)
 
