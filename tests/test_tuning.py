@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -15,11 +16,16 @@ from scara_pin.trajectories import LSPB
 from scara_pin.tuning import (
     DEFAULT_BANDWIDTH,
     DYNAMICS_SAMPLES,
+    LOOP_MARGIN,
     LoopDesign,
     boundary_layer_contraction,
     default_gains,
     dynamics_envelope,
+    friction_findings,
+    friction_limit,
+    layer_stiffness,
     loop_design,
+    loop_radius,
     rule_gains,
     sampled_loop_gain,
     switching_coverage,
@@ -308,3 +314,80 @@ def test_a_motor_that_cannot_also_drive_through_the_plants_friction_is_named_bef
     assert drag >= 0.045 * 5.7  # at least the breakaway
     ideal = Scenario(robot=str(urdf), controller=controller).build()
     assert not [w for w in ideal.warnings if "the motor cannot give" in w]  # no friction, nothing to say
+
+
+# ------------------------------------------------------------ the sampled loop the layer is sized for
+def stepped_growth(surface_rate, gain, lag, keep, ticks=400, substeps=200):
+    """Growth a tick of the explicit law's loop (one tick of delay), integrated by small Euler steps."""
+    rng = np.random.default_rng(3)
+    q, v, torque, estimate, last, in_flight = rng.normal(size=6)
+    norms = []
+    for _ in range(ticks):
+        estimate = keep * estimate + (1 - keep) * (q - last)
+        last = q
+        command = -gain * (surface_rate * q + estimate)
+        acting, in_flight = in_flight, command
+        for _ in range(substeps):  # T = 1, H = 1: q' = v, v' = torque, lag * torque' = acting - torque
+            h = 1.0 / substeps
+            q, v, torque = q + h * v, v + h * torque, torque + h * (acting - torque) / lag
+        norms.append(np.linalg.norm([q, v, torque, estimate, last, in_flight]))
+    return (norms[-1] / norms[ticks // 2]) ** (1.0 / (ticks - 1 - ticks // 2))
+
+
+@pytest.mark.parametrize("surface_rate, gain", [(0.05, 0.536), (0.2, 0.4)])
+def test_loop_radius_is_the_growth_of_the_loop_stepped_by_hand(surface_rate, gain):
+    keep = math.exp(-2 * math.pi * 0.1)  # 100 Hz at 1 ms
+    radius = loop_radius(False, surface_rate, gain, 1, 1.0, keep)
+    assert radius > 1.0  # unstable: the growth is measurable
+    assert stepped_growth(surface_rate, gain, 1.0, keep) == pytest.approx(radius, rel=5e-3)
+
+
+def test_each_lag_the_loop_is_told_softens_the_layer_it_allows():
+    keep = math.exp(-2 * math.pi * 0.1)
+    for implicit in (True, False):
+        stiffness = [loop_design(implicit, *loop).stiffness for loop in [(0, 0, 0), (1, 0, 0), (1, 1, 0), (1, 1, keep)]]
+        assert all(a > b for a, b in itertools.pairwise(stiffness)), stiffness
+        design = loop_design(implicit, 1, 1.0, keep)
+        for ratio in (1 / LOOP_MARGIN, 1.0, LOOP_MARGIN):  # stable over the margin, and at its edge
+            assert loop_radius(implicit, design.surface_rate, design.loop_gain, 1, 1.0, keep, ratio) < 1.0
+        edge = loop_radius(implicit, design.surface_rate, 1.05 * design.loop_gain, 1, 1.0, keep, 1 / LOOP_MARGIN)
+        assert edge > 1.0 or design.loop_gain == 1.0
+
+
+@pytest.mark.parametrize("period", [1e-3, 2e-3])
+def test_vs_implicit_stiffness_is_the_design_times_inertia_over_period_squared(load, period):
+    robot = load("ur5")
+    reference = Scenario(robot="ur5").trajectory(robot)
+    # Told the same loop in ticks at both periods: a tick of delay, a lag of a tick, the same filter pole.
+    loop = {"delay_ticks": 1, "actuator_lag": period, "velocity_cutoff": 0.1 / period}
+    gains = rule_gains("vs-implicit", robot, reference, period, **loop)
+    mobility = dynamics_envelope(robot, reference).mobility
+    stiffness = layer_stiffness("vs-implicit", gains, mobility, period)
+    design = loop_design(True, 1, 1.0, round(math.exp(-2 * math.pi * 0.1), 6))
+    # S_i = s / (T^2 h_i): the joint's lightest inertia 1 / h_i over the period squared.
+    np.testing.assert_allclose(stiffness * period**2 * mobility, design.stiffness, rtol=1e-9)
+    assert len(set(np.round(stiffness * mobility, 6))) == 1  # one design, scaled by each joint's inertia
+
+
+def test_friction_limit_is_what_a_realistic_run_of_a_light_arm_shows():
+    simulation = Scenario(robot="so101", controller="vs-implicit", plant={"preset": "realistic"}).build()
+    result = simulation.run()
+    error = tracking_metrics(result).max_abs_position_error
+    robot, reference = simulation.controller.robot, simulation.reference
+    parameters = simulation.controller.parameters()
+    limit = friction_limit("vs-implicit", robot, reference, parameters, 1e-3)
+    bound = limit.error > 0.05  # the joints friction holds off: the wrists
+    assert [robot.joint_names[i] for i in np.flatnonzero(bound)] == ["wrist_flex", "wrist_roll"]
+    ratio = error[bound] / limit.error[bound]
+    assert np.all((0.5 < ratio) & (ratio < 2.0)), ratio  # the number the warning gives, within 2x
+    findings = friction_findings("vs-implicit", robot, reference, parameters, 1e-3)
+    assert len(findings) == 2 and "wrist_roll" in findings[1] and f"{limit.error[4]:.2g} behind" in findings[1]
+    np.testing.assert_allclose(limit.stiffness, parameters["switching_gain"] / layer_bound_of(simulation))
+    assert np.all(error < np.array(simulation.metadata["tracking_tolerance"]))  # the promise holds too
+
+
+def layer_bound_of(simulation):
+    from scara_pin.tuning import layer_bound
+
+    c = simulation.controller
+    return layer_bound("vs-implicit", c.robot, simulation.reference, c.parameters(), 1e-3)
