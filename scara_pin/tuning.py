@@ -37,6 +37,31 @@ breakaway :data:`FRICTION_BREAKAWAY_SHARE` (4.5 %) of its effort limit plus visc
 on the light joints they carry). The effort limits are the working ones
 (:meth:`scara_pin.Robot.working_limits`: placeholders such as 1e9 N m replaced by sensible values).
 
+``vs-implicit``: the same ``u0``, but its layer is sized from a model of the sampled loop
+(:func:`loop_design`, :func:`loop_radius`), not from the sign-flip bound. Its projection applies
+the share ``rho = c T h u0 / (eps + c T h u0)`` of the one-tick (deadbeat) correction, ``c = k1 T + k2``,
+so however thin ``eps`` its velocity gain stays below ``1 / (c T h)`` and its stiffness below
+``k1 / (c T h)``: at the explicit rule's ``k1 = 0.05 / T`` that is ``0.05 H / T^2`` (2 N m/rad on the
+SO-101's wrist roll, against 0.95 N m of friction), which is why thinner layers alone leave a light
+joint off. The loop model (a rigid joint in ticks: the velocity the drive estimates, the law's
+prediction through its delay, the torque's delay and first-order lag) gives, for the delay, lag and
+velocity filter the rules are told (default: the realistic preset's, :data:`ASSUMED_DELAY_TICKS`,
+:data:`ASSUMED_ACTUATOR_LAG`, :data:`ASSUMED_VELOCITY_CUTOFF`), the surface rate ``lambda T`` and the
+share ``rho`` of the stiffest layer stable for plant inertias within :data:`LOOP_MARGIN` of the
+model's lightest: on that loop ``k1 = 0.204 / T``, ``rho = 0.204``, a stiffness of ``0.035 H / T^2``
+(twice the sign-flip rule's ``0.017``; without the lag and the filter the same model allows
+``0.25 H / T^2``, without the delay too ``0.4``). Then ``eps = c T h u0 (1 / rho - 1)``. The explicit
+laws keep the sign-flip rule: on that loop it is not stable at the lightest configuration (radius
+1.035), their chattering, but the design that is (``lambda T = 0.17``, ``T K h = 0.15``) halves their
+stiffness through the coupling and softens them on the ideal plant, which the rules cannot tell
+from the realistic one until the loop is passed to them.
+
+Friction inside the layer (:func:`friction_limit`, :func:`friction_findings`): the layer is a spring
+of :func:`layer_stiffness`; a joint whose friction ``F`` (breakaway and viscous drag at the peak
+speed) exceeds the spring's force lags until ``e = F / S``. Where the loop limits ``S`` and the joint
+is light against its effort limit (bare wrists: 1e5 rad/s^2 and more) that is large; on the held-out
+arms it is the realistic run's error on such joints within a factor 2.
+
 ``vs-eq`` (model-based equivalent control) needs only to reject model error and friction: its
 ``u0 = min(d (tau_ff + max|G|) + F + 0.05 effort, 0.9 effort - max|G|)``, with the same ``K`` (so
 a thinner layer where ``u0`` is smaller).
@@ -373,8 +398,16 @@ def default_gains(
     if controller in ("vs", "vs-implicit") and is_paper_scara(robot):
         return {key: list(value) for key, value in PAPER_GAINS.items()}
     check_gravity_room(robot, dynamics_envelope(robot, reference))  # every law, whatever its rule
-    loop = {"delay_ticks": delay_ticks, "actuator_lag": actuator_lag, "velocity_cutoff": velocity_cutoff}
-    return rule_gains(controller, robot, reference, control_period, model_error, **loop)
+    return rule_gains(
+        controller,
+        robot,
+        reference,
+        control_period,
+        model_error,
+        delay_ticks=delay_ticks,
+        actuator_lag=actuator_lag,
+        velocity_cutoff=velocity_cutoff,
+    )
 
 
 def rule_gains(
