@@ -6,6 +6,10 @@ at nominal and 1.2x plant mass (with ``vs``'s peak torque over its limit), and `
 realistic plant (``--plant realistic``) against the tolerance its gains state (largest ratio).
 
     python scripts/arm_table.py [--arms ur5,panda,...]
+
+``--light URDF_OR_NAME,...`` prints instead, per arm, ``vs-implicit`` on the realistic plant at
+nominal and 1.2x mass: the worst joint's max |e|, what :func:`scara_pin.tuning.friction_limit`
+predicts there (friction against the stiffness the loop allows) and TV(u).
 """
 
 from __future__ import annotations
@@ -18,6 +22,7 @@ import numpy as np
 from scara_pin import known_robot_names
 from scara_pin.metrics import tracking_metrics
 from scara_pin.scenario import Scenario
+from scara_pin.tuning import friction_limit
 
 EXTERNAL = Path(__file__).resolve().parents[1] / "tests" / "urdf"
 
@@ -48,10 +53,36 @@ def row(spec: str, label: str) -> str:
     )
 
 
+def light_row(spec: str, controller: str = "vs-implicit") -> str:
+    cells = []
+    for mass in (1.0, 1.2):
+        simulation = Scenario(robot=spec, controller=controller, mass_scale=mass, plant={"preset": "realistic"}).build()
+        result = simulation.run()
+        metrics = tracking_metrics(result)
+        error = metrics.max_abs_position_error
+        worst = int(np.argmax(error))
+        model = simulation.controller.robot
+        limit = friction_limit(controller, model, simulation.reference, simulation.controller.parameters(), 1e-3)
+        predicted = float("nan") if limit is None else limit.error[worst]
+        variation = metrics.torque_total_variation.sum()
+        cells.append(f"{model.joint_names[worst]} | {error[worst]:.3g} | {predicted:.3g} | {variation:.3g}")
+    return f"| {Path(spec).stem} | " + " | ".join(cells) + " |"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--arms", help="comma-separated catalog names or tests/urdf file stems (default: all)")
+    parser.add_argument("--light", help="comma-separated URDF paths or names: vs-implicit, realistic plant (see above)")
     args = parser.parse_args()
+    if args.light:
+        print(
+            "| arm | worst joint | max abs e [rad] | friction limit [rad] | TV(u) [N m] "
+            "| x1.2: worst joint | max abs e | friction limit | TV(u) |"
+        )
+        print("|---|---|---|---|---|---|---|---|---|")
+        for spec in args.light.split(","):
+            print(light_row(spec), flush=True)
+        return
     arms = [(name, name) for name in known_robot_names() if name != "scara"]
     arms += [(str(path), f"{path.stem} (tests/urdf)") for path in sorted(EXTERNAL.glob("*.urdf"))]
     if args.arms:
