@@ -37,6 +37,31 @@ breakaway :data:`FRICTION_BREAKAWAY_SHARE` (4.5 %) of its effort limit plus visc
 on the light joints they carry). The effort limits are the working ones
 (:meth:`scara_pin.Robot.working_limits`: placeholders such as 1e9 N m replaced by sensible values).
 
+``vs-implicit``: the same ``u0``, but its layer is sized from a model of the sampled loop
+(:func:`loop_design`, :func:`loop_radius`), not from the sign-flip bound. Its projection applies
+the share ``rho = c T h u0 / (eps + c T h u0)`` of the one-tick (deadbeat) correction, ``c = k1 T + k2``,
+so however thin ``eps`` its velocity gain stays below ``1 / (c T h)`` and its stiffness below
+``k1 / (c T h)``: at the explicit rule's ``k1 = 0.05 / T`` that is ``0.05 H / T^2`` (2 N m/rad on the
+SO-101's wrist roll, against 0.95 N m of friction), which is why thinner layers alone leave a light
+joint off. The loop model (a rigid joint in ticks: the velocity the drive estimates, the law's
+prediction through its delay, the torque's delay and first-order lag) gives, for the delay, lag and
+velocity filter the rules are told (default: the realistic preset's, :data:`ASSUMED_DELAY_TICKS`,
+:data:`ASSUMED_ACTUATOR_LAG`, :data:`ASSUMED_VELOCITY_CUTOFF`), the surface rate ``lambda T`` and the
+share ``rho`` of the stiffest layer stable for plant inertias within :data:`LOOP_MARGIN` of the
+model's lightest: on that loop ``k1 = 0.204 / T``, ``rho = 0.204``, a stiffness of ``0.035 H / T^2``
+(twice the sign-flip rule's ``0.017``; without the lag and the filter the same model allows
+``0.25 H / T^2``, without the delay too ``0.4``). Then ``eps = c T h u0 (1 / rho - 1)``. The explicit
+laws keep the sign-flip rule: on that loop it is not stable at the lightest configuration (radius
+1.035), their chattering, but the design that is (``lambda T = 0.17``, ``T K h = 0.15``) halves their
+stiffness through the coupling and softens them on the ideal plant, which the rules cannot tell
+from the realistic one until the loop is passed to them.
+
+Friction inside the layer (:func:`friction_limit`, :func:`friction_findings`): the layer is a spring
+of :func:`layer_stiffness`; a joint whose friction ``F`` (breakaway and viscous drag at the peak
+speed) exceeds the spring's force lags until ``e = F / S``. Where the loop limits ``S`` and the joint
+is light against its effort limit (bare wrists: 1e5 rad/s^2 and more) that is large; on the held-out
+arms it is the realistic run's error on such joints within a factor 2.
+
 ``vs-eq`` (model-based equivalent control) needs only to reject model error and friction: its
 ``u0 = min(d (tau_ff + max|G|) + F + 0.05 effort, 0.9 effort - max|G|)``, with the same ``K`` (so
 a thinner layer where ``u0`` is smaller).
@@ -63,6 +88,8 @@ shrinks it as ``T^2``.
 
 from __future__ import annotations
 
+import functools
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -74,23 +101,34 @@ from .robot import Robot
 from .trajectories import Trajectory
 
 __all__ = [
+    "ASSUMED_ACTUATOR_LAG",
+    "ASSUMED_DELAY_TICKS",
+    "ASSUMED_VELOCITY_CUTOFF",
     "DEFAULT_BANDWIDTH",
     "DYNAMICS_SAMPLES",
     "FRICTION_BREAKAWAY_SHARE",
     "FRICTION_VISCOUS_SHARE",
+    "LOOP_MARGIN",
     "MODEL_ERROR",
     "TOLERANCE_FLOOR",
     "TOLERANCE_SHARE",
     "Coverage",
     "DynamicsEnvelope",
+    "FrictionLimit",
+    "LoopDesign",
     "boundary_layer_contraction",
     "check_gravity_room",
     "coupled_friction",
     "default_gains",
     "dynamics_envelope",
     "friction_allowance",
+    "friction_findings",
+    "friction_limit",
     "is_paper_scara",
     "layer_bound",
+    "layer_stiffness",
+    "loop_design",
+    "loop_radius",
     "rule_gains",
     "sampled_loop_gain",
     "switching_coverage",
@@ -171,6 +209,144 @@ def sampled_loop_gain(envelope: DynamicsEnvelope, velocity_gain: np.ndarray, con
     return float(max(np.abs(np.linalg.eigvals(p)).max() for p in products))
 
 
+ASSUMED_DELAY_TICKS = 1
+"""Computation delay the rules assume when not told the loop's [ticks]: the realistic preset's."""
+
+ASSUMED_ACTUATOR_LAG = 1e-3
+"""Torque lag the rules assume when not told the loop's [s]: the realistic preset's first-order lag."""
+
+ASSUMED_VELOCITY_CUTOFF = 100.0
+"""Velocity low-pass the rules assume when not told the loop's [Hz]: the realistic preset's drive."""
+
+LOOP_MARGIN = 1.5
+"""The designed loop stays stable for a plant inertia from ``1 / LOOP_MARGIN`` to ``LOOP_MARGIN`` times
+the model's lightest: the +-30 % model error (``1 / 0.7 = 1.43``) with a little room."""
+
+_MAX_DESIGN_DELAY = 20
+
+
+class LoopDesign(NamedTuple):
+    """The stiffest boundary layer a joint's sampled loop allows (:func:`loop_design`), dimensionless.
+
+    Attributes:
+        surface_rate: ``lambda T = k1 T / k2``, the surface's decay per tick.
+        loop_gain: explicit laws: ``T K h``, the layer's velocity gain ``K = u0 k2 / eps`` times ``T``
+            over the joint's lightest inertia ``1 / h``; ``vs-implicit``: ``rho``, the share of the
+            one-tick (deadbeat) correction its projection applies, ``c T h u0 / (eps + c T h u0)``.
+        stiffness: the layer's position stiffness times ``T^2 h`` (explicit ``lambda T x T K h``,
+            implicit ``rho lambda T / (1 + lambda T)``).
+    """
+
+    surface_rate: float
+    loop_gain: float
+    stiffness: float
+
+
+def loop_radius(
+    implicit: bool,
+    surface_rate: float,
+    loop_gain: float,
+    delay_ticks: int,
+    lag_ticks: float,
+    velocity_keep: float,
+    inertia_ratio: float = 1.0,
+) -> float:
+    """Spectral radius of one tick of a joint's loop inside the boundary layer (linear; stable below 1).
+
+    The joint is a rigid inertia (the model's, scaled by ``inertia_ratio`` for the plant) in units where
+    the period and the model's inertia are 1. Each tick: the position is read, the velocity estimated
+    as the drive does (``v <- a v + (1 - a) dq``, ``a = velocity_keep``), the law computes a torque, which
+    acts ``delay_ticks`` later, held, through a first-order lag of ``lag_ticks`` periods (exactly
+    integrated). The explicit law (``vs``, ``vs-eq``) is ``u = -g (lambda e + e')``; ``vs-implicit``
+    first predicts through the torques in flight with the model (no lag: it is not told one) and
+    applies ``-(g / c)(lambda e + c e')``, ``c = 1 + lambda`` (module doc of
+    :mod:`scara_pin.controllers.implicit`), ``g = rho``.
+    """
+    size = 5 + delay_ticks  # q, v, lagged torque, velocity estimate, last position, torques in flight
+    x = np.eye(size)
+    q, v, torque, estimate, last = x[0], x[1], x[2], x[3], x[4]
+    in_flight = [x[5 + i] for i in range(delay_ticks)]  # oldest first
+    estimate = velocity_keep * estimate + (1.0 - velocity_keep) * (q - last)
+    if implicit:
+        predicted_q, predicted_v = q, estimate
+        for command in in_flight:
+            predicted_v = predicted_v + command
+            predicted_q = predicted_q + predicted_v
+        c = 1.0 + surface_rate
+        command = -(loop_gain / c) * (surface_rate * predicted_q + c * predicted_v)
+    else:
+        command = -loop_gain * (surface_rate * q + estimate)
+    acting = in_flight[0] if delay_ticks else command
+    in_flight = [*in_flight[1:], command] if delay_ticks else []
+    if lag_ticks > 0:
+        decay = math.exp(-1.0 / lag_ticks)
+        once = lag_ticks * -math.expm1(-1.0 / lag_ticks)  # integral of the decay over the tick
+        twice = lag_ticks * (1.0 - once)  # its double integral
+        new_q = q + v + (0.5 * acting + twice * (torque - acting)) / inertia_ratio
+        new_v = v + (acting + once * (torque - acting)) / inertia_ratio
+        new_torque = acting + decay * (torque - acting)
+    else:
+        new_q = q + v + 0.5 * acting / inertia_ratio
+        new_v = v + acting / inertia_ratio
+        new_torque = acting
+    step = np.array([new_q, new_v, new_torque, estimate, q, *in_flight])
+    return float(np.abs(np.linalg.eigvals(step)).max())
+
+
+@functools.lru_cache(maxsize=64)
+def loop_design(
+    implicit: bool, delay_ticks: int, lag_ticks: float, velocity_keep: float, margin: float = LOOP_MARGIN
+) -> LoopDesign:
+    """The surface rate and layer gain of the stiffest layer stable within ``margin`` (:func:`loop_radius`).
+
+    For a rigid joint the loop depends on ``K T h`` and ``lambda T`` only, so one design serves every
+    joint: ``K = loop_gain / (T h)``, a stiffness ``stiffness / (T^2 h)`` that scales with the
+    joint's inertia and with the inverse square of the period. Over 31 surface rates from 0.005 to 1
+    per tick, the largest gain (by bisection) whose loop is stable for plant inertias of ``1 / margin``,
+    1 and ``margin`` times the model's; the rate of the stiffest.
+
+    Raises:
+        InvalidArgument: a delay of more than 20 ticks (the rules do not model it), a negative lag,
+            a velocity filter outside [0, 1), or a margin below 1.
+    """
+    if not 0 <= delay_ticks <= _MAX_DESIGN_DELAY:
+        raise InvalidArgument(f"the gain rules model 0 to {_MAX_DESIGN_DELAY} ticks of delay, got {delay_ticks}")
+    if not (math.isfinite(lag_ticks) and lag_ticks >= 0):
+        raise InvalidArgument(f"the actuator lag must be >= 0 periods, got {lag_ticks}")
+    if not 0 <= velocity_keep < 1:
+        raise InvalidArgument(f"the velocity filter's pole must be in [0, 1), got {velocity_keep}")
+    if not margin >= 1:
+        raise InvalidArgument(f"the loop margin must be >= 1, got {margin}")
+    ratios = (1.0 / margin, 1.0, margin)
+
+    def stable(rate: float, gain: float) -> bool:
+        return all(loop_radius(implicit, rate, gain, delay_ticks, lag_ticks, velocity_keep, r) < 1.0 for r in ratios)
+
+    best = LoopDesign(0.0, 0.0, 0.0)
+    for rate in np.geomspace(0.005, 1.0, 31):
+        low, high = 0.0, 1.0 if implicit else 4.0  # rho <= 1: the projection corrects at most in one tick
+        if stable(rate, high):
+            low = high
+        else:
+            for _ in range(16):
+                middle = 0.5 * (low + high)
+                low, high = (middle, high) if stable(rate, middle) else (low, middle)
+        stiffness = low * rate / (1.0 + rate) if implicit else low * rate
+        if stiffness > best.stiffness:
+            best = LoopDesign(float(rate), float(low), float(stiffness))
+    return best
+
+
+def _design_for(
+    controller: str, control_period: float, delay_ticks: int, actuator_lag: float, velocity_cutoff: float | None
+) -> LoopDesign:
+    """:func:`loop_design` for a law (``vs-implicit`` or an explicit one) told this loop (units: s, Hz)."""
+    keep = 0.0 if velocity_cutoff is None else math.exp(-2.0 * math.pi * velocity_cutoff * control_period)
+    # Rounded so that loops equal to within 1e-6 share the cached design.
+    lag_ticks = round(actuator_lag / control_period, 6)
+    return loop_design(controller == "vs-implicit", int(delay_ticks), lag_ticks, round(keep, 6))
+
+
 def is_paper_scara(robot: Robot) -> bool:
     """True for the paper's 2-DOF SCARA (catalog name ``scara``)."""
     return robot.name == "scara" and robot.joint_names == ("joint1", "joint2") and robot.source == "generated"
@@ -192,7 +368,15 @@ def check_gravity_room(robot: Robot, envelope: DynamicsEnvelope) -> np.ndarray:
 
 
 def default_gains(
-    controller: str, robot: Robot, reference: Trajectory, control_period: float, model_error: float = MODEL_ERROR
+    controller: str,
+    robot: Robot,
+    reference: Trajectory,
+    control_period: float,
+    model_error: float = MODEL_ERROR,
+    *,
+    delay_ticks: int = ASSUMED_DELAY_TICKS,
+    actuator_lag: float = ASSUMED_ACTUATOR_LAG,
+    velocity_cutoff: float | None = ASSUMED_VELOCITY_CUTOFF,
 ) -> dict:
     """Gains for ``controller`` by the rules of this module.
 
@@ -202,26 +386,45 @@ def default_gains(
         reference: the motion to follow (the rules sample it).
         control_period: the controller's sampling period [s].
         model_error: relative error of the model's masses and inertias the switching gain covers.
+        delay_ticks: the loop's computation delay [ticks] (default: the realistic preset's).
+        actuator_lag: the drive's first-order torque lag [s] (default: the realistic preset's).
+        velocity_cutoff: the drive's velocity low-pass [Hz], None for none (default: the realistic
+            preset's). These three set the sliding-mode layer's stiffness (:func:`loop_design`).
 
     Raises:
         IncompleteModel: the arm cannot hold itself against gravity within 90 % of its limits.
-        InvalidArgument: unknown controller name.
+        InvalidArgument: unknown controller name, or a loop the rules do not model.
     """
     if controller in ("vs", "vs-implicit") and is_paper_scara(robot):
         return {key: list(value) for key, value in PAPER_GAINS.items()}
     check_gravity_room(robot, dynamics_envelope(robot, reference))  # every law, whatever its rule
-    return rule_gains(controller, robot, reference, control_period, model_error)
+    return rule_gains(
+        controller,
+        robot,
+        reference,
+        control_period,
+        model_error,
+        delay_ticks=delay_ticks,
+        actuator_lag=actuator_lag,
+        velocity_cutoff=velocity_cutoff,
+    )
 
 
 def rule_gains(
-    controller: str, robot: Robot, reference: Trajectory, control_period: float, model_error: float = MODEL_ERROR
+    controller: str,
+    robot: Robot,
+    reference: Trajectory,
+    control_period: float,
+    model_error: float = MODEL_ERROR,
+    *,
+    delay_ticks: int = ASSUMED_DELAY_TICKS,
+    actuator_lag: float = ASSUMED_ACTUATOR_LAG,
+    velocity_cutoff: float | None = ASSUMED_VELOCITY_CUTOFF,
 ) -> dict:
     """Gains for ``controller`` by this module's rules, for any arm (the paper's SCARA too).
 
     Arguments and errors as for :func:`default_gains`.
     """
-    if controller == "vs-implicit":  # the same law, discretised otherwise: the same gains
-        controller = "vs"
     envelope = dynamics_envelope(robot, reference)
     omega = DEFAULT_BANDWIDTH
     m = envelope.inertia_diagonal
@@ -235,20 +438,33 @@ def rule_gains(
         return {"kp": kp.tolist(), "kd": kd.tolist()}
     if controller == "ct":
         return {"kp": [omega**2] * robot.nv, "kd": [2 * omega] * robot.nv}
-    if controller in ("vs", "vs-eq"):
-        k1 = np.full(robot.nv, _SURFACE_RATE_PER_SAMPLE / control_period)
+    if controller in ("vs", "vs-eq", "vs-implicit"):
+        if controller == "vs-implicit":
+            design = _design_for(controller, control_period, delay_ticks, actuator_lag, velocity_cutoff)
+        else:
+            # The explicit laws keep the sign-flip bound (T H^-1 K = 1, 5 % a tick): the loop design
+            # would halve their chattering on a realistic loop but soften them on an ideal one, and
+            # the loop a run meets is not told to the rules yet (module doc).
+            design = LoopDesign(_SURFACE_RATE_PER_SAMPLE, _LOOP_GAIN, _SURFACE_RATE_PER_SAMPLE * _LOOP_GAIN)
+        k1 = np.full(robot.nv, design.surface_rate / control_period)
         k2 = np.ones(robot.nv)
         effort = robot.working_limits().effort
         room = check_gravity_room(robot, envelope)
         friction = coupled_friction(envelope, friction_allowance(effort, envelope.peak_velocity))
-        if controller == "vs":
+        if controller in ("vs", "vs-implicit"):
             wanted = 2.0 * envelope.feedforward_torque + model_error * envelope.max_gravity
         else:
             wanted = model_error * (envelope.feedforward_torque + envelope.max_gravity)
         u0 = np.minimum(wanted + friction + 0.05 * effort, room)
-        velocity_gain = 1.0 / envelope.mobility
-        velocity_gain *= _LOOP_GAIN / sampled_loop_gain(envelope, velocity_gain, control_period)
-        eps = u0 * k2 / velocity_gain
+        if controller == "vs-implicit":
+            # Its layer in the predicted sigma is eps + c T h u0 wide (controllers/implicit.py): the share
+            # rho of the one-tick correction it applies is c T h u0 / (eps + c T h u0).
+            c = k1 * control_period + k2
+            eps = c * control_period * envelope.mobility * u0 * (1.0 / design.loop_gain - 1.0)
+        else:
+            velocity_gain = 1.0 / envelope.mobility  # the layer's K, scaled over the coupled sampled loop
+            velocity_gain *= design.loop_gain / sampled_loop_gain(envelope, velocity_gain, control_period)
+            eps = u0 * k2 / velocity_gain
         return {"k1": k1.tolist(), "k2": k2.tolist(), "switching_gain": u0.tolist(), "boundary_layer": eps.tolist()}
     from .controllers import CONTROLLERS
 
@@ -360,6 +576,78 @@ def tracking_tolerance(
     """
     bound = layer_bound(controller, robot, reference, parameters, control_period, model_error)
     return None if bound is None else np.maximum(bound, TOLERANCE_FLOOR)
+
+
+def layer_stiffness(controller: str, parameters: dict, mobility, control_period: float) -> np.ndarray | None:
+    """The position stiffness of a sliding-mode law's boundary layer per joint [N m/rad or N/m], or None.
+
+    Explicit laws (``vs``, ``vs-eq``): ``u0 k1 / eps`` (inside the layer ``u = -(u0 / eps) sigma``);
+    ``vs-implicit``: ``u0 k1 / (eps + c T h u0)``, its layer in the predicted sigma, at the joint's
+    worst mobility ``h`` (the lightest configuration). The reciprocal of ``layer_bound / u0``.
+    """
+    if "boundary_layer" not in parameters:
+        return None
+    k1, k2 = np.asarray(parameters["k1"], dtype=float), np.asarray(parameters["k2"], dtype=float)
+    u0 = np.asarray(parameters["switching_gain"], dtype=float)
+    width = np.asarray(parameters["boundary_layer"], dtype=float) * np.ones_like(u0)
+    if controller == "vs-implicit":
+        width = width + (k1 * control_period + k2) * control_period * np.asarray(mobility, dtype=float) * u0
+    with np.errstate(divide="ignore"):
+        return np.where(width > 0, u0 * k1 / np.where(width > 0, width, 1.0), np.inf)
+
+
+class FrictionLimit(NamedTuple):
+    """What a joint's friction does to a sliding-mode law inside its layer (:func:`friction_limit`).
+
+    Attributes:
+        stiffness: the layer's position stiffness the loop allows [N m/rad or N/m].
+        friction: the friction the joint must beat, breakaway plus viscous at the reference's peak
+            speed (:func:`friction_allowance`) [N m or N].
+        error: ``friction / stiffness``, the position error at which the layer's torque beats it
+            [rad or m].
+    """
+
+    stiffness: np.ndarray
+    friction: np.ndarray
+    error: np.ndarray
+
+
+def friction_limit(controller: str, robot: Robot, reference: Trajectory, parameters: dict, control_period: float):
+    """The error friction holds a sliding-mode law's joints at inside the layer, or None (no layer).
+
+    Inside the boundary layer the law is a spring of :func:`layer_stiffness`; a joint whose friction
+    (what ``--plant realistic`` puts in, :func:`friction_allowance`) exceeds the spring's force lags
+    until the error reaches ``friction / stiffness``. Where the loop's lag limits the stiffness
+    (:func:`loop_design`) and the joint is light against its effort limit, that is large; on the
+    catalog and held-out arms it gives the realistic run's error on such joints within a factor 2
+    (``scripts/arm_table.py --light``).
+    """
+    envelope = dynamics_envelope(robot, reference)
+    stiffness = layer_stiffness(controller, parameters, envelope.mobility, control_period)
+    if stiffness is None:
+        return None
+    friction = friction_allowance(robot.working_limits().effort, envelope.peak_velocity)
+    return FrictionLimit(stiffness, friction, friction / stiffness)
+
+
+def friction_findings(
+    controller: str,
+    robot: Robot,
+    reference: Trajectory,
+    parameters: dict,
+    control_period: float,
+    threshold: float = 0.05,
+) -> list[str]:
+    """One line per joint that friction holds more than ``threshold`` off [rad or m] (:func:`friction_limit`)."""
+    limit = friction_limit(controller, robot, reference, parameters, control_period)
+    if limit is None:
+        return []
+    return [
+        f"joint {robot.joint_names[i]}: at a {control_period * 1e3:g} ms period the loop allows a layer stiffness "
+        f"of {limit.stiffness[i]:.3g} (its inertia, the delay and the lag), against {limit.friction[i]:.3g} of "
+        f"friction: expect it up to {limit.error[i]:.2g} behind on a plant with that friction"
+        for i in np.flatnonzero(limit.error > threshold)
+    ]
 
 
 class Coverage(NamedTuple):
