@@ -74,3 +74,15 @@ class MissingDependency(ScaraPinError, ImportError):
 
 class ClusterError(ScaraPinError, ConnectionError):
     """A study's cluster cannot be reached, or lost what the study needs (its workers, its scheduler)."""
+
+
+class InvalidLog(InvalidArgument):
+    """A recorded move is too short, truncated, not finite or not uniformly sampled."""
+
+
+class NotIdentifiable(ScaraPinError, ValueError):
+    """A log does not excite some parameters enough to estimate them; the message names them."""
+
+
+class InvalidModelFile(ScaraPinError, ValueError):
+    """A model file does not parse, is for another arm, or holds non-physical values."""
