@@ -207,7 +207,9 @@ def design_excitation(
     if not (is_real_number(effort_share) and 0 < effort_share <= 1):
         raise InvalidArgument(f"effort_share must be a number in (0, 1], got {effort_share!r}")
     if isinstance(harmonics, bool) or not isinstance(harmonics, int) or harmonics < 2:
-        raise InvalidArgument(f"harmonics must be a whole number >= 2 (one is used up by the rest conditions), got {harmonics!r}")
+        raise InvalidArgument(
+            f"harmonics must be a whole number >= 2 (one is used up by the rest conditions), got {harmonics!r}"
+        )
     if isinstance(samples, bool) or not isinstance(samples, int) or samples < 10:
         raise InvalidArgument(f"samples must be a whole number >= 10, got {samples!r}")
     started = time.perf_counter()
@@ -235,11 +237,14 @@ def design_excitation(
     phase = np.outer(times, kw)
     sin, cos = np.sin(phase), np.cos(phase)
     evaluations = 0
-    best = [math.inf, None]
+    best_value = math.inf
+    best_x = np.zeros(2 * nv * harmonics)
 
     def shaped(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Coefficients from the search variables, at rest at the ends, scaled to fill the kinematic limits."""
-        sine, cosine = rest_projection(x[: nv * harmonics].reshape(nv, harmonics), x[nv * harmonics :].reshape(nv, harmonics))
+        sine, cosine = rest_projection(
+            x[: nv * harmonics].reshape(nv, harmonics), x[nv * harmonics :].reshape(nv, harmonics)
+        )
         excursion = sin @ sine.T + (cos - 1.0) @ cosine.T
         velocity = (cos * kw) @ sine.T - (sin * kw) @ cosine.T
         accel = -(sin * kw**2) @ sine.T - (cos * kw**2) @ cosine.T
@@ -257,7 +262,7 @@ def design_excitation(
         return sine * fill, cosine * fill, center + excursion * fill.T, velocity * fill.T, accel * fill.T
 
     def objective(x: np.ndarray) -> float:
-        nonlocal evaluations
+        nonlocal evaluations, best_value, best_x
         _, _, q, v, a = shaped(x)
         full = regressor(robot, q, v, a)
         stacked = base.columns(full).reshape(-1, base.size)
@@ -268,10 +273,10 @@ def design_excitation(
         excess = np.maximum(np.abs(torque).max(axis=0) / effort - 0.97 * effort_share, 0.0)
         value = math.log(condition) + 1e4 * float(np.sum(excess**2))
         evaluations += 1
-        if value < best[0]:
-            best[0], best[1] = value, x.copy()
+        if value < best_value:
+            best_value, best_x = value, x.copy()
         if progress is not None and evaluations % 100 == 0:
-            progress(evaluations, math.exp(best[0]))
+            progress(evaluations, math.exp(best_value))
         return value
 
     rng = np.random.default_rng(seed)
@@ -296,7 +301,7 @@ def design_excitation(
                 current, value, step = candidate, trial, step * 1.5
             else:
                 step *= 1.5**-0.25
-    sine, cosine, *_ = shaped(best[1])
+    sine, cosine, *_ = shaped(best_x)
     trajectory = FourierExcitation(center, sine, cosine, base_frequency, periods=periods, robot=robot)
     share = effort_demand(robot, trajectory).share
     for _ in range(40):  # the feasibility check samples every millisecond; shrink until it fits

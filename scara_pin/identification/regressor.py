@@ -206,7 +206,9 @@ def random_states(robot: Robot, count: int, seed: int = 0) -> tuple[np.ndarray, 
     return positions, rng.uniform(-2.0, 2.0, (count, robot.nv)), rng.uniform(-5.0, 5.0, (count, robot.nv))
 
 
-def base_parameters(robot: Robot, *, samples: int | None = None, seed: int = 0, tolerance: float = 1e-8) -> BaseParameters:
+def base_parameters(
+    robot: Robot, *, samples: int | None = None, seed: int = 0, tolerance: float = 1e-8
+) -> BaseParameters:
     """The base parameters of ``robot``'s regressor (with friction and armature columns), by pivoted QR.
 
     The regressor is stacked over random states (:func:`random_states`), its columns scaled to

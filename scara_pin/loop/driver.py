@@ -90,6 +90,8 @@ class SimulatedDriver:
     Attributes:
         true_t, true_q, true_v: the plant's true state at each read (lists), for comparing what
             the loop measured with what happened.
+        applied_torque: per control period stepped, the mean torque the rigid body felt over it
+            (after the plant's delay and actuator lag): what a drive's current sensor would report.
     """
 
     def __init__(
@@ -141,6 +143,7 @@ class SimulatedDriver:
         self.true_t: list[float] = []
         self.true_q: list[np.ndarray] = []
         self.true_v: list[np.ndarray] = []
+        self.applied_torque: list[np.ndarray] = []
 
     @property
     def state(self) -> tuple[np.ndarray, np.ndarray]:
@@ -150,9 +153,13 @@ class SimulatedDriver:
     def _advance(self, torque: np.ndarray) -> None:
         """One control period on under ``torque``."""
         plant = self.plant
-        self._q, self._v = plant.advance(
-            self._q, self._v, plant.delay(torque), self.control_period, self.plant_substeps
-        )
+        acting = plant.delay(torque)
+        lag = plant.actuator
+        start = np.zeros(0) if lag is None else lag.torque.copy()
+        self._q, self._v = plant.advance(self._q, self._v, acting, self.control_period, self.plant_substeps)
+        if lag is not None:  # T tau' = command - tau: the period's mean is command - T (tau_end - tau_start) / period
+            acting = acting - lag.time_constant * (lag.torque - start) / self.control_period
+        self.applied_torque.append(np.array(acting, dtype=float))
         self._tick += 1
 
     def _wall_tick(self) -> int:
