@@ -1,0 +1,298 @@
+"""Identification against independent truth: RNEA, the SCARA's closed form, a second estimator, a known load."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from scara_pin.errors import InvalidLog, InvalidModelFile, InvalidReference, MissingDependency, NotIdentifiable
+from scara_pin.identification import (
+    ArmModel,
+    FourierExcitation,
+    Friction,
+    MotionLog,
+    ZeroPhaseFilter,
+    apply_model,
+    base_parameters,
+    design_excitation,
+    estimate_model,
+    estimate_payload,
+    load_model,
+    parameter_vector,
+    pseudo_inertia,
+    record_move,
+    regressor,
+    rest_projection,
+    save_model,
+)
+from scara_pin.identification import estimate as estimate_module
+from scara_pin.identification.estimate import base_system, full_system, prepare
+
+# Per-joint friction of the identified form, different on each joint (not 1, not equal).
+FRICTION = Friction(np.array([6.5, 3.1]), np.array([9.9, 4.7]), np.array([0.8, -0.35]))
+ARMATURE = np.array([0.07, 0.045])
+
+
+@pytest.fixture(scope="module")
+def excitation(scara):
+    return design_excitation(scara, base_frequency=0.25, max_evaluations=150, seed=4).trajectory
+
+
+@pytest.fixture(scope="module")
+def truth(scara):
+    """A SCARA that is not the URDF's: heavier links, armature, a load at the tool."""
+    return scara.with_payload(1.5, (0.02, -0.01, 0.03), (0.002, 0.003, 0.004)).with_armature(ARMATURE)
+
+
+def exact_log(robot, trajectory, friction: Friction, rate: float = 500.0) -> tuple[MotionLog, tuple]:
+    """Signals of the move taken from the trajectory itself, torque by RNEA (armature included) plus friction."""
+    t = np.arange(0.0, trajectory.duration, 1.0 / rate)
+    ref = trajectory.sample_many(t)
+    model, data = robot.model, robot.model.createData()
+    torque = np.array(
+        [pin.rnea(model, data, robot.configuration(q), v, a) for q, v, a in zip(ref.q, ref.v, ref.a, strict=True)]
+    )
+    torque += friction.torque(ref.v)  # Pinocchio 3's RNEA adds the armature (robot.model.armature * a) itself
+    return MotionLog(t, ref.q, torque, torque), (ref.q, ref.v, ref.a)
+
+
+def exact_data(robot, log, states):
+    """IdentificationData from exact states (no filtering), equations where the joint moves."""
+    q, v, a = states
+    return estimate_module.IdentificationData(log.t, q, v, a, log.torque, np.abs(v) >= 0.1, ZeroPhaseFilter())
+
+
+# ----------------------------------------------------------------------------------- regressor
+def test_regressor_times_parameters_is_rnea_plus_armature_and_friction(truth, rng):
+    q, v, a = rng.uniform(-1.5, 1.5, (3, 20, 2))
+    torque = regressor(truth, q, v, a) @ parameter_vector(truth, FRICTION)
+    model, data = truth.model, truth.model.createData()
+    expected = np.array([pin.rnea(model, data, qi, vi, ai) for qi, vi, ai in zip(q, v, a, strict=True)])
+    expected += FRICTION.torque(v)  # Pinocchio 3's RNEA adds the model's armature itself
+    np.testing.assert_allclose(torque, expected, rtol=1e-12, atol=1e-10)
+
+
+def test_scara_base_parameters_are_the_closed_form_groups(scara):
+    """The planar two-link arm's groups: ZZ1 + l1^2 m2 + Ia1, ZZ2, l1 MX2, l1 MY2, Ia2, and friction."""
+    base = base_parameters(scara)
+    names = base.names
+    assert base.size == 11
+    l1 = 0.25  # Table A1
+    index = {name: i for i, name in enumerate(names)}
+    groups = np.zeros((5, len(names)))
+    groups[0, [index["Izz[joint1]"], index["m[joint2]"], index["armature[joint1]"]]] = (1.0, l1**2, 1.0)
+    groups[1, index["Izz[joint2]"]] = 1.0
+    groups[2, index["mx[joint2]"]] = 1.0
+    groups[3, index["my[joint2]"]] = 1.0
+    groups[4, index["armature[joint2]"]] = 1.0
+    inertial = base.matrix()[:5]  # the friction rows are the six unit vectors after them
+    # The same span: stacking the closed-form groups on the base map adds no rank.
+    assert np.linalg.matrix_rank(inertial) == 5
+    assert np.linalg.matrix_rank(np.vstack([inertial, groups]), tol=1e-9) == 5
+    assert [names[i] for i in base.independent[5:]] == [
+        f"{k}[joint{j}]" for k in ("viscous", "coulomb", "offset") for j in (1, 2)
+    ]
+
+
+def test_base_parameters_reproduce_the_full_torque(load, rng):
+    ur5 = load("ur5")
+    base = base_parameters(ur5)
+    theta = parameter_vector(ur5) + rng.uniform(0.0, 0.1, len(base.names))
+    q, v, a = rng.uniform(-1.0, 1.0, (3, 10, ur5.nv))
+    full = regressor(ur5, q, v, a)
+    np.testing.assert_allclose(base.columns(full) @ base.from_full(theta), full @ theta, atol=1e-10)
+
+
+# --------------------------------------------------------------------------------- excitation
+def test_fourier_excitation_starts_and_ends_at_rest_and_differentiates(scara, rng):
+    sine, cosine = rest_projection(rng.standard_normal((2, 4)), rng.standard_normal((2, 4)))
+    move = FourierExcitation([0.1, -0.2], 0.1 * sine, 0.1 * cosine, 0.5, periods=2, robot=scara)
+    for t in (0.0, move.duration / 2, move.duration - 1e-12, move.duration + 1.0):
+        ref = move.sample(t)
+        np.testing.assert_allclose(ref.q, [0.1, -0.2], atol=1e-9)
+        np.testing.assert_allclose(ref.v, 0.0, atol=1e-9)
+    t = np.linspace(0.3, 1.7, 15)
+    h = 1e-6
+    ahead, behind, now = move.sample_many(t + h), move.sample_many(t - h), move.sample_many(t)
+    np.testing.assert_allclose((ahead.q - behind.q) / (2 * h), now.v, atol=1e-7)
+    np.testing.assert_allclose((ahead.v - behind.v) / (2 * h), now.a, atol=1e-6)
+
+
+def test_fourier_excitation_refuses_coefficients_not_at_rest(scara):
+    with pytest.raises(InvalidReference, match="does not start at rest"):
+        FourierExcitation([0.0, 0.0], [[0.1, 0.0], [0.0, 0.0]], np.zeros((2, 2)), 0.5)
+
+
+def test_design_lowers_the_condition_number_inside_the_limits(scara):
+    design = design_excitation(scara, base_frequency=0.25, max_evaluations=150, seed=4)
+    assert design.condition_after < design.condition_before
+    move = design.trajectory
+    ref = move.sample_many(np.linspace(0.0, move.duration, 2001))
+    assert np.all(ref.q <= scara.position_upper) and np.all(ref.q >= scara.position_lower)
+    assert np.all(np.abs(ref.v) <= 0.8 * scara.velocity_limit * (1 + 1e-9))
+    assert np.all(design.peak_effort_share <= 0.5)
+
+
+# ---------------------------------------------------------------------------------- estimation
+def test_exact_signals_give_the_parameters_to_1e6(scara, truth, excitation):
+    log, states = exact_log(truth, excitation, FRICTION)
+    base = base_parameters(scara)
+    matrix, torque, joint = base_system(base, scara, exact_data(scara, log, states))
+    fit = estimate_module.least_squares(matrix, torque, joint, scara.nv)
+    expected = base.from_full(parameter_vector(truth, FRICTION))
+    np.testing.assert_allclose(fit.values, expected, rtol=1e-6, atol=1e-9 * np.abs(expected).max())
+
+
+def test_a_second_estimator_on_rnea_built_columns_agrees(scara, truth, excitation):
+    """scipy's minimum-norm lstsq on columns made by RNEA differences, mapped to base parameters."""
+    import scipy.linalg
+
+    log, states = exact_log(truth, excitation, FRICTION)
+    q, v, a = (s[::5] for s in states)
+    tau = log.torque[::5]
+    model = scara.model.copy()
+    data = model.createData()
+    nominal = np.concatenate([model.inertias[i].toDynamicParameters() for i in (1, 2)])
+
+    def rnea_with(parameters):
+        for body in (0, 1):
+            model.inertias[body + 1] = pin.Inertia.FromDynamicParameters(parameters[10 * body : 10 * body + 10])
+        return np.array([pin.rnea(model, data, qi, vi, ai) for qi, vi, ai in zip(q, v, a, strict=True)])
+
+    reference = rnea_with(nominal)
+    columns = [rnea_with(nominal + np.eye(20)[p]) - reference for p in range(20)]  # RNEA is linear: exact
+    joint_columns = [x[:, j][:, None] * np.eye(2)[j] for x in (a, v, np.sign(v), np.ones_like(v)) for j in range(2)]
+    stacked = np.stack(columns + joint_columns, axis=-1).reshape(-1, 28)
+    theta, *_ = scipy.linalg.lstsq(stacked, tau.reshape(-1))
+    base = base_parameters(scara)
+    np.testing.assert_allclose(
+        base.from_full(theta), base.from_full(parameter_vector(truth, FRICTION)), rtol=1e-6, atol=1e-8
+    )
+
+
+def test_filtered_simulated_log_and_weighted_fit_are_close_and_consistent(scara, truth, excitation):
+    ideal_friction = Friction(FRICTION.viscous, FRICTION.coulomb, np.zeros(2))
+    from scara_pin.plant import JointFriction, Plant
+
+    plant = Plant(truth, friction=JointFriction(truth, viscous=FRICTION.viscous, coulomb=FRICTION.coulomb))
+    log = record_move(scara, plant, excitation)
+    result = estimate_model(scara, log)
+    expected = result.base.from_full(parameter_vector(truth, ideal_friction))
+    # Filtering, differences and the friction projection's stick at the reversals: a few per mille.
+    np.testing.assert_allclose(result.weighted.values, expected, rtol=0.02, atol=0.02)
+    np.testing.assert_allclose(result.base_values, expected, rtol=0.02, atol=0.02)
+    for body in range(2):
+        assert np.linalg.eigvalsh(pseudo_inertia(result.consistent[10 * body : 10 * body + 10])).min() >= -1e-9
+    assert np.all(result.consistent[20:26] >= -1e-9)  # armature, viscous, Coulomb
+    assert np.all(result.weighted.std > 0)
+
+
+def test_a_joint_that_did_not_move_names_what_cannot_be_identified(scara, truth, excitation):
+    still = FourierExcitation(
+        excitation.start, excitation.sine * [[1.0], [0.0]], excitation.cosine * [[1.0], [0.0]], 0.25
+    )
+    log, _ = exact_log(truth, still, FRICTION)
+    with pytest.raises(NotIdentifiable, match=r"joint2"):
+        estimate_model(scara, log, consistent=False)
+
+
+def test_a_short_log_is_refused_as_truncated(scara, truth, excitation):
+    log, _ = exact_log(truth, excitation, FRICTION)
+    short = MotionLog(log.t[:300], log.position[:300], log.torque[:300], log.commanded[:300])
+    with pytest.raises(InvalidLog, match="at least"):
+        estimate_model(scara, short, consistent=False)
+    truncated = MotionLog(log.t, log.position, log.torque[:-10], log.commanded)
+    with pytest.raises(InvalidLog, match="torque has shape"):
+        estimate_model(scara, truncated)
+
+
+def test_a_log_with_nan_is_refused_naming_the_sample(scara, truth, excitation):
+    log, _ = exact_log(truth, excitation, FRICTION)
+    position = log.position.copy()
+    position[123, 1] = math.nan
+    with pytest.raises(InvalidLog, match=r"position is not finite at sample 123"):
+        estimate_model(scara, log._replace(position=position))
+
+
+def test_consistent_estimate_names_the_missing_extra(monkeypatch, scara, truth, excitation):
+    def missing():
+        raise MissingDependency("needs cvxpy: pip install scara_pin[identify]")
+
+    monkeypatch.setattr(estimate_module, "_cvxpy", missing)
+    log, _ = exact_log(truth, excitation, FRICTION)
+    with pytest.raises(MissingDependency, match=r"pip install scara_pin\[identify\]"):
+        estimate_model(scara, log)
+
+
+def test_filter_describes_itself_and_refuses_a_cutoff_above_nyquist():
+    assert "Butterworth order 4, cutoff 10 Hz" in ZeroPhaseFilter().describe()
+    with pytest.raises(ValueError, match="Nyquist"):
+        ZeroPhaseFilter(cutoff=600.0).apply(1e-3, np.zeros((100, 2)))
+
+
+# ------------------------------------------------------------------------------------- payload
+@pytest.mark.parametrize("mass", [0.5, 5.0])
+def test_payload_mass_within_2_percent_and_center_within_5_mm(scara, mass):
+    move = design_excitation(scara, base_frequency=0.5, max_evaluations=30, seed=9).trajectory
+    center = np.array([0.035, -0.02, 0.0])
+    plant = scara.with_payload(mass, center, (0.004, 0.002, 0.003))
+    estimate = estimate_payload(scara, record_move(scara, plant, move))
+    assert abs(estimate.load.mass - mass) <= 0.02 * mass
+    # The planar arm feels no height: the centre's z is not identified and stays at the tool frame's origin.
+    assert "mz" in estimate.not_identified
+    assert np.linalg.norm(estimate.load.center - center) <= 5e-3
+
+
+# ---------------------------------------------------------------------------------- model file
+def test_model_file_round_trips_and_applies(tmp_path, scara, truth):
+    model = ArmModel.of_robot(truth, FRICTION)
+    path = save_model(model, tmp_path / "model.toml")
+    loaded = load_model(path, scara)
+    np.testing.assert_allclose(loaded.parameters(), model.parameters(), rtol=1e-15)
+    applied = apply_model(scara, loaded)
+    q = [0.3, -0.8]
+    np.testing.assert_allclose(applied.mass_matrix(q), truth.mass_matrix(q), atol=1e-12)
+    np.testing.assert_allclose(applied.joint_damping, FRICTION.viscous)
+    assert not np.allclose(scara.mass_matrix(q), truth.mass_matrix(q))  # the given robot is not changed
+
+
+def test_model_file_for_another_arm_is_refused(tmp_path, scara, load):
+    path = save_model(ArmModel.of_robot(load("ur5")), tmp_path / "ur5.toml")
+    with pytest.raises(InvalidModelFile, match=r"for joints .* scara has \['joint1', 'joint2'\]"):
+        load_model(path, scara)
+
+
+@pytest.mark.parametrize(
+    "edit, message",
+    [
+        (("mass = 11.4", "mass = -11.4"), "mass -11.4 kg is negative"),
+        (("coulomb = [9.9, 4.7]", "coulomb = [9.9, -4.7]"), "friction coulomb must be >= 0"),
+        (("robot = ", "robot = 1 #"), "robot must be"),
+        (("[friction]", "[friction"), "not a TOML file"),
+    ],
+)
+def test_non_physical_or_broken_model_file_is_one_clear_error(tmp_path, scara, edit, message):
+    path = save_model(ArmModel.of_robot(scara, FRICTION), tmp_path / "model.toml")
+    path.write_text(path.read_text().replace(*edit, 1))
+    with pytest.raises(InvalidModelFile, match=message):
+        load_model(path, scara)
+
+
+def test_a_non_physical_model_is_not_written(tmp_path, scara):
+    model = ArmModel.of_robot(scara, FRICTION._replace(viscous=np.array([-1.0, 2.0])))
+    with pytest.raises(InvalidModelFile, match="viscous must be >= 0"):
+        save_model(model, tmp_path / "bad.toml")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_prepare_keeps_the_equations_where_joints_move(scara, truth, excitation):
+    log, _ = exact_log(truth, excitation, FRICTION)
+    data = prepare(scara, log, decimation=2)
+    assert data.rows.any(axis=0).all()
+    speed = np.abs(data.velocity)
+    assert np.all(speed[data.rows] >= 0.1) and np.all(speed[~data.rows] < 0.1)
+    full, _, _ = full_system(scara, data)
+    assert full.shape[1] == 28
