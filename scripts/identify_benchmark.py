@@ -1,0 +1,141 @@
+"""Identification on true plants that differ from the URDF: parameter errors, held-out prediction, timing.
+
+Each arm's true plant: link masses and inertias off by 15-20 % (alternately heavier and lighter),
+a tool payload, armature, and the realistic preset's friction (with its Stribeck breakaway, which
+the identified form lacks), encoder, actuator lag and one tick of delay. The excitation is
+designed on the nominal model, run through the ordinary control loop on the true plant, and the
+model is estimated from the log; a held-out move validates it.
+
+Printed per arm: the excitation's condition number before/after and its design time; the base
+parameters' relative errors; friction errors; the held-out torque prediction error per joint
+(nominal URDF vs identified; the target is <= 3 % on every joint); the consistent solve's time; and
+the bias of using the commanded torque instead of the torque that acted.
+
+Run ``python scripts/identify_benchmark.py`` (all arms) or ``--quick`` (the SCARA with a small
+search, for CI). BLAS is limited to one thread (the timings are for one core).
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import argparse
+import sys
+import time
+
+import numpy as np
+
+import scara_pin
+from scara_pin.identification import (
+    Friction,
+    design_excitation,
+    estimate_model,
+    parameter_vector,
+    record_move,
+)
+from scara_pin.plant import plant_preset
+
+PAYLOADS = {"scara": 2.0, "ur5": 3.0, "panda": 1.0}
+
+
+def true_plant(robot: scara_pin.Robot):
+    """The realistic preset with per-link mass errors of 15-20 %, a payload and armature."""
+    count = robot.body_count
+    scales = tuple(1.15 + 0.05 * (i % 2) if i % 2 == 0 else 0.85 - 0.05 * ((i // 2) % 2) for i in range(count))
+    spec = plant_preset("realistic", robot).with_changes(
+        mass_scale=1.0,
+        link_mass_scales=scales,
+        payload={"mass": PAYLOADS.get(robot.name, 1.0), "center": [0.01, -0.02, 0.04], "inertia": [4e-3, 5e-3, 3e-3]},
+        armature=tuple(0.02 + 0.01 * i for i in range(robot.nv)),
+    )
+    return spec.build(robot), scales
+
+
+def relative(estimate: np.ndarray, truth: np.ndarray) -> np.ndarray:
+    return np.abs(estimate - truth) / np.maximum(np.abs(truth), 1e-12)
+
+
+def run(name: str, evaluations: int) -> dict:
+    robot = scara_pin.load_robot(name)
+    plant, scales = true_plant(robot)
+    print(
+        f"\n== {name}: {robot.nv} joints; plant: link mass scales {np.round(scales, 2).tolist()}, "
+        f"payload {PAYLOADS.get(name, 1.0)} kg, armature, realistic friction/encoder/lag/delay",
+        flush=True,
+    )
+
+    def progress(count: int, condition: float) -> None:
+        if count % 500 == 0:
+            print(f"   excitation search: {count} candidates, condition {condition:.1f}", flush=True)
+
+    design = design_excitation(robot, max_evaluations=evaluations, progress=progress)
+    held_out = design_excitation(robot, base_frequency=0.2, max_evaluations=20, seed=1).trajectory
+    print(
+        f"excitation: {design.trajectory.duration:g} s, condition {design.condition_before:.1f} -> "
+        f"{design.condition_after:.1f}, {design.evaluations} candidates in {design.seconds:.1f} s; "
+        f"peak effort share {np.round(design.peak_effort_share, 2).tolist()}"
+    )
+    started = time.perf_counter()
+    log = record_move(robot, plant, design.trajectory)
+    validation_log = record_move(robot, plant, held_out)
+    print(f"recorded both moves through the control loop in {time.perf_counter() - started:.1f} s")
+    started = time.perf_counter()
+    result = estimate_model(robot, log, validation_log=validation_log)
+    estimate_seconds = time.perf_counter() - started
+    base = result.base
+    friction = plant.friction
+    truth = base.from_full(
+        parameter_vector(plant.robot, Friction(friction.viscous, friction.coulomb, np.zeros(robot.nv)))
+    )
+    estimated = result.base_values
+    names = [base.names[i] for i in base.independent]
+    inertial = np.array([not n.startswith(("viscous", "coulomb", "offset")) for n in names])
+    # Errors relative to each parameter's own size mean little for parameters near zero (an
+    # off-axis first moment); those are measured against the largest of their kind instead.
+    significant = np.abs(truth) > 0.05 * np.abs(truth[inertial]).max()
+    errors = relative(estimated, truth)
+    print(
+        f"base parameters: {base.size} ({inertial.sum()} inertial and armature); estimate {estimate_seconds:.2f} s "
+        f"(least squares {result.seconds['least_squares']:.2f} s, "
+        f"consistent solve {result.seconds['consistent']:.2f} s)"
+    )
+    sig = inertial & significant
+    worst = names[int(np.flatnonzero(sig)[np.argmax(errors[sig])])]
+    print(
+        f"  inertial base parameters >= 5 % of the largest ({sig.sum()}): median error "
+        f"{100 * np.median(errors[sig]):.2f} %, max {100 * errors[sig].max():.2f} % ({worst})"
+    )
+    for kind in ("viscous", "coulomb"):
+        rows = [i for i, n in enumerate(names) if n.startswith(kind)]
+        print(f"  {kind}: errors {np.round(100 * errors[rows], 2).tolist()} %")
+    print("held-out torque prediction (RMS error / RMS torque, samples where the joint moves):")
+    for line in result.validation.lines():
+        print("  " + line)
+    commanded = estimate_model(
+        robot, log._replace(torque=log.commanded), validation_log=validation_log, consistent=False
+    )
+    bias = relative(commanded.base_values, truth)
+    print(
+        f"commanded instead of applied torque: inertial median error {100 * np.median(bias[sig]):.2f} % "
+        f"(applied: {100 * np.median(errors[sig]):.2f} %); held-out identified "
+        f"{np.round(100 * commanded.validation.identified, 2).tolist()} %"
+    )
+    return {"name": name, "worst": float(result.validation.identified.max())}
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="the SCARA only, a small search (CI)")
+    parser.add_argument("--robots", nargs="+", default=["scara", "ur5", "panda"])
+    args = parser.parse_args()
+    robots, evaluations = (["scara"], 300) if args.quick else (args.robots, 3000)
+    outcomes = [run(name, evaluations) for name in robots]
+    print("\nworst held-out joint error: " + ", ".join(f"{o['name']} {100 * o['worst']:.2f} %" for o in outcomes))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
