@@ -49,7 +49,9 @@ def true_plant(robot: scara_pin.Robot):
         mass_scale=1.0,
         link_mass_scales=scales,
         payload={"mass": PAYLOADS.get(robot.name, 1.0), "center": [0.01, -0.02, 0.04], "inertia": [4e-3, 5e-3, 3e-3]},
-        armature=tuple(0.02 + 0.01 * i for i in range(robot.nv)),
+        # Rotor inertia a fifth of each joint's own inertia at the neutral configuration (more, and the
+        # nominal computed-torque law cannot break a light wrist's stiction before the tracking guard trips).
+        armature=tuple((0.2 * np.diag(robot.mass_matrix(robot.configuration(robot.neutral_coordinates())))).tolist()),
     )
     return spec.build(robot), scales
 
@@ -72,7 +74,7 @@ def run(name: str, evaluations: int) -> dict:
             print(f"   excitation search: {count} candidates, condition {condition:.1f}", flush=True)
 
     design = design_excitation(robot, max_evaluations=evaluations, progress=progress)
-    held_out = design_excitation(robot, base_frequency=0.2, max_evaluations=20, seed=1).trajectory
+    held_out = design_excitation(robot, max_evaluations=20, seed=1).trajectory
     print(
         f"excitation: {design.trajectory.duration:g} s, condition {design.condition_before:.1f} -> "
         f"{design.condition_after:.1f}, {design.evaluations} candidates in {design.seconds:.1f} s; "

@@ -223,7 +223,7 @@ def identify(
         robot: the nominal model (the controller's, the URDF's).
         plant: the arm.
         excitation: the move to identify on (default :func:`~scara_pin.identification.design_excitation`).
-        validation_move: the held-out move (default an unoptimised Fourier move of another seed, twice the frequency).
+        validation_move: the held-out move (default an unoptimised Fourier move of another seed).
         control_period: [s].
         torque: which torque the log keeps (:func:`record_move`).
         progress: the excitation search's progress callback.
@@ -239,7 +239,6 @@ def identify(
         seconds["design"] = design.seconds
     if validation_move is None:
         held_out: dict[str, Any] = dict(options, seed=int(options.get("seed", 0)) + 1, max_evaluations=20)
-        held_out["base_frequency"] = 2.0 * float(options.get("base_frequency", 0.1))
         validation_move = design_excitation(robot, **held_out).trajectory
     started = time.perf_counter()
     log = record_move(robot, plant, excitation, control_period=control_period, torque=torque)
