@@ -97,6 +97,7 @@ nav:
           - planning: reference/planning.md
           - ik: reference/ik.md
           - feasibility: reference/feasibility.md
+          - identification: reference/identification.md
       - Control:
           - controllers: reference/controllers.md
           - tuning: reference/tuning.md

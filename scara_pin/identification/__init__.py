@@ -20,11 +20,11 @@ from .estimate import (
     pseudo_inertia,
 )
 from .excitation import ExcitationDesign, FourierExcitation, design_excitation, rest_projection
-from .identify import IdentificationResult, estimate_model, identify, record_move
 from .model import ArmModel, BodyInertial, apply_model, load_model, save_model
 from .payload import PayloadEstimate, estimate_payload
 from .regressor import BaseParameters, Friction, base_parameters, parameter_names, parameter_vector, regressor
-from .validate import Validation, predicted_torque, prediction_error, validate
+from .validation import Validation, predicted_torque, prediction_error, validate
+from .workflow import IdentificationResult, estimate_model, identify, record_move
 
 __all__ = [
     "ArmModel",

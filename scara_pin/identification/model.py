@@ -113,7 +113,7 @@ class ArmModel:
         friction: per joint.
         armature: per joint [kg m^2 or kg].
         load: the tool's load (in the tool frame), or None.
-        validation: held-out prediction figures (:meth:`~scara_pin.identification.validate.Validation.as_dict`).
+        validation: held-out prediction figures (:meth:`~scara_pin.identification.validation.Validation.as_dict`).
     """
 
     robot: str

@@ -45,7 +45,7 @@ from .estimate import (
 from .excitation import ExcitationDesign, design_excitation
 from .model import ArmModel
 from .regressor import BaseParameters, Friction, base_parameters, parameter_vector
-from .validate import Validation, validate
+from .validation import Validation, validate
 
 __all__ = ["IdentificationResult", "estimate_model", "identify", "record_move"]
 
