@@ -30,7 +30,7 @@ from ..errors import InvalidArgument, InvalidState
 from ..metrics import with_tool_path
 from ..results import SimulationResult, limit_violations, logged_positions
 from ..robot import is_real_number
-from ..safety import Guard, SafeCommand, SafeState, TickView, Trip, default_guards
+from ..safety import Braking, Guard, PositionGuard, SafeCommand, SafeState, TickView, Trip, default_guards
 from ..simulation import tick_count
 from ..trajectories import Reference, Trajectory
 from .preflight import HardwareWarning, preflight
@@ -71,6 +71,8 @@ class LoopResult(NamedTuple):
         stale_ticks: ticks without a fresh state.
         compute_time: each logged tick's work from the read's return to the write's [s].
         warnings: what the pre-run checks found.
+        fault: the driver's fault that ended the run (a trip of guard ``"driver"``, also the last
+            of :attr:`trips`), or None (see :meth:`ControlLoop.run`).
     """
 
     result: SimulationResult
@@ -80,6 +82,7 @@ class LoopResult(NamedTuple):
     stale_ticks: int
     compute_time: np.ndarray
     warnings: tuple[str, ...]
+    fault: Trip | None = None
 
     @property
     def tripped(self) -> bool:
@@ -99,8 +102,12 @@ class ControlLoop:
         guards: the guards, checked in order; None: :func:`~scara_pin.safety.default_guards`
             (every guard whose bound the URDF or the law gives); ``[]``: none.
         safe_state: what a trip commands (:class:`~scara_pin.safety.SafeState`): ``"damping"``
-            (gravity-compensated damping within the effort limits) or ``"zero"``.
-        damping_time: the safe damping's velocity time constant [s].
+            (braked as the position guard predicts, then held, gravity compensated, within the
+            effort limits) or ``"zero"``.
+        braking: the braking model the position guard and the safe state share
+            (:class:`~scara_pin.safety.Braking`); default the given position guard's, else one
+            whose latency is the driver's ``latency`` attribute [s] where it has one
+            (:attr:`~scara_pin.loop.SimulatedDriver.latency`), else one control period.
         estimator: a velocity estimator (:mod:`scara_pin.estimation`) for drives without
             velocities (``reset(position)``, ``update(position, dt) -> velocity``); required then.
         stale_periods: the default stale-state watchdog's bound [periods].
@@ -130,7 +137,7 @@ class ControlLoop:
         pacing: Pacing | str = Pacing.DRIVER,
         guards: Sequence[Guard] | None = None,
         safe_state: SafeState | str = SafeState.DAMPING,
-        damping_time: float = 0.02,
+        braking: Braking | None = None,
         estimator=None,
         stale_periods: int = 3,
         give_up_after: float | None = 10.0,
@@ -172,14 +179,19 @@ class ControlLoop:
         self.driver = driver
         self.control_period = float(control_period)
         self.pacing = Pacing.parse(pacing)
+        if guards is not None:
+            guards = list(guards)
+            for guard in guards:
+                if not isinstance(guard, Guard):
+                    raise InvalidArgument(f"guards must be scara_pin.safety Guard objects, got {type(guard).__name__}")
+        braking = self._braking(braking, guards, driver)
         if guards is None:
-            guards = default_guards(controller, reference, self.control_period, stale_periods=stale_periods)
-        guards = list(guards)
-        for guard in guards:
-            if not isinstance(guard, Guard):
-                raise InvalidArgument(f"guards must be scara_pin.safety Guard objects, got {type(guard).__name__}")
+            guards = default_guards(
+                controller, reference, self.control_period, stale_periods=stale_periods, braking=braking
+            )
         self.guards = guards
-        self.safe = SafeCommand(robot, safe_state, damping_time=damping_time)
+        self.braking = braking
+        self.safe = SafeCommand(robot, safe_state, braking=braking)
         self.estimator = estimator
         self.give_up_after = None if give_up_after is None else float(give_up_after)
         self.final_torque = final_torque
@@ -194,6 +206,33 @@ class ControlLoop:
         self._stop = threading.Event()
         self._reset_requested = threading.Event()
         self._tripped: Trip | None = None
+
+    def _braking(self, braking: Braking | None, guards: list[Guard] | None, driver) -> Braking:
+        """The one braking model of the loop: given, the position guard's, or made for the driver's latency."""
+        robot = self.controller.robot
+        if braking is not None and not isinstance(braking, Braking):
+            raise InvalidArgument(f"braking must be a scara_pin.safety Braking, got {type(braking).__name__}")
+        models = {id(g.braking): g.braking for g in guards or () if isinstance(g, PositionGuard)}
+        if braking is not None:
+            models.setdefault(id(braking), braking)
+        if len(models) > 1:
+            raise InvalidArgument(
+                "the position guard and the safe state must share one Braking: give the guard's as braking="
+            )
+        if models:
+            (model,) = models.values()
+            if model.robot.joint_names != robot.joint_names or model.control_period != self.control_period:
+                raise InvalidArgument(
+                    f"the braking model is for joints {list(model.robot.joint_names)} at {model.control_period} s; "
+                    f"the loop runs {list(robot.joint_names)} at {self.control_period} s"
+                )
+            return model
+        latency = getattr(driver, "latency", None)
+        if latency is not None and not (is_real_number(latency) and 0 <= latency < math.inf):
+            raise InvalidArgument(
+                f"driver {type(driver).__name__}'s latency must be a finite number >= 0 [s], got {latency!r}"
+            )
+        return Braking(robot, control_period=self.control_period, latency=latency)
 
     def __repr__(self) -> str:
         return (
@@ -228,9 +267,19 @@ class ControlLoop:
         """Run until the measured time reaches ``duration`` [s] (None: until :meth:`stop`; default :attr:`duration`).
 
         The run also ends after :attr:`give_up_after` seconds without a fresh state. When it
-        ends, the loop writes zero torque (``final_torque="safe"``: the safe state's) once; it
-        does so too before an exception leaves it (Ctrl-C, a driver's error), which it re-raises.
-        For a clean stop that keeps the log, call :meth:`stop` (from a signal handler, say).
+        ends, the loop writes zero torque (``final_torque="safe"``: the safe state's hold) once.
+
+        A fault of the driver ends the run too, and the run still returns its log: ``read`` or
+        ``write`` raising, a state that is not a measurement of the model's size in numbers, or a
+        time stamp that is not a finite number. The loop then writes the safe state's hold for
+        the last good state (gravity held; zero torque when no good state came, or for
+        ``safe_state="zero"``) as its last command, and the fault is the result's
+        :attr:`LoopResult.fault`: a :class:`~scara_pin.safety.Trip` of guard ``"driver"`` that
+        names it, the last of :attr:`LoopResult.trips` and in ``metadata["loop"]["fault"]``. A
+        driver that fails before its first state raises :class:`~scara_pin.errors.InvalidState`
+        (there is no log to return). Anything else that leaves the loop (Ctrl-C, an error of the
+        law) writes the final torque first, then is re-raised; for a clean stop that keeps the
+        log, call :meth:`stop` (from a signal handler, say).
         """
         duration = self.duration if duration is ... else self._duration(duration)
         controller, reference, driver, robot = self.controller, self.reference, self.driver, self.controller.robot
@@ -242,6 +291,7 @@ class ControlLoop:
         controller.reset()
         for guard in guards:
             guard.reset()
+        safe.reset()
         self._stop.clear()
         self._reset_requested.clear()
         self._tripped = None
@@ -255,23 +305,26 @@ class ControlLoop:
         records: list = []
         compute: list[float] = []
         trips: list[Trip] = []
+        fault: Trip | None = None
         overruns = late = stale = 0
         last = np.zeros(robot.nv)
         t0: float | None = None
         t_prev: float | None = None
         known: tuple | None = None  # the last fresh (t, q, position, v, reference)
+        good_q: np.ndarray | None = None  # the last finite configuration (what a fault's hold holds)
         silent_since = time.monotonic()
         deadline = time.perf_counter()
         try:
             while not self._stop.is_set():
                 if paced_by_driver:
-                    measurement = driver.read(period)
+                    measurement = _driver_call("read", driver.read, period)
                 else:
                     deadline += period
                     _sleep_until(deadline)
-                    measurement = driver.read(0.0)
+                    measurement = _driver_call("read", driver.read, 0.0)
                 began = time.perf_counter()
-                fresh = measurement is not None and (t0 is None or t_prev is None or measurement.t - t0 > t_prev)
+                stamp = None if measurement is None else _stamp(measurement)
+                fresh = stamp is not None and (t0 is None or t_prev is None or stamp - t0 > t_prev)
                 if self._reset_requested.is_set():
                     self._reset_requested.clear()
                     self._tripped = None
@@ -292,24 +345,25 @@ class ControlLoop:
                     if trip is not None:
                         trips.append(trip)
                         self._tripped = trip
-                        last = safe.torque(known_q, None)  # held against gravity, velocity unknown
-                        driver.write(last)
+                        safe.reset()
+                        # One command, then silence: it must hold, whatever comes (gravity held,
+                        # the velocity unknown); the braking plan starts from the next fresh state.
+                        last = safe.hold(good_q)
+                        _driver_call("write", driver.write, last)
                     continue
                 silent_since = time.monotonic()
+                q, v_measured = _state(measurement, robot)  # the loop's own copies: a driver may reuse its buffer
                 if t0 is None:
-                    t0 = measurement.t
-                t = measurement.t - t0
+                    t0 = stamp
+                t = stamp - t0
                 dt = period if t_prev is None else t - t_prev
                 if t_prev is not None and dt > 1.5 * period:
                     late += 1
-                q = np.array(measurement.q, dtype=float)  # the loop's own copy: a driver may reuse its buffer
-                if q.shape != (robot.nq,):
-                    raise InvalidState(f"the driver's q has shape {q.shape}, the model needs ({robot.nq},)")
                 position = q if plain else robot.coordinates(q)
-                if measurement.v is not None:
-                    v = np.array(measurement.v, dtype=float)
-                    if v.shape != (robot.nv,):
-                        raise InvalidState(f"the driver's v has shape {v.shape}, the model needs ({robot.nv},)")
+                if v_measured is not None:
+                    v = v_measured
+                elif estimator is None:
+                    raise _DriverFault("the driver gave no velocity, and the loop has no estimator for one")
                 elif t_prev is None:
                     estimator.reset(position)
                     v = np.zeros(robot.nv)
@@ -318,6 +372,8 @@ class ControlLoop:
                 t_prev = t
                 ref = reference.sample(t)
                 known = (t, q, position, v, ref)
+                if math.isfinite(q @ q) or np.isfinite(q).all():  # the dot product is the fast test
+                    good_q = q
                 record = None
                 if self._tripped is None:
                     try:
@@ -338,10 +394,11 @@ class ControlLoop:
                         )
                         trips.append(trip)
                         self._tripped = trip
+                        safe.reset()
                 if self._tripped is not None:
-                    finite = np.isfinite(v).all() and np.isfinite(q).all()
-                    tau = safe.torque(q, v) if finite else safe.torque(_finite_configuration(q, rows_q), None)
-                driver.write(tau)
+                    # A state that is not finite is held at the last good one (zero torque if none).
+                    tau = safe.torque(t, q, v) if np.isfinite(q).all() else safe.hold(good_q)
+                _driver_call("write", driver.write, tau)
                 last = tau
                 work = time.perf_counter() - began
                 compute.append(work)
@@ -358,25 +415,39 @@ class ControlLoop:
                 records.append(record)
                 if t >= end:
                     break
-        except BaseException:  # Ctrl-C or a drive's error: the drive must not keep the law's last torque
+        except _DriverFault as exc:
+            fault = Trip("driver", str(exc), None, rows_t[-1] if rows_t else 0.0, math.nan, math.nan)
+            trips.append(fault)
+            self._tripped = fault
+            try:  # the drive may take a command still: the safe state's hold for the last good state
+                driver.write(safe.hold(good_q))
+            except Exception:  # noqa: BLE001, S110 (the fault is recorded; a dead drive cannot be told more)
+                pass
+            if not rows_t:
+                raise InvalidState(f"the driver failed before its first state: {exc}") from exc.__cause__
+        except BaseException:  # Ctrl-C or the law's error: the drive must not keep the law's last torque
             if known is not None:
-                self._write_final(known[1], rows_q)
+                self._write_final(good_q)
             raise
-        if known is not None:
-            self._write_final(known[1], rows_q)
+        else:
+            if known is not None:
+                self._write_final(good_q)
         if not rows_t:
             raise InvalidState("the loop got no state from the driver: nothing to log")
         result = self._result(rows_t, rows_q, rows_v, rows_tau, rows_ref, records, has_sigma, trips, compute)
         stats = {"overruns": overruns, "late_states": late, "stale_ticks": stale}
         result.metadata["loop"].update(stats)
-        return LoopResult(result, tuple(trips), overruns, late, stale, np.array(compute), tuple(self.warnings))
+        result.metadata["loop"]["fault"] = None if fault is None else fault.as_dict()
+        return LoopResult(
+            result, tuple(trips), overruns, late, stale, np.array(compute), tuple(self.warnings), fault
+        )
 
-    def _write_final(self, q: np.ndarray, logged: list[np.ndarray]) -> None:
-        """The command a run ends on: zero torque, or the safe state's held against gravity."""
+    def _write_final(self, q: np.ndarray | None) -> None:
+        """The command a run ends on: zero torque, or the safe state's hold at the last good ``q``."""
         if self.final_torque == "zero":
             self.driver.write(np.zeros(self.controller.robot.nv))
         else:
-            self.driver.write(self.safe.torque(_finite_configuration(q, logged), None))
+            self.driver.write(self.safe.hold(q))
 
     def _result(self, rows_t, rows_q, rows_v, rows_tau, rows_ref, records, has_sigma, trips, compute):
         controller, robot = self.controller, self.controller.robot
@@ -437,14 +508,44 @@ class ControlLoop:
         return with_tool_path(result, robot, self.tool_frame)
 
 
-def _finite_configuration(q: np.ndarray, logged: list[np.ndarray]) -> np.ndarray:
-    """``q`` where it is finite, else the last finite logged configuration (for the safe torque)."""
-    if np.isfinite(q).all():
-        return q
-    for earlier in reversed(logged):
-        if np.isfinite(earlier).all():
-            return earlier
-    return np.nan_to_num(q)
+class _DriverFault(Exception):
+    """The driver failed (raised, or gave what is not a state): the run ends safe, its log kept."""
+
+
+def _driver_call(what: str, call, argument):
+    """``call(argument)``, with any error it raises turned into a :class:`_DriverFault` naming it."""
+    try:
+        return call(argument)
+    except Exception as exc:
+        raise _DriverFault(f"the driver's {what} raised {type(exc).__name__}: {exc}") from exc
+
+
+def _stamp(measurement) -> float:
+    """A measurement's time stamp [s], or a :class:`_DriverFault` when it is not a finite number."""
+    try:
+        stamp = measurement.t
+    except AttributeError:
+        raise _DriverFault(f"the driver's read gave a {type(measurement).__name__}, not a Measurement") from None
+    if not (is_real_number(stamp) and math.isfinite(stamp)):
+        raise _DriverFault(f"the driver's time stamp is {stamp!r}, not a finite number [s]")
+    return float(stamp)
+
+
+def _state(measurement, robot) -> tuple[np.ndarray, np.ndarray | None]:
+    """Float copies of a measurement's ``q`` and ``v``, or a :class:`_DriverFault` naming what is wrong."""
+    arrays = []
+    for name, values, size in (("q", measurement.q, robot.nq), ("v", measurement.v, robot.nv)):
+        if values is None and name == "v":
+            arrays.append(None)
+            continue
+        try:
+            array = np.array(values, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise _DriverFault(f"the driver's {name} is not numbers: {exc}") from None
+        if array.shape != (size,):
+            raise _DriverFault(f"the driver's {name} has shape {array.shape}, the model needs ({size},)")
+        arrays.append(array)
+    return arrays[0], arrays[1]
 
 
 def _first_trip(guards: Sequence[Guard], view: TickView) -> Trip | None:

@@ -143,6 +143,21 @@ class SimulatedDriver:
         self.true_v: list[np.ndarray] = []
 
     @property
+    def latency(self) -> float:
+        """From a state to the torque computed from it acting [s]: the plant's delay and torque lag.
+
+        ``delay_ticks`` control periods (a torque written at a tick acts from that many ticks on)
+        plus the slowest joint's actuator time constant (a first-order lag's torque arrives, in
+        the mean, one time constant late); 0 for the ideal plant, whose written torque acts over
+        the period just read. The loop's braking model plans with it
+        (:class:`~scara_pin.safety.Braking`).
+        """
+        plant = self.plant
+        delay = 0 if plant.delay_line is None else plant.delay_line.ticks
+        lag = 0.0 if plant.actuator is None else float(np.max(plant.actuator.time_constant, initial=0.0))
+        return delay * self.control_period + lag
+
+    @property
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         """The plant's true ``(q, v)`` now (copies)."""
         return self._q.copy(), self._v.copy()

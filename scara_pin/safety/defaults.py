@@ -7,6 +7,7 @@ import numpy as np
 from ..controllers import Controller
 from ..trajectories import Trajectory
 from .base import Guard
+from .braking import Braking
 from .limits import PositionGuard, VelocityGuard
 from .torque_rate import TorqueRateLimit
 from .tracking import TrackingGuard, tracking_tolerance
@@ -20,12 +21,18 @@ GUARDS: dict[str, type[Guard]] = {cls.name: cls for cls in _KINDS}
 
 
 def default_guards(
-    controller: Controller, reference: Trajectory, control_period: float, *, stale_periods: int = 3
+    controller: Controller,
+    reference: Trajectory,
+    control_period: float,
+    *,
+    stale_periods: int = 3,
+    braking: Braking | None = None,
 ) -> list[Guard]:
     """Every guard whose bound the URDF or the law gives, in the order the loop checks them.
 
     Finite state and torque; stale state (``stale_periods``); positions with a braking margin
-    (joints with both position limits); velocities (joints with a velocity limit); the tracking
+    (joints with both position limits; ``braking``, the model the safe state follows, default a
+    :class:`~scara_pin.safety.Braking` with one period of latency); velocities (joints with a velocity limit); the tracking
     fault at :func:`~scara_pin.safety.tracking_tolerance` (ten times what the gains promise, or 10 % of
     the travel). The torque-rate limit is not a default:
     add a :class:`~scara_pin.safety.TorqueRateLimit` for a law that switches hard.
@@ -33,7 +40,7 @@ def default_guards(
     robot = controller.robot
     guards: list[Guard] = [FiniteGuard(robot.joint_names), StaleStateGuard(stale_periods)]
     if (np.isfinite(robot.position_lower) & np.isfinite(robot.position_upper)).any():
-        guards.append(PositionGuard(robot, control_period=control_period))
+        guards.append(PositionGuard(braking or Braking(robot, control_period=control_period)))
     velocity = np.asarray(robot.velocity_limit, dtype=float)
     if (np.isfinite(velocity) & (velocity > 0)).any():
         guards.append(VelocityGuard(robot))

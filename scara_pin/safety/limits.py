@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
-import pinocchio as pin
 
 from ..errors import InvalidArgument
 from ..robot import Robot, is_real_number
 from .base import Guard, TickView, Trip
+from .braking import Braking
 
 __all__ = ["PositionGuard", "VelocityGuard"]
 
@@ -23,69 +21,58 @@ def _fraction(name: str, value, *, upper: float = 1.0) -> float:
 class PositionGuard(Guard):
     """Trips before a joint reaches its URDF position limit, with room left to brake.
 
-    A joint moving at ``v`` towards a limit ``d`` away trips when ``d`` is no more than its
-    braking distance
+    It asks its :class:`~scara_pin.safety.Braking` (the model the braking safe state follows)
+    how far each joint needs to stop (:meth:`Braking.stopping_distance`: for a joint moving
+    alone ``D = |v| latency + v^2 / (2 a)``, ``a = f (effort - |G(q)|) / H_ii(q)`` or less where
+    holding another joint against the coupling takes more than that fraction of its effort), and
+    trips at the last tick from which the stop still fits: when the distance ``d`` to the limit a
+    joint is moving towards is no more than
 
-        ``|v| t_r + v^2 / (2 a_brake)``,   ``a_brake = f (effort - |G(q)|) / H_ii(q)``,
+        ``|v| T + max(2 D - D_prev, D_prev)``,
 
-    the distance covered during the reaction time ``t_r`` (``reaction_ticks`` control periods:
-    the tick that sees it and the ticks before the safe torque acts) plus the distance the joint
-    needs to stop at the deceleration a fraction ``f`` of its effort limit gives, once gravity
-    is held, against its own inertia ``H_ii`` (the diagonal of the joint-space inertia matrix,
-    the inertia the joint feels with the others held; the fraction leaves room for the coupling
-    to the other joints and a model error). A joint whose effort cannot beat gravity has no
-    braking room and trips as soon as it moves towards a limit. A joint already past a limit
-    trips at once. Continuous joints and joints without limits are not watched.
+    the next tick's travel (``T`` the control period) plus the stopping distance as it may be at
+    the next tick (``D_prev``: the last tick's): growing on as it grew (the joint speeds up, or
+    moves to where gravity leaves less effort to brake), or the last tick's where it shrank (a
+    measured speed that ripples from tick to tick). The safe state then stops the joint where
+    the braking model says, short of the limit by about one tick's travel. A
+    joint whose effort cannot beat gravity has no braking room and trips as soon as it moves
+    towards a limit. A joint already past a limit trips at once. Continuous joints and joints
+    without limits are not watched.
 
     Args:
-        robot: the controller's model (limits, inertia, gravity).
-        control_period: the loop's period [s].
-        reaction_ticks: control periods between the state that shows the danger and the safe
-            torque acting, >= 1 (default 2: this tick and one of computation delay).
-        brake_fraction: the part of the effort limit the braking is assumed to get, in (0, 1].
+        braking: the braking model (:class:`~scara_pin.safety.Braking`), or the controller's
+            model (a :class:`~scara_pin.Robot`), from which one is made with ``options``.
+        **options: ``control_period``, ``latency``, ``brake_fraction`` for that
+            :class:`~scara_pin.safety.Braking` (only with a robot).
     """
 
     name = "position"
 
-    def __init__(self, robot: Robot, *, control_period: float, reaction_ticks: int = 2, brake_fraction=0.5) -> None:
-        if not (is_real_number(control_period) and 0 < control_period < math.inf):
-            raise InvalidArgument(f"control_period must be a finite number > 0 [s], got {control_period!r}")
-        if isinstance(reaction_ticks, bool) or not isinstance(reaction_ticks, int) or reaction_ticks < 1:
-            raise InvalidArgument(f"reaction_ticks must be a whole number >= 1, got {reaction_ticks!r}")
-        self.brake_fraction = _fraction("brake_fraction", brake_fraction)
-        self.reaction_time = reaction_ticks * float(control_period)
+    def __init__(self, braking: Braking | Robot, **options) -> None:
+        if isinstance(braking, Robot):
+            braking = Braking(braking, **options)
+        elif not isinstance(braking, Braking):
+            raise InvalidArgument(f"PositionGuard needs a Braking or a Robot, got {type(braking).__name__}")
+        elif options:
+            raise InvalidArgument(f"PositionGuard takes {sorted(options)} only with a Robot; the Braking has its own")
+        self.braking = braking
+        robot = braking.robot
         lower, upper = robot.position_lower, robot.position_upper
         self.joints = np.flatnonzero(np.isfinite(lower) & np.isfinite(upper))
         self._names = robot.joint_names
-        self._lower, self._upper = lower[self.joints], upper[self.joints]
-        self._effort = robot.effort_limit[self.joints]
         self._count = len(self.joints)
-        self._lower_list, self._upper_list = self._lower.tolist(), self._upper.tolist()
-        self._effort_list = self._effort.tolist()
-        self._model = robot.model
-        self._data = robot.model.createData()
+        self._joint_list = self.joints.tolist()
+        self._lower_list, self._upper_list = lower[self.joints].tolist(), upper[self.joints].tolist()
+        self._period = braking.control_period
+        self._last_stop = [0.0] * self._count
+
+    def reset(self) -> None:
+        """Forget the last tick's stopping distances."""
+        self._last_stop = [0.0] * self._count
 
     def braking_distance(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Each watched joint's distance to stop from velocity ``v`` at configuration ``q`` [rad or m]."""
-        inertia, gravity = self._inertia_and_gravity(q)
-        speed = np.abs(v[self.joints])
-        return np.array(
-            [self._distance(s, m, g, e) for s, m, g, e in zip(speed, inertia, gravity, self._effort, strict=True)]
-        )
-
-    def _inertia_and_gravity(self, q: np.ndarray) -> tuple[list[float], list[float]]:
-        inertia = pin.crba(self._model, self._data, q).diagonal()[self.joints]
-        gravity = pin.computeGeneralizedGravity(self._model, self._data, q)[self.joints]
-        return inertia.tolist(), gravity.tolist()
-
-    def _distance(self, speed: float, inertia: float, gravity: float, effort: float) -> float:
-        """``|v| t_r + v^2 / (2 a_brake)`` for one joint (infinite where it has no room to brake)."""
-        if speed == 0.0:
-            return 0.0
-        room = self.brake_fraction * (effort - abs(gravity))
-        if room <= 0.0:
-            return math.inf
-        return speed * self.reaction_time + speed * speed * inertia / (2.0 * room)
+        """Each watched joint's distance to stop from velocity ``v`` at ``q`` [rad or m] (see :class:`Braking`)."""
+        return self.braking.stopping_distance(q, v)[self.joints]
 
     def check(self, tick: TickView) -> Trip | None:
         """The trip this tick causes, if any (see :meth:`Guard.check`)."""
@@ -93,7 +80,8 @@ class PositionGuard(Guard):
             return None
         positions = tick.position[self.joints].tolist()
         velocities = tick.v[self.joints].tolist()
-        dynamics = None  # H_ii and G_i, computed only for a joint moving towards a limit
+        braking, period, last_stop = self.braking, self._period, self._last_stop
+        distances = None  # computed only for a joint moving towards a limit
         for i, (x, v, lower, upper) in enumerate(
             zip(positions, velocities, self._lower_list, self._upper_list, strict=True)
         ):
@@ -101,16 +89,24 @@ class PositionGuard(Guard):
                 limit = upper if x > upper else lower
                 return self._trip(tick, i, x, limit, f"position {x:.6g} is past the limit {limit:.6g}")
             if v == 0.0:
+                last_stop[i] = 0.0
                 continue
             limit = upper if v > 0.0 else lower
-            if dynamics is None:
-                dynamics = self._inertia_and_gravity(tick.q)
-            needed = self._distance(abs(v), dynamics[0][i], dynamics[1][i], self._effort_list[i])
+            if distances is None:
+                distances = braking.stopping_distance(tick.q, tick.v).tolist()
+            speed = abs(v)
+            stop = distances[self._joint_list[i]]
+            # The stop as it may be at the next tick: growing on as it grew (a joint speeding up, or
+            # gravity leaving less effort), or back to the last tick's where it shrank (a measured
+            # speed that ripples tick to tick, as a quantised encoder's difference does).
+            previous = last_stop[i]
+            last_stop[i] = stop
+            next_stop = 2.0 * stop - previous if stop > previous else previous
             ahead = abs(limit - x)
-            if ahead <= needed:
+            if ahead <= speed * period + next_stop:
                 reason = (
-                    f"position {x:.6g} moving at {v:.4g} is {ahead:.4g} from the limit {limit:.6g}, "
-                    f"within its braking distance {needed:.4g}"
+                    f"position {x:.6g} moving at {v:.4g} is {ahead:.4g} from the limit {limit:.6g}; "
+                    f"it stops in {stop:.4g}"
                 )
                 return self._trip(tick, i, x, limit, reason)
         return None
@@ -120,9 +116,10 @@ class PositionGuard(Guard):
 
     def describe(self) -> str:
         """One line for the pre-run summary."""
+        braking = self.braking
         return (
             f"position: braking margin before the URDF limits of {len(self.joints)} joint(s) "
-            f"({self.brake_fraction:.0%} of effort to brake, {self.reaction_time * 1e3:.3g} ms reaction)"
+            f"({braking.brake_fraction:.0%} of the effort over gravity, {braking.latency * 1e3:.3g} ms latency)"
         )
 
 

@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import enum
-import math
 
 import numpy as np
-import pinocchio as pin
 
 from ..errors import InvalidArgument
-from ..robot import Robot, is_real_number
+from ..robot import Robot
+from .braking import Braking, BrakingPlan
 
 __all__ = ["SafeCommand", "SafeState"]
 
@@ -17,10 +16,10 @@ __all__ = ["SafeCommand", "SafeState"]
 class SafeState(enum.Enum):
     """The safe states a trip puts the loop in.
 
-    * ``DAMPING``: gravity-compensated damping, ``tau = G(q) - H(q) v / T_d`` within the effort
-      limits: the arm holds itself against gravity and every joint's velocity decays with the time
-      constant ``T_d`` (the model's inertia makes the decay decoupled), as fast as the effort
-      limits allow. For drives that hold the arm only while torque is commanded.
+    * ``DAMPING``: braked and held, gravity compensated: from the first state after the trip,
+      every joint follows the stop its :class:`~scara_pin.safety.Braking` plans (the deceleration
+      the position guard assumes, within the effort limits), then is held where it stopped by the
+      plan's damped feedback. For drives that hold the arm only while torque is commanded.
     * ``ZERO``: zero torque, for drives that brake themselves when the command stops.
     """
 
@@ -37,28 +36,63 @@ class SafeState(enum.Enum):
 
 
 class SafeCommand:
-    """The torque of a :class:`SafeState` for a state.
+    """The torque of a :class:`SafeState`, tick by tick after a trip.
+
+    The braking state plans its stop at the first state with a known velocity after
+    :meth:`reset` (the loop resets it at each trip) and follows that plan from then on. A state
+    whose velocity is unknown (None or not finite) gets gravity held at ``q``; a torque that
+    would not be finite (a non-finite ``q``) is zero: nothing non-finite is ever commanded.
 
     Args:
         robot: the controller's model (gravity, inertia, effort limits).
         state: the safe state.
-        damping_time: ``T_d`` [s], > 0: the velocity decay's time constant (damping only).
+        braking: the braking model (the position guard's, so that both agree); default a
+            :class:`~scara_pin.safety.Braking` for ``control_period`` with its default latency.
+        control_period: the loop's period [s] (only without ``braking``).
     """
 
-    def __init__(self, robot: Robot, state: SafeState | str = SafeState.DAMPING, *, damping_time=0.02) -> None:
+    def __init__(
+        self,
+        robot: Robot,
+        state: SafeState | str = SafeState.DAMPING,
+        *,
+        braking: Braking | None = None,
+        control_period: float = 1e-3,
+    ) -> None:
         self.state = SafeState.parse(state)
-        if not (is_real_number(damping_time) and 0 < damping_time < math.inf):
-            raise InvalidArgument(f"damping_time must be a finite number > 0 [s], got {damping_time!r}")
-        self.damping_time = float(damping_time)
-        self._model, self._data = robot.model, robot.model.createData()
-        self._limit = np.array(robot.effort_limit, dtype=float)
+        if braking is None:
+            braking = Braking(robot, control_period=control_period)
+        elif not isinstance(braking, Braking):
+            raise InvalidArgument(f"braking must be a scara_pin.safety Braking, got {type(braking).__name__}")
+        elif braking.robot.joint_names != robot.joint_names:
+            raise InvalidArgument(
+                f"the braking model's joints {list(braking.robot.joint_names)} differ from {list(robot.joint_names)}"
+            )
+        self.braking = braking
         self._zero = np.zeros(robot.nv)
+        self.plan: BrakingPlan | None = None
 
-    def torque(self, q: np.ndarray, v: np.ndarray | None) -> np.ndarray:
-        """The safe torque at ``q`` moving at ``v`` (None: unknown, held against gravity only)."""
-        if self.state is SafeState.ZERO:
+    def reset(self) -> None:
+        """Forget the plan: the next state with a velocity plans a new stop (the loop calls this at a trip)."""
+        self.plan = None
+
+    def torque(self, t: float, q: np.ndarray, v: np.ndarray | None) -> np.ndarray:
+        """The safe torque at time ``t`` [s] for the measured ``q`` moving at ``v`` (None: unknown)."""
+        if self.state is SafeState.ZERO or not np.isfinite(q).all():
             return self._zero.copy()
-        deceleration = self._zero if v is None else -np.asarray(v, dtype=float) / self.damping_time
-        # RNEA at zero velocity: H(q) a + G(q), the damping as a commanded deceleration.
-        tau = pin.rnea(self._model, self._data, q, self._zero, deceleration)
-        return np.clip(tau, -self._limit, self._limit)
+        braking = self.braking
+        if v is None or not np.isfinite(v).all():
+            tau = braking.hold(q)
+        else:
+            if self.plan is None:
+                self.plan = braking.plan(t, q, v)
+            tau = braking.torque(self.plan, t, q, v)
+        return tau if np.isfinite(tau).all() else self._zero.copy()
+
+    def hold(self, q: np.ndarray | None) -> np.ndarray:
+        """The one command a run ends on after a fault: gravity held at ``q`` (zero torque for
+        ``ZERO``, and when ``q`` is None or not finite)."""
+        if self.state is SafeState.ZERO or q is None or not np.isfinite(q).all():
+            return self._zero.copy()
+        tau = self.braking.hold(q)
+        return tau if np.isfinite(tau).all() else self._zero.copy()
