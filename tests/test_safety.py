@@ -8,6 +8,8 @@ from scara_pin.controllers import PDController, SlidingModeController
 from scara_pin.errors import InvalidArgument, InvalidGain
 from scara_pin.loop import ControlLoop, SimulatedDriver
 from scara_pin.safety import (
+    Braking,
+    FiniteGuard,
     PositionGuard,
     SafeCommand,
     StaleStateGuard,
@@ -18,6 +20,7 @@ from scara_pin.safety import (
     default_guards,
     tracking_tolerance,
 )
+from scara_pin.plant import plant_preset
 from scara_pin.trajectories import LSPB, Reference
 
 
@@ -43,14 +46,15 @@ def test_position_guard_stops_a_joint_driven_at_its_limit_before_it_gets_there(s
     trip = run.trips[0]
     true = driver.true_result(run.result)
     assert true.position[:, 0].max() < scara.position_upper[0]  # never reached the limit
-    # It tripped no earlier than its braking distance asked: at the trip the distance left was
-    # within the margin the formula gives for that state.
+    # It tripped at the last tick from which the stop fitted: the room left at the trip was the
+    # braking model's stopping distance plus at most the next tick's travel and the rounding of
+    # the stop to whole ticks (1.5 ticks at that speed).
     k = int(np.searchsorted(true.t, trip.t))
     needed = guard.braking_distance(true.q[k], true.v[k])[0]
-    assert scara.position_upper[0] - true.position[k, 0] <= needed
-    # ... and the margin is not a blanket one: the arm used most of the room it had.
     room = scara.position_upper[0] - true.position[k, 0]
-    assert scara.position_upper[0] - true.position[:, 0].max() < 0.8 * room
+    assert needed <= room <= needed + 1.5 * abs(true.v[k, 0]) * 1e-3 + 1e-9
+    # ... and the stop used it: it came to rest within one tick's travel of the limit.
+    assert scara.position_upper[0] - true.position[:, 0].max() <= 1.5 * abs(true.v[k, 0]) * 1e-3
     without = _run(scara, PDController(scara, kp=[4000.0, 1500.0], kd=[400.0, 90.0]), reference, [], 2.0)[2]
     assert without.result.position[:, 0].max() > scara.position_upper[0]  # the same move unguarded crosses it
 
@@ -59,20 +63,46 @@ def test_position_guard_stops_a_joint_driven_at_its_limit_before_it_gets_there(s
     ("name", "coordinates", "velocity"),
     [("scara", [0.3, 0.7], [2.0, -1.5]), ("ur5", [0.1, -1.2, 0.8, -0.4, 0.3, 0.2], [0.5, -1.0, 0.8, 1.2, -2.0, 0.3])],
 )
-def test_braking_distance_follows_velocity_inertia_effort_and_gravity(name, coordinates, velocity):
+def test_braking_distance_is_the_stop_at_the_deceleration_every_joint_can_give(name, coordinates, velocity):
     robot = scara_pin.load_robot(name)
-    guard = PositionGuard(robot, control_period=1e-3, reaction_ticks=3, brake_fraction=0.4)
+    braking = Braking(robot, control_period=2e-3, latency=3e-3, brake_fraction=0.4)
+    guard = PositionGuard(braking)
     q = robot.configuration(coordinates)
     v = np.array(velocity)
-    inertia = np.diag(robot.mass_matrix(q))
+    inertia = robot.mass_matrix(q)
     gravity = robot.gravity(q)
     if name == "ur5":
         assert np.abs(gravity).max() > 10  # a vertical arm: gravity eats into the braking room
-    deceleration = 0.4 * (robot.effort_limit - np.abs(gravity)) / inertia
-    expected = np.abs(v) * 3e-3 + v**2 / (2 * deceleration)
-    watched = guard.joints
-    np.testing.assert_allclose(guard.braking_distance(q, v), expected[watched], rtol=1e-12)
-    np.testing.assert_array_equal(guard.braking_distance(q, np.zeros(robot.nv)), np.zeros(len(watched)))
+    room = 0.4 * (robot.effort_limit - np.abs(gravity))
+    # All joints at once: the shortest T in which -H v / T takes no joint past 40 % of its room,
+    # in whole 2 ms ticks; each joint covers |v| (latency + T / 2).
+    stop_time = np.ceil(np.max(np.abs(inertia @ v) / room) / 2e-3) * 2e-3
+    np.testing.assert_allclose(braking.stop_time(q, v), stop_time, rtol=1e-12)
+    expected = np.abs(v) * (3e-3 + stop_time / 2)
+    np.testing.assert_allclose(guard.braking_distance(q, v), expected[guard.joints], rtol=1e-12)
+    # One joint alone: |v| latency + v^2 / (2 a), a = min_j 0.4 room_j / |H_ji| (its own effort over
+    # its own inertia, or less where holding another joint against the coupling takes more).
+    for i in range(robot.nv):
+        alone = np.zeros(robot.nv)
+        alone[i] = v[i]
+        with np.errstate(divide="ignore"):  # a joint no coupling reaches does not limit it
+            deceleration = np.min(room / np.abs(inertia[:, i]))
+        ticks = np.ceil(abs(v[i]) / deceleration / 2e-3)
+        assert braking.stopping_distance(q, alone)[i] == pytest.approx(abs(v[i]) * (3e-3 + ticks * 1e-3), rel=1e-12)
+        assert abs(v[i]) / deceleration / 2 <= ticks * 1e-3 < abs(v[i]) / deceleration / 2 + 1e-3
+    np.testing.assert_array_equal(braking.stopping_distance(q, np.zeros(robot.nv)), np.zeros(robot.nv))
+
+
+def test_a_joint_that_cannot_hold_gravity_cannot_brake_and_trips_as_soon_as_it_moves():
+    ur5 = scara_pin.load_robot("ur5")
+    weak = Braking(ur5, control_period=1e-3, brake_fraction=0.5)
+    q = ur5.configuration([0.0, 0.0, 0.0, 0.0, 0.0, 0.0])  # stretched out: the shoulder carries 59 N m
+    v = np.zeros(6)
+    v[1] = 1e-3
+    assert weak.stopping_distance(q, v)[1] < 1e-3
+    weak._effort[1] = 50.0  # below the shoulder's gravity torque
+    assert weak.stopping_distance(q, v)[1] == math.inf
+    assert weak.stopping_distance(q, np.zeros(6))[1] == 0.0
 
 
 def test_position_guard_ignores_motion_away_from_a_limit_and_trips_past_one(scara):
@@ -157,20 +187,28 @@ def test_torque_rate_can_trip_instead(scara):
     np.testing.assert_array_equal(guard.limit(view, view.torque), view.torque)
 
 
-def test_safe_damping_holds_gravity_and_decays_the_velocity_by_the_model(scara):
+def test_the_safe_state_brakes_at_the_planned_deceleration_holding_gravity():
     ur5 = scara_pin.load_robot("ur5")
-    safe = SafeCommand(ur5, "damping", damping_time=0.05)
+    braking = Braking(ur5, control_period=1e-3, latency=0.0)
+    safe = SafeCommand(ur5, "damping", braking=braking)
     q = ur5.configuration([0.1, -1.2, 0.8, -0.4, 0.3, 0.2])
-    v = np.array([0.02, -0.03, 0.01, 0.05, -0.02, 0.04])
-    expected = ur5.gravity(q) - ur5.mass_matrix(q) @ v / 0.05
-    np.testing.assert_allclose(safe.torque(q, v), expected, rtol=1e-10, atol=1e-10)
-    np.testing.assert_allclose(safe.torque(q, None), ur5.gravity(q), rtol=1e-12)
-    fast = np.full(6, 50.0)
-    np.testing.assert_array_equal(np.abs(safe.torque(q, fast)) <= ur5.effort_limit, True)  # clamped
-    np.testing.assert_array_equal(SafeCommand(ur5, "zero").torque(q, v), np.zeros(6))
+    v = np.array([0.3, -0.5, 0.4, 0.6, -1.0, 0.2])
+    stop_time = braking.stop_time(q, v)
+    assert stop_time >= 5e-3  # several ticks: the first tick's command is the plan's constant deceleration
+    # The first state plans the stop; its torque is the model's for decelerating every joint at v / T.
+    np.testing.assert_allclose(safe.torque(0.0, q, v), ur5.inverse_dynamics(q, v, -v / stop_time), rtol=1e-9)
+    assert np.all(np.abs(safe.torque(1e-3, q, v)) <= ur5.effort_limit)
+    np.testing.assert_allclose(safe.torque(0.0, q, None), ur5.gravity(q), rtol=1e-12)  # velocity unknown: held
+    np.testing.assert_allclose(safe.torque(0.0, q, np.full(6, math.nan)), ur5.gravity(q), rtol=1e-12)
+    np.testing.assert_array_equal(safe.torque(0.0, np.full(6, math.nan), v), np.zeros(6))  # never NaN
+    np.testing.assert_array_equal(safe.hold(None), np.zeros(6))  # no good state ever: zero torque
+    np.testing.assert_array_equal(SafeCommand(ur5, "zero").torque(0.0, q, v), np.zeros(6))
+    fast = SafeCommand(ur5, braking=Braking(ur5, control_period=1e-3, brake_fraction=1.0))
+    assert np.all(np.abs(fast.torque(0.0, q, np.full(6, 50.0))) <= ur5.effort_limit)  # clamped
 
 
-def test_after_a_trip_the_damping_stops_the_arm_and_holds_it(scara):
+@pytest.mark.parametrize("preset", ["ideal", "realistic"])
+def test_after_a_trip_the_arm_stops_where_the_braking_model_says_and_is_held(preset):
     ur5 = scara_pin.load_robot("ur5")
     start = np.array([0.0, -1.0, 1.0, -1.0, 0.5, 0.0])
     reference = LSPB(start, start + 0.8, 1.0, 3.0)
@@ -182,13 +220,29 @@ def test_after_a_trip_the_damping_stops_the_arm_and_holds_it(scara):
         def check(self, tick):
             return None if tick.t < 0.5 else super().check(tick._replace(fresh=False))
 
-    _, driver, run = _run(ur5, controller, reference, [TripAt(1)], 1.5, damping_time=0.03)
+    plant = ur5 if preset == "ideal" else plant_preset("realistic", ur5).build(ur5)
+    loop, driver, run = _run(ur5, controller, reference, [TripAt(1)], 1.2, plant=plant)
     assert run.trips and run.trips[0].t == pytest.approx(0.5)
+    assert loop.braking.latency == (0.0 if preset == "ideal" else 2e-3)  # the driver's delay and lag
     true = driver.true_result(run.result)
-    after = true.t > 0.5 + 10 * 0.03
-    assert np.abs(true.v[after]).max() < 1e-3  # ten time constants on: at rest
-    drift = np.abs(true.position[-1] - true.position[np.searchsorted(true.t, 0.5 + 10 * 0.03)]).max()
-    assert drift < 1e-4  # and held against gravity
+    k = int(np.searchsorted(true.t, 0.5))
+    plan = loop.safe.plan
+    assert plan is not None and plan.t == pytest.approx(0.5)
+    stopped = 0.5 + plan.latency + plan.stop_time
+    after = true.t > stopped + 0.05
+    assert np.abs(true.v[after]).max() < 1e-3  # at rest, and held against gravity
+    assert np.ptp(true.position[after], axis=0).max() < 1e-4
+    planned = plan.stop_position - true.position[k]
+    travel = true.position[after][-1] - true.position[k]
+    if preset == "ideal":  # the model exact: every joint stops where the plan says
+        np.testing.assert_allclose(travel, planned, atol=1e-4)
+    else:  # 10 % more mass, and unmodelled friction that stops a light wrist early; never further
+        assert np.all(np.abs(travel) <= np.abs(planned) + 1e-3)
+        assert np.all(np.abs(travel) >= 0.75 * np.abs(planned))
+    # No chattering at rest: after the stop the torque settles, it does not flip tick to tick.
+    tau = run.result.tau[true.t > stopped + 0.1]
+    flips = np.sum(np.diff(np.sign(np.diff(tau, axis=0)), axis=0) != 0, axis=0)
+    assert np.all(np.abs(np.diff(tau, axis=0)) < 0.5) and flips.max() < len(tau) // 2
 
 
 def test_default_guards_follow_what_the_urdf_gives(scara):
@@ -208,13 +262,15 @@ def test_default_guards_follow_what_the_urdf_gives(scara):
     [
         (lambda r: PositionGuard(r, control_period=0.0), InvalidArgument, "control_period must be a finite"),
         (lambda r: PositionGuard(r, control_period=1e-3, brake_fraction=1.5), InvalidArgument, r"brake_fraction"),
-        (lambda r: PositionGuard(r, control_period=1e-3, reaction_ticks=0), InvalidArgument, "reaction_ticks"),
+        (lambda r: PositionGuard(r, control_period=1e-3, latency=-1e-3), InvalidArgument, "latency must be a finite"),
+        (lambda r: PositionGuard("scara"), InvalidArgument, "PositionGuard needs a Braking or a Robot, got str"),
         (lambda r: VelocityGuard(r, factor=math.nan), InvalidArgument, "factor must be a number"),
         (lambda r: TrackingGuard(r, [0.1, -0.1]), InvalidGain, "tracking tolerance must be > 0"),
         (lambda r: TrackingGuard(r, "wide"), InvalidGain, "tracking tolerance must be a number"),
         (lambda r: StaleStateGuard(0), InvalidArgument, "stale periods must be a whole number >= 1"),
         (lambda r: TorqueRateLimit([1.0], r.joint_names), InvalidGain, "torque rate must be a scalar or have 2"),
-        (lambda r: SafeCommand(r, "damping", damping_time=-1), InvalidArgument, "damping_time"),
+        (lambda r: SafeCommand(r, "damping", braking=r), InvalidArgument, "braking must be a scara_pin.safety Braking"),
+        (lambda r: Braking(r, control_period=1e-3, brake_fraction=0), InvalidArgument, "brake_fraction must be"),
     ],
 )
 def test_bad_guard_settings_are_named(scara, make, error, message):

@@ -9,14 +9,18 @@ the same object for the torque that stops it there. Both read one model:
 * then every joint decelerates at the constant rate ``v / T`` (a straight line in velocity
   space: all joints stop together after ``T``). That takes the torque ``G(q) - H(q) v / T``
   (the Coriolis term aside), and ``T`` is the shortest time in which no joint ``j`` needs more
-  than a fraction ``f`` of the effort it has left over gravity:
+  than a fraction ``f`` of the effort it has left over gravity,
 
-      ``T = max_j |(H(q) v)_j| / (f (effort_j - |G_j(q)|))``;
+      ``T = max_j |(H(q) v)_j| / (f (effort_j - |G_j(q)|))``,
+
+  rounded up to whole control periods (the drive holds each tick's torque: no stop is shorter
+  than a tick, and a stop of whole ticks at a constant deceleration is exactly realisable);
 
   the fraction ``1 - f`` is left for the feedback below, the Coriolis torques and a model error;
 * so joint ``i`` stops ``D_i = |v_i| (latency + T / 2)`` from where it was, and is held there.
 
-For one joint ``i`` moving alone, ``T = |v_i| / a_i`` and ``D_i = |v_i| latency + v_i^2 / (2 a_i)``
+For one joint ``i`` moving alone, ``T = |v_i| / a_i`` (before the rounding) and
+``D_i = |v_i| latency + v_i^2 / (2 a_i)``
 with ``a_i = min_j f (effort_j - |G_j|) / |H_ji|``: the deceleration its own effort allows against
 its own inertia (``j = i``, ``f (effort - |G|) / H_ii``), or less where holding another joint ``j``
 against the coupling torque ``H_ji a_i`` would take more than the fraction of that joint's.
@@ -46,7 +50,7 @@ from ..robot import Robot, is_real_number, wrap_angle
 
 __all__ = ["Braking", "BrakingPlan"]
 
-HOLD_BANDWIDTH_FACTOR = 0.2
+HOLD_BANDWIDTH_FACTOR = 0.3
 """The plan's feedback bandwidth is this over ``latency + control_period`` [rad/s]."""
 
 
@@ -126,7 +130,7 @@ class Braking:
         )
 
     def _stop(self, q: np.ndarray, v: np.ndarray) -> tuple[float, np.ndarray]:
-        """``T`` [s] and which joints cannot hold gravity (see the module)."""
+        """``T`` [s] before its rounding to whole ticks, and which joints cannot hold gravity."""
         upper = pin.crba(self._model, self._data, q)  # the upper triangle of H
         momentum = np.triu(upper) @ v + np.triu(upper, 1).T @ v
         room = self.brake_fraction * (self._effort - np.abs(pin.computeGeneralizedGravity(self._model, self._data, q)))
@@ -134,28 +138,54 @@ class Braking:
         need = np.abs(momentum[able]) / room[able]
         return (float(need.max()) if need.size else 0.0), ~able
 
+    def _whole_ticks(self, stop_time: float) -> float:
+        # The drive holds each tick's torque: no stop is shorter than a tick, and a stop of whole
+        # ticks at a constant deceleration is exactly what it can do.
+        if stop_time <= 0.0:
+            return 0.0
+        ticks = stop_time / self.control_period
+        return math.ceil(ticks - 1e-9 * max(ticks, 1.0)) * self.control_period
+
     def stop_time(self, q: np.ndarray, v: np.ndarray) -> float:
-        """``T`` [s]: how long the braking from ``(q, v)`` takes once it acts (0 at rest)."""
-        return self._stop(q, np.asarray(v, dtype=float))[0]
+        """``T`` [s]: how long the braking from ``(q, v)`` takes once it acts, in whole ticks (0 at rest)."""
+        return self._whole_ticks(self._stop(q, np.asarray(v, dtype=float))[0])
 
     def stopping_distance(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Each joint's distance to stop from ``(q, v)``, ``|v_i| (latency + T / 2)`` [rad or m].
 
         Infinite for a moving joint whose effort cannot beat gravity.
         """
+        return self.stopping_distances(q, v)[0]
+
+    def stopping_distances(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`stopping_distance`, and a bound on it that does not jump as ``T`` rounds up a tick.
+
+        The bound takes ``T`` as its value before the rounding plus one tick: the position guard
+        extrapolates it from tick to tick.
+        """
         v = np.asarray(v, dtype=float)
-        stop_time, unable = self._stop(q, v)
-        distance = np.abs(v) * (self.latency + 0.5 * stop_time)
-        distance[unable & (v != 0.0)] = math.inf
-        return distance
+        raw, unable = self._stop(q, v)
+        speed = np.abs(v)
+        distance = speed * (self.latency + 0.5 * self._whole_ticks(raw))
+        bound = speed * (self.latency + 0.5 * (raw + self.control_period))
+        moving = unable & (v != 0.0)
+        distance[moving] = math.inf
+        bound[moving] = math.inf
+        return distance, bound
 
     def plan(self, t: float, q: np.ndarray, v: np.ndarray) -> BrakingPlan:
         """The stop from the measured state ``(q, v)`` at ``t`` [s]."""
         v = np.array(v, dtype=float)
         return BrakingPlan(float(t), self.robot.coordinates(q), v, self.latency, self.stop_time(q, v))
 
-    def torque(self, plan: BrakingPlan, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """The torque that keeps the arm on ``plan`` at the measured state ``(q, v)`` at ``t``, within the effort limits."""
+    def torque(
+        self, plan: BrakingPlan, t: float, q: np.ndarray, v: np.ndarray, feedback_velocity: np.ndarray | None = None
+    ) -> np.ndarray:
+        """The torque that keeps the arm on ``plan`` at the measured state ``(q, v)`` at ``t``, within the effort limits.
+
+        ``feedback_velocity``: the velocity the feedback damps (default ``v``; the safe state gives
+        the difference of the last two measured positions, which lags a filtered velocity less).
+        """
         elapsed = t - plan.t
         position, velocity = plan.sample(elapsed)
         # The mean planned acceleration over the tick this torque will act in.
@@ -164,7 +194,8 @@ class Braking:
         error = self.robot.coordinates(q) - position
         if self._continuous is not None:
             error[self._continuous] = wrap_angle(error[self._continuous])
-        command = feedforward - self.hold_stiffness * error - self.hold_damping * (v - velocity)
+        damped = v if feedback_velocity is None else feedback_velocity
+        command = feedforward - self.hold_stiffness * error - self.hold_damping * (damped - velocity)
         tau = pin.rnea(self._model, self._data, q, v, command)
         return np.clip(tau, -self._effort, self._effort)
 

@@ -33,7 +33,9 @@ class PositionGuard(Guard):
     the next tick's travel (``T`` the control period) plus the stopping distance as it may be at
     the next tick (``D_prev``: the last tick's): growing on as it grew (the joint speeds up, or
     moves to where gravity leaves less effort to brake), or the last tick's where it shrank (a
-    measured speed that ripples from tick to tick). The safe state then stops the joint where
+    measured speed that ripples from tick to tick). ``D`` here is the bound of
+    :meth:`Braking.stopping_distances`, which does not jump as the stop rounds up a whole tick.
+    The safe state then stops the joint where
     the braking model says, short of the limit by about one tick's travel. A
     joint whose effort cannot beat gravity has no braking room and trips as soon as it moves
     towards a limit. A joint already past a limit trips at once. Continuous joints and joints
@@ -81,7 +83,7 @@ class PositionGuard(Guard):
         positions = tick.position[self.joints].tolist()
         velocities = tick.v[self.joints].tolist()
         braking, period, last_stop = self.braking, self._period, self._last_stop
-        distances = None  # computed only for a joint moving towards a limit
+        distances = bounds = None  # computed only for a joint moving towards a limit
         for i, (x, v, lower, upper) in enumerate(
             zip(positions, velocities, self._lower_list, self._upper_list, strict=True)
         ):
@@ -93,9 +95,10 @@ class PositionGuard(Guard):
                 continue
             limit = upper if v > 0.0 else lower
             if distances is None:
-                distances = braking.stopping_distance(tick.q, tick.v).tolist()
+                exact, bound = braking.stopping_distances(tick.q, tick.v)
+                distances, bounds = exact.tolist(), bound.tolist()
             speed = abs(v)
-            stop = distances[self._joint_list[i]]
+            stop = bounds[self._joint_list[i]]
             # The stop as it may be at the next tick: growing on as it grew (a joint speeding up, or
             # gravity leaving less effort), or back to the last tick's where it shrank (a measured
             # speed that ripples tick to tick, as a quantised encoder's difference does).
@@ -106,7 +109,7 @@ class PositionGuard(Guard):
             if ahead <= speed * period + next_stop:
                 reason = (
                     f"position {x:.6g} moving at {v:.4g} is {ahead:.4g} from the limit {limit:.6g}; "
-                    f"it stops in {stop:.4g}"
+                    f"it stops in {distances[self._joint_list[i]]:.4g}"
                 )
                 return self._trip(tick, i, x, limit, reason)
         return None

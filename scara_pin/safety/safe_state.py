@@ -71,10 +71,12 @@ class SafeCommand:
         self.braking = braking
         self._zero = np.zeros(robot.nv)
         self.plan: BrakingPlan | None = None
+        self._last = None
 
     def reset(self) -> None:
         """Forget the plan: the next state with a velocity plans a new stop (the loop calls this at a trip)."""
         self.plan = None
+        self._last: tuple[float, np.ndarray] | None = None
 
     def torque(self, t: float, q: np.ndarray, v: np.ndarray | None) -> np.ndarray:
         """The safe torque at time ``t`` [s] for the measured ``q`` moving at ``v`` (None: unknown)."""
@@ -86,7 +88,13 @@ class SafeCommand:
         else:
             if self.plan is None:
                 self.plan = braking.plan(t, q, v)
-            tau = braking.torque(self.plan, t, q, v)
+            position = braking.robot.coordinates(q)
+            damped = v
+            if self._last is not None and t > self._last[0]:
+                # The positions' difference: it lags a drive's filtered velocity less.
+                damped = braking.robot.position_error(q, self._last[1]) / (t - self._last[0])
+            self._last = (t, position)
+            tau = braking.torque(self.plan, t, q, v, damped)
         return tau if np.isfinite(tau).all() else self._zero.copy()
 
     def hold(self, q: np.ndarray | None) -> np.ndarray:
