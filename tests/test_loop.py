@@ -1,4 +1,5 @@
 import math
+import re
 import warnings
 
 import numpy as np
@@ -8,6 +9,7 @@ import scara_pin
 from scara_pin.controllers import ImplicitSlidingMode, PDController, SlidingModeController
 from scara_pin.errors import InvalidArgument, InvalidState
 from scara_pin.loop import ControlLoop, HardwareWarning, Measurement, SimulatedDriver, chatter_rate, preflight
+from scara_pin.safety import Braking, PositionGuard
 from scara_pin.scenario import scenario_from_dict
 from scara_pin.trajectories import LSPB
 
@@ -134,9 +136,10 @@ def test_a_non_finite_state_trips_and_the_loop_never_resumes_on_its_own(scara):
     loop = ControlLoop(controller, reference, driver, check=False, guards=None)
     run = loop.run(3e-3)
     assert [(trip.guard, trip.joint) for trip in run.trips] == [("finite", "joint1")]
-    safe = loop.safe.torque(np.array([0.2, 0.1]), np.zeros(2))
-    np.testing.assert_allclose(run.result.tau[2], safe)
-    np.testing.assert_allclose(run.result.tau[3], safe)  # still safe: no resume without reset_trip()
+    np.testing.assert_allclose(run.result.tau[1], scara.gravity(np.array([0.2, 0.1])))  # held at the last good q
+    # Then the braking plan from the first good state, at rest: held where it is (gravity alone).
+    np.testing.assert_allclose(run.result.tau[2], scara.gravity(np.array([0.2, 0.1])), atol=1e-12)
+    np.testing.assert_allclose(run.result.tau[3], run.result.tau[2])  # still safe: no resume without reset_trip()
     assert np.isnan(run.result.sigma[1:]).all() and np.isfinite(run.result.sigma[0]).all()
 
 
@@ -201,7 +204,7 @@ def test_the_clock_paced_loop_runs_against_the_wall_clock_driver(scara):
         ({"guards": ["position"]}, "guards must be scara_pin.safety Guard objects"),
         ({"control_period": math.nan}, "control_period must be a finite number > 0"),
         ({"safe_state": "brake"}, "unknown safe state 'brake'"),
-        ({"damping_time": 0.0}, "damping_time must be a finite number > 0"),
+        ({"braking": "hard"}, "braking must be a scara_pin.safety Braking, got str"),
         ({"give_up_after": -1.0}, "give_up_after must be a finite number > 0"),
         ({"final_torque": "hold"}, "final_torque must be 'zero' or 'safe'"),
         ({"estimator": object()}, "estimator must have reset"),
@@ -351,9 +354,132 @@ def test_the_log_keeps_its_own_copy_of_a_state_the_driver_reuses(scara):
     np.testing.assert_allclose(run.result.q[:, 0], [0.2, 0.201, 0.202])
 
 
-def test_a_driver_giving_the_wrong_state_size_is_refused_naming_the_shapes(scara):
+class _Faulty(_Stamped):
+    """A drive double whose frames may be faults: an exception to raise, or a bad measurement."""
+
+    def __init__(self, robot, frames):
+        super().__init__(robot, [])
+        self.frames = list(frames)
+
+    def read(self, timeout):
+        self.reads += 1
+        if not self.frames:
+            return None
+        frame = self.frames.pop(0)
+        if isinstance(frame, Exception):
+            raise frame
+        return frame
+
+
+def _good(t, q=(0.2, 0.1)):
+    return Measurement(t, np.array(q, dtype=float), np.zeros(2))
+
+
+@pytest.mark.parametrize(
+    ("fault", "named"),
+    [
+        (ConnectionError("bus off"), "the driver's read raised ConnectionError: bus off"),
+        (Measurement(2e-3, np.array([0.2]), np.zeros(2)), r"the driver's q has shape \(1,\), the model needs \(2,\)"),
+        (Measurement(2e-3, np.array(["a", "b"]), np.zeros(2)), "the driver's q is not numbers"),
+        (Measurement(2e-3, np.array([0.2, 0.1]), np.zeros(3)), r"the driver's v has shape \(3,\)"),
+        (Measurement(math.inf, np.array([0.2, 0.1]), np.zeros(2)), "the driver's time stamp is inf, not a finite"),
+        (Measurement("now", np.array([0.2, 0.1]), np.zeros(2)), "the driver's time stamp is 'now'"),
+        ((2e-3, [0.2, 0.1]), "the driver's read gave a tuple, not a Measurement"),
+    ],
+)
+def test_a_driver_fault_ends_the_run_safe_with_its_log_and_names_the_fault(scara, fault, named):
+    last_good = np.array([0.2, 0.1])
     reference = LSPB([0.2, 0.1], [0.3, -0.2], 1.0, 4.0)
     controller = PDController(scara, kp=[900.0, 300.0], kd=[60.0, 25.0])
-    driver = _Stamped(scara, [0.0, 1e-3], q=np.zeros(3))
-    with pytest.raises(InvalidState, match=r"the driver's q has shape \(3,\), the model needs \(2,\)"):
-        ControlLoop(controller, reference, driver, check=False).run(1e-3)
+    driver = _Faulty(scara, [_good(0.0), _good(1e-3), fault, _good(3e-3)])
+    run = ControlLoop(controller, reference, driver, check=False).run(1.0)
+    assert run.fault is not None and run.fault.guard == "driver" and run.trips[-1] is run.fault
+    assert re.search(named, run.fault.reason), run.fault.reason
+    assert run.result.metadata["loop"]["fault"]["reason"] == run.fault.reason
+    np.testing.assert_array_equal(run.result.t, [0.0, 1e-3])  # the log up to the fault
+    assert len(driver.written) == 3 and np.isfinite(driver.written).all()
+    # The last command is the safe state's hold for the last good state, not zero torque.
+    np.testing.assert_allclose(driver.written[-1], scara.gravity(last_good))
+    assert driver.reads == 3  # the run ended at the fault
+
+
+def test_a_driver_fault_holds_the_arm_against_gravity_at_the_last_good_state():
+    ur5 = scara_pin.load_robot("ur5")
+    q = np.array([0.1, -1.2, 0.8, -0.4, 0.3, 0.2])
+    reference = LSPB(q, q, 1.0, 1.0)
+    controller = PDController(ur5, kp=300.0, kd=30.0)
+    driver = _Faulty(ur5, [Measurement(0.0, q, np.zeros(6)), RuntimeError("EtherCAT frame lost")])
+    run = ControlLoop(controller, reference, driver, check=False).run(1.0)
+    assert np.abs(ur5.gravity(q)).max() > 10
+    np.testing.assert_allclose(driver.written[-1], ur5.gravity(q))
+    assert "EtherCAT frame lost" in run.fault.reason
+    zero = _Faulty(ur5, [Measurement(0.0, q, np.zeros(6)), RuntimeError("gone")])
+    ControlLoop(controller, reference, zero, check=False, safe_state="zero").run(1.0)
+    np.testing.assert_array_equal(zero.written[-1], np.zeros(6))
+
+
+def test_a_write_that_raises_is_a_fault_too(scara):
+    reference = LSPB([0.2, 0.1], [0.3, -0.2], 1.0, 4.0)
+    controller = PDController(scara, kp=[900.0, 300.0], kd=[60.0, 25.0])
+
+    class Refusing(_Stamped):
+        def write(self, torque):
+            if len(self.written) == 2:
+                self.written.append(None)
+                raise OSError("socket closed")
+            super().write(torque)
+
+    driver = Refusing(scara, [0.0, 1e-3, 2e-3, 3e-3], q=np.array([0.2, 0.1]))
+    run = ControlLoop(controller, reference, driver, check=False).run(1.0)
+    assert "the driver's write raised OSError: socket closed" in run.fault.reason
+    assert len(run.result.t) == 2  # the tick whose write failed is not logged as written
+    np.testing.assert_allclose(driver.written[-1], scara.gravity(np.array([0.2, 0.1])))
+
+
+def test_a_nan_first_frame_trips_with_zero_torque_then_the_safe_state_holds_the_good_states(scara):
+    reference = LSPB([0.2, 0.1], [0.3, -0.2], 1.0, 4.0)
+    controller = PDController(scara, kp=[900.0, 300.0], kd=[60.0, 25.0])
+    frames = [Measurement(0.0, np.array([math.nan, 0.1]), np.zeros(2)), _good(1e-3), _good(2e-3)]
+    driver = _Faulty(scara, frames)
+    run = ControlLoop(controller, reference, driver, check=False).run(2e-3)
+    assert [trip.guard for trip in run.trips] == ["finite"] and run.fault is None
+    np.testing.assert_array_equal(driver.written[0], np.zeros(2))  # no good state yet: zero, never NaN
+    assert np.isfinite(driver.written).all()
+    # A NaN velocity once the arm is known: held at the last good state, no NaN written.
+    frames = [_good(0.0), Measurement(1e-3, np.array([0.2, 0.1]), np.array([math.nan, 0.0])), _good(2e-3)]
+    driver = _Faulty(scara, frames)
+    run = ControlLoop(controller, reference, driver, check=False).run(2e-3)
+    assert [trip.guard for trip in run.trips] == ["finite"] and np.isfinite(driver.written).all()
+
+
+def test_a_driver_that_fails_before_any_state_raises_naming_the_fault(scara):
+    reference = LSPB([0.2, 0.1], [0.3, -0.2], 1.0, 4.0)
+    controller = PDController(scara, kp=[900.0, 300.0], kd=[60.0, 25.0])
+    driver = _Faulty(scara, [ConnectionError("no drive")])
+    with pytest.raises(InvalidState, match="the driver failed before its first state: the driver's read raised"):
+        ControlLoop(controller, reference, driver, check=False).run(1.0)
+    np.testing.assert_array_equal(driver.written[-1], np.zeros(2))  # nothing known: zero torque
+
+
+def test_the_loop_uses_the_drivers_latency_and_one_braking_model(scara):
+    reference = LSPB([0.2, 0.1], [0.3, -0.2], 1.0, 4.0)
+    controller = PDController(scara, kp=[900.0, 300.0], kd=[60.0, 25.0])
+    realistic = scenario_from_dict({"plant": {"preset": "realistic"}}).build().effects
+    driver = SimulatedDriver(realistic, initial_position=[0.2, 0.1])
+    assert driver.latency == pytest.approx(1e-3 + 1.4e-3)  # one tick of delay and the slower motor's lag
+    loop = ControlLoop(controller, reference, driver, check=False)
+    position = next(g for g in loop.guards if g.name == "position")
+    assert position.braking is loop.braking is loop.safe.braking and loop.braking.latency == driver.latency
+    assert ControlLoop(controller, reference, _Stamped(scara, [0.0]), check=False).braking.latency == 1e-3
+    guard = PositionGuard(scara, control_period=1e-3, latency=0.0)
+    assert ControlLoop(controller, reference, driver, guards=[guard], check=False).safe.braking is guard.braking
+    with pytest.raises(InvalidArgument, match="must share one Braking"):
+        ControlLoop(controller, reference, driver, guards=[guard], braking=Braking(scara, control_period=1e-3))
+    with pytest.raises(InvalidArgument, match=r"the braking model is for .* at 0.002 s"):
+        ControlLoop(controller, reference, driver, braking=Braking(scara, control_period=2e-3), check=False)
+
+    class Late(_Stamped):
+        latency = -1.0
+
+    with pytest.raises(InvalidArgument, match="driver Late's latency must be a finite number >= 0"):
+        ControlLoop(controller, reference, Late(scara, [0.0]), check=False)
