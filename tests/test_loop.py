@@ -116,7 +116,7 @@ def test_a_stale_drive_trips_the_watchdog_writes_one_safe_command_then_stays_sil
     loop = ControlLoop(controller, reference, driver, check=False, give_up_after=0.05, stale_periods=3)
     run = loop.run(None)
     assert [trip.guard for trip in run.trips] == ["stale"]
-    assert run.trips[0].t == pytest.approx(2e-3 + 1e-3)  # reported one period past the last state
+    assert run.trips[0].t == pytest.approx(2e-3 + 3e-3)  # reported when the third missing state was due
     # 3 law torques, the stale trip's one safe command, silence, then the safe state on fresh
     # states (never the law again), then the final zero torque.
     assert len(driver.written) == 3 + 1 + 2 + 1

@@ -7,6 +7,7 @@ import scara_pin
 from scara_pin.controllers import PDController, SlidingModeController
 from scara_pin.errors import InvalidArgument, InvalidGain
 from scara_pin.loop import ControlLoop, SimulatedDriver
+from scara_pin.plant import plant_preset
 from scara_pin.safety import (
     Braking,
     FiniteGuard,
@@ -20,7 +21,6 @@ from scara_pin.safety import (
     default_guards,
     tracking_tolerance,
 )
-from scara_pin.plant import plant_preset
 from scara_pin.trajectories import LSPB, Reference
 
 
@@ -276,3 +276,102 @@ def test_default_guards_follow_what_the_urdf_gives(scara):
 def test_bad_guard_settings_are_named(scara, make, error, message):
     with pytest.raises(error, match=message):
         make(scara)
+
+
+def _replayed_safe_torque(loop, run, k):
+    """The safe state's torques for the logged states from row ``k`` on, replayed by a fresh SafeCommand."""
+    safe = SafeCommand(loop.controller.robot, braking=loop.braking)
+    result = run.result
+    return np.array([safe.torque(result.t[i], result.q[i], result.v[i]) for i in range(k, len(result.t))])
+
+
+class _Servo(PDController):
+    """A velocity servo on one joint (computed torque), the other joints held: the speed ramps to ``top``."""
+
+    def __init__(self, robot, joint, top, ramp_time):
+        super().__init__(robot, kp=2500.0, kd=100.0)
+        self.joint, self.top, self.ramp_time = joint, top, ramp_time
+
+    def _control(self, t, q, v, ref):
+        command = -2500.0 * (q - ref.q) - 100.0 * v
+        desired = self.top * min(t / self.ramp_time, 1.0)
+        command[self.joint] = self.top / self.ramp_time + 200.0 * (desired - v[self.joint])
+        return self.robot.inverse_dynamics(q, v, command)
+
+
+def test_a_velocity_that_ramps_past_the_limit_trips_on_the_first_tick_over_and_the_arm_brakes(scara):
+    reference = LSPB([-1.5, 0.0], [-1.5, 0.0], 1.0, 1.0)
+    law = _Servo(scara, 0, 1.3 * scara.velocity_limit[0], 0.5)  # 3.9 rad/s after 0.5 s: past 3 at 0.385 s
+    loop, _driver, run = _run(scara, law, reference, [FiniteGuard(scara.joint_names), VelocityGuard(scara)], 0.6)
+    assert [(trip.guard, trip.joint) for trip in run.trips] == [("velocity", "joint1")]
+    speed = np.abs(run.result.v[:, 0])
+    k = int(np.flatnonzero(speed > 3.0)[0])
+    assert run.trips[0].t == run.result.t[k]  # the first tick past the limit, not later
+    assert speed[k] < 3.0 + 1e-3 * 1.3 * 3.0 / 0.5 + 1e-6  # one tick's ramp past it
+    np.testing.assert_allclose(run.result.tau[k:], _replayed_safe_torque(loop, run, k), rtol=1e-12, atol=1e-12)
+    assert speed[-1] < 1e-6  # braked to rest
+
+
+def test_a_tracking_error_that_grows_trips_on_the_first_tick_over_its_bound(scara):
+    class Stuck(PDController):  # holds the start whatever the reference says
+        def _control(self, t, q, v, ref):
+            return super()._control(t, q, v, ref._replace(q=np.array([0.0, 0.0]), v=np.zeros(2)))
+
+    reference = LSPB([0.0, 0.0], [1.0, -0.5], 2.0, 2.0)
+    law = Stuck(scara, kp=[900.0, 300.0], kd=[60.0, 25.0])
+    tolerance = np.array([0.05, 0.08])
+    loop, _driver, run = _run(scara, law, reference, [TrackingGuard(scara, tolerance)], 1.0)
+    error = np.abs(run.result.position_error)
+    k = int(np.flatnonzero((error > tolerance).any(axis=1))[0])
+    assert [trip.guard for trip in run.trips] == ["tracking"] and run.trips[0].t == run.result.t[k]
+    np.testing.assert_allclose(run.result.tau[k:], _replayed_safe_torque(loop, run, k), rtol=1e-12, atol=1e-12)
+
+
+def test_a_torque_rate_spike_trips_that_tick_and_the_spike_is_never_written(scara):
+    class Spiking(PDController):
+        def _control(self, t, q, v, ref):
+            tau = super()._control(t, q, v, ref)
+            if t >= 0.2:
+                tau[1] += 100.0
+            return tau
+
+    reference = LSPB([0.2, 0.1], [0.3, -0.2], 1.0, 4.0)
+    law = Spiking(scara, kp=[900.0, 300.0], kd=[60.0, 25.0])
+    guard = TorqueRateLimit([20000.0, 12000.0], scara.joint_names, trip=True)
+    loop, _driver, run = _run(scara, law, reference, [guard], 0.4)
+    assert [(trip.guard, trip.joint) for trip in run.trips] == [("torque-rate", "joint2")]
+    k = int(np.searchsorted(run.result.t, 0.2 - 1e-9))
+    assert run.trips[0].t == pytest.approx(0.2) and run.result.t[k] == pytest.approx(0.2)
+    assert np.abs(np.diff(run.result.tau[:k], axis=0)).max() < 20.0  # the law's torque, smooth, up to the trip
+    assert abs(run.result.tau[k, 1] - run.result.tau[k - 1, 1]) < 90.0  # the 100 N m step never written
+    np.testing.assert_allclose(run.result.tau[k:], _replayed_safe_torque(loop, run, k), rtol=1e-12, atol=1e-12)
+
+
+def test_states_that_stop_coming_trip_after_the_promised_periods_and_the_arm_is_held_then_braked():
+    ur5 = scara_pin.load_robot("ur5")
+    start = np.array([0.0, -1.0, 1.0, -1.0, 0.5, 0.0])
+    reference = LSPB(start, start + 0.5, 1.0, 2.0)
+    law = PDController(ur5, kp=[900.0, 1200.0, 700.0, 90.0, 80.0, 60.0], kd=[60.0, 80.0, 40.0, 6.0, 5.0, 4.0])
+
+    class Silent(SimulatedDriver):  # no state from tick 100 to 109 (the plant runs on, as a drive would)
+        def read(self, timeout=0.0):
+            state = super().read(timeout)
+            if state is not None and 100 <= self._tick < 110:
+                self.write(self._held)  # the drive keeps the last command over the silent period
+                return None
+            return state
+
+        def write(self, torque):
+            self._held = np.array(torque, dtype=float)
+            super().write(torque)
+
+    driver = Silent(ur5, initial_position=start)
+    driver._held = np.zeros(6)
+    loop = ControlLoop(law, reference, driver, guards=[StaleStateGuard(4)], check=False, give_up_after=1.0)
+    run = loop.run(0.3)
+    assert [trip.guard for trip in run.trips] == ["stale"]
+    assert run.trips[0].t == pytest.approx(0.099 + 4e-3)  # four periods after the last state
+    k = int(np.searchsorted(run.result.t, 0.11 - 1e-9))  # the first state after the silence
+    assert run.result.t[k - 1] == pytest.approx(0.099)  # the silence is not logged
+    np.testing.assert_allclose(run.result.tau[k:], _replayed_safe_torque(loop, run, k), rtol=1e-12, atol=1e-12)
+    assert np.abs(driver.true_result(run.result).v[-1]).max() < 1e-3  # braked to rest

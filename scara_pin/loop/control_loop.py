@@ -21,7 +21,7 @@ import time
 import warnings
 from collections.abc import Sequence
 from types import EllipsisType
-from typing import NamedTuple
+from typing import NamedTuple, cast
 
 import numpy as np
 
@@ -306,7 +306,7 @@ class ControlLoop:
         compute: list[float] = []
         trips: list[Trip] = []
         fault: Trip | None = None
-        overruns = late = stale = 0
+        overruns = late = stale = silent = 0
         last = np.zeros(robot.nv)
         t0: float | None = None
         t_prev: float | None = None
@@ -338,8 +338,17 @@ class ControlLoop:
                     if known is None or self._tripped is not None:
                         continue  # nothing known yet, or safe already: silence until states come back
                     known_t, known_q, known_position, known_v, known_ref = known
+                    silent += 1  # ticks since the last fresh state: the view's time is when this one was due
                     view = TickView(
-                        known_t + period, period, False, known_q, known_position, known_v, known_ref, None, last
+                        known_t + silent * period,
+                        silent * period,
+                        False,
+                        known_q,
+                        known_position,
+                        known_v,
+                        known_ref,
+                        None,
+                        last,
                     )
                     trip = _first_trip(guards, view)
                     if trip is not None:
@@ -352,7 +361,9 @@ class ControlLoop:
                         _driver_call("write", driver.write, last)
                     continue
                 silent_since = time.monotonic()
+                silent = 0
                 q, v_measured = _state(measurement, robot)  # the loop's own copies: a driver may reuse its buffer
+                stamp = cast(float, stamp)  # fresh: it has one
                 if t0 is None:
                     t0 = stamp
                 t = stamp - t0
@@ -421,7 +432,7 @@ class ControlLoop:
             self._tripped = fault
             try:  # the drive may take a command still: the safe state's hold for the last good state
                 driver.write(safe.hold(good_q))
-            except Exception:  # noqa: BLE001, S110 (the fault is recorded; a dead drive cannot be told more)
+            except Exception:
                 pass
             if not rows_t:
                 raise InvalidState(f"the driver failed before its first state: {exc}") from exc.__cause__
@@ -438,9 +449,7 @@ class ControlLoop:
         stats = {"overruns": overruns, "late_states": late, "stale_ticks": stale}
         result.metadata["loop"].update(stats)
         result.metadata["loop"]["fault"] = None if fault is None else fault.as_dict()
-        return LoopResult(
-            result, tuple(trips), overruns, late, stale, np.array(compute), tuple(self.warnings), fault
-        )
+        return LoopResult(result, tuple(trips), overruns, late, stale, np.array(compute), tuple(self.warnings), fault)
 
     def _write_final(self, q: np.ndarray | None) -> None:
         """The command a run ends on: zero torque, or the safe state's hold at the last good ``q``."""
@@ -533,7 +542,7 @@ def _stamp(measurement) -> float:
 
 def _state(measurement, robot) -> tuple[np.ndarray, np.ndarray | None]:
     """Float copies of a measurement's ``q`` and ``v``, or a :class:`_DriverFault` naming what is wrong."""
-    arrays = []
+    arrays: list[np.ndarray | None] = []
     for name, values, size in (("q", measurement.q, robot.nq), ("v", measurement.v, robot.nv)):
         if values is None and name == "v":
             arrays.append(None)
@@ -545,7 +554,7 @@ def _state(measurement, robot) -> tuple[np.ndarray, np.ndarray | None]:
         if array.shape != (size,):
             raise _DriverFault(f"the driver's {name} has shape {array.shape}, the model needs ({size},)")
         arrays.append(array)
-    return arrays[0], arrays[1]
+    return cast(np.ndarray, arrays[0]), arrays[1]  # q is never None: np.array(None) has no size nq
 
 
 def _first_trip(guards: Sequence[Guard], view: TickView) -> Trip | None:

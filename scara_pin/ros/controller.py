@@ -58,7 +58,10 @@ class ControllerOptions(NamedTuple):
 
 
 def run_controller(scenario, options: ControllerOptions, log=None) -> int:
-    """Run the node until the move ends, or a signal; 0 when it stopped as asked (the log written)."""
+    """Run the node until the move ends, or a signal; 0 when it stopped as asked, 1 after a drive fault.
+
+    The log (``--out``) is written either way: after a fault, up to it (the loop returns it).
+    """
     from .session import Session
 
     robot = scenario.load_robot()
@@ -162,6 +165,9 @@ def run_controller(scenario, options: ControllerOptions, log=None) -> int:
         + (f", stopped by {_signal_name(stopped_by)}" if stopped_by else "")
         + (f"; log {options.out}" if options.out else "")
     )
+    if outcome.fault is not None:  # the log up to the fault is written; the run did not end as asked
+        say(f"scara_pin_controller: stopped by a fault of the drive: {outcome.fault.reason}")
+        return 1
     return 0
 
 

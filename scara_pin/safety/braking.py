@@ -181,7 +181,7 @@ class Braking:
     def torque(
         self, plan: BrakingPlan, t: float, q: np.ndarray, v: np.ndarray, feedback_velocity: np.ndarray | None = None
     ) -> np.ndarray:
-        """The torque that keeps the arm on ``plan`` at the measured state ``(q, v)`` at ``t``, within the effort limits.
+        """The torque that keeps the arm on ``plan`` at the measured ``(q, v)`` at ``t``, within the effort limits.
 
         ``feedback_velocity``: the velocity the feedback damps (default ``v``; the safe state gives
         the difference of the last two measured positions, which lags a filtered velocity less).

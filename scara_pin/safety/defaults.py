@@ -32,9 +32,9 @@ def default_guards(
 
     Finite state and torque; stale state (``stale_periods``); positions with a braking margin
     (joints with both position limits; ``braking``, the model the safe state follows, default a
-    :class:`~scara_pin.safety.Braking` with one period of latency); velocities (joints with a velocity limit); the tracking
-    fault at :func:`~scara_pin.safety.tracking_tolerance` (ten times what the gains promise, or 10 % of
-    the travel). The torque-rate limit is not a default:
+    :class:`~scara_pin.safety.Braking` with one period of latency); velocities (joints with a
+    velocity limit); the tracking fault at :func:`~scara_pin.safety.tracking_tolerance` (ten
+    times what the gains promise, or 10 % of the travel). The torque-rate limit is not a default:
     add a :class:`~scara_pin.safety.TorqueRateLimit` for a law that switches hard.
     """
     robot = controller.robot

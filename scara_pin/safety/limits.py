@@ -83,7 +83,8 @@ class PositionGuard(Guard):
         positions = tick.position[self.joints].tolist()
         velocities = tick.v[self.joints].tolist()
         braking, period, last_stop = self.braking, self._period, self._last_stop
-        distances = bounds = None  # computed only for a joint moving towards a limit
+        distances: list[float] | None = None  # computed only for a joint moving towards a limit
+        bounds: list[float] = []
         for i, (x, v, lower, upper) in enumerate(
             zip(positions, velocities, self._lower_list, self._upper_list, strict=True)
         ):
@@ -109,7 +110,7 @@ class PositionGuard(Guard):
             if ahead <= speed * period + next_stop:
                 reason = (
                     f"position {x:.6g} moving at {v:.4g} is {ahead:.4g} from the limit {limit:.6g}; "
-                    f"it stops in {distances[self._joint_list[i]]:.4g}"
+                    f"it stops in {distances[self._joint_list[i]]:.4g}"  # type: ignore[index]
                 )
                 return self._trip(tick, i, x, limit, reason)
         return None

@@ -71,12 +71,12 @@ class SafeCommand:
         self.braking = braking
         self._zero = np.zeros(robot.nv)
         self.plan: BrakingPlan | None = None
-        self._last = None
+        self._last: tuple[float, np.ndarray] | None = None
 
     def reset(self) -> None:
         """Forget the plan: the next state with a velocity plans a new stop (the loop calls this at a trip)."""
         self.plan = None
-        self._last: tuple[float, np.ndarray] | None = None
+        self._last = None
 
     def torque(self, t: float, q: np.ndarray, v: np.ndarray | None) -> np.ndarray:
         """The safe torque at time ``t`` [s] for the measured ``q`` moving at ``v`` (None: unknown)."""
@@ -98,8 +98,10 @@ class SafeCommand:
         return tau if np.isfinite(tau).all() else self._zero.copy()
 
     def hold(self, q: np.ndarray | None) -> np.ndarray:
-        """The one command a run ends on after a fault: gravity held at ``q`` (zero torque for
-        ``ZERO``, and when ``q`` is None or not finite)."""
+        """The one command a run ends on after a fault: gravity held at ``q``.
+
+        Zero torque for ``ZERO``, and when ``q`` is None or not finite.
+        """
         if self.state is SafeState.ZERO or q is None or not np.isfinite(q).all():
             return self._zero.copy()
         tau = self.braking.hold(q)
