@@ -147,7 +147,9 @@ def test_the_true_position_stops_inside_the_limit_where_the_guard_predicted(name
 
 @pytest.mark.slow
 @pytest.mark.parametrize(("name", "joint", "side", "preset"), list(_cases(subset=False)))
-def test_every_limited_joint_stops_inside_both_limits_on_both_plants(name, joint, side, preset):
+def test_every_limited_joint_stops_inside_both_limits_on_both_plants(request, name, joint, side, preset):
+    if "slow" not in (request.config.getoption("markexpr") or ""):
+        pytest.skip("the full sweep runs with -m slow (the default run tries a representative subset)")
     _check(name, joint, side, preset)
 
 
