@@ -22,8 +22,8 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from . import catalog
-from .errors import (
+from .. import catalog
+from ..errors import (
     IncompleteModel,
     InvalidArgument,
     InvalidState,
@@ -33,7 +33,7 @@ from .errors import (
     UnknownFrame,
     UnknownJoint,
 )
-from .urdf import UrdfDocument, check_urdf_text, quiet_stderr, read_urdf
+from ..urdf import UrdfDocument, check_urdf_text, quiet_stderr, read_urdf
 
 __all__ = [
     "ALL_REQUIREMENTS",
@@ -957,7 +957,7 @@ def _build(
     _refuse_impossible_inertials(source, full_model, inertials)
     motors = {}
     if source == "generated":
-        from .models import scara
+        from ..models import scara
 
         motors = {joint: scara.MOTORS[motor] for joint, motor in scara.JOINT_MOTORS.items()}
     return Robot(
@@ -1005,7 +1005,7 @@ def load_robot(
     dirs = [str(d) for d in package_dirs]
     if entry is not None:
         if entry.urdf is None:
-            from .models import scara
+            from ..models import scara
 
             name, source, xml = spec_str, "generated", check_urdf_text(scara.urdf_string(), "generated SCARA")
         else:
