@@ -406,3 +406,82 @@ def test_lock_values_must_be_numbers():
 def test_a_lock_by_name_holds_zero_moved_into_the_limits():
     robot = scara_pin.load_robot("scara-4dof", locked_joints=["joint3", "joint4"])
     assert robot.locked_joints == {"joint3": 0.14, "joint4": 0.0}  # the quill's stroke starts at 0.14 m
+
+
+# ------------------------------------------------------------------ inertials and variants
+@pytest.mark.parametrize("name", ["scara", "panda", "kinova"])  # locked joints, locked fingers, continuous joints
+def test_inertials_read_back_reproduce_the_mass_matrix(load, name, rng):
+    robot = load(name)
+    rebuilt = robot.with_inertials(robot.inertials())
+    for _ in range(3):
+        q, _ = random_state(robot, rng)
+        np.testing.assert_allclose(rebuilt.mass_matrix(q), robot.mass_matrix(q), rtol=0, atol=1e-12)
+
+
+def test_inertials_are_the_bodies_the_dynamics_see(scara):
+    # Table A1: link 2 carries links 3 and 4 (2.0 + 1.5 kg) locked to it; the URDF has 4 bodies.
+    bodies = scara.inertials()
+    assert list(bodies) == ["joint1", "joint2"]
+    assert scara.body_count == 4 and scara.reduced_body_count == 2
+    assert bodies["joint1"].mass == pytest.approx(11.4) and bodies["joint2"].mass == pytest.approx(19.5 + 3.5)
+
+
+def edited_scara(scara):
+    """The SCARA with link 2's body replaced by one of other mass, centre and inertia."""
+    body = scara_pin.robot.BodyInertial(7.0, np.array([0.1, 0.02, -0.03]), np.diag([0.05, 0.07, 0.09]))
+    return scara.with_inertials({"joint2": body}), body
+
+
+def test_an_edited_inertia_changes_the_dynamics_as_the_hand_model_says(scara):
+    edited, body = edited_scara(scara)
+    # H22 of a planar link about joint 2: Izz + m (cx^2 + cy^2).
+    h22 = body.inertia[2, 2] + body.mass * (body.center[0] ** 2 + body.center[1] ** 2)
+    assert edited.mass_matrix([0.4, 1.1])[1, 1] == pytest.approx(h22, rel=1e-12)
+    np.testing.assert_allclose(edited.inertials()["joint2"].center, body.center, atol=1e-15)
+
+
+def test_an_edited_inertia_survives_a_mass_scale(scara):
+    edited, body = edited_scara(scara)
+    heavy = edited.with_mass_scale(1.3)
+    got = heavy.inertials()["joint2"]
+    assert got.mass == pytest.approx(1.3 * body.mass, rel=1e-12)
+    np.testing.assert_allclose(got.center, body.center, atol=1e-15)
+    np.testing.assert_allclose(got.inertia, 1.3 * body.inertia, rtol=1e-12)
+    # H is linear in the inertial parameters: every body scaled scales H.
+    np.testing.assert_allclose(heavy.mass_matrix([0.3, -0.8]), 1.3 * edited.mass_matrix([0.3, -0.8]), rtol=1e-12)
+
+
+def test_an_edited_inertia_survives_link_scales_with_its_own_bodys_factors(scara):
+    edited, body = edited_scara(scara)
+    scaled = edited.with_link_scales([1.1, 0.7, 1.4, 0.9], [1.2, 0.6, 1.3, 0.8])
+    got = scaled.inertials()["joint2"]
+    assert got.mass == pytest.approx(0.7 * body.mass, rel=1e-12)
+    np.testing.assert_allclose(got.inertia, 0.6 * body.inertia, rtol=1e-12)
+    assert scaled.inertials()["joint1"].mass == pytest.approx(1.1 * 11.4, rel=1e-12)
+
+
+def test_payload_and_armature_survive_a_mass_scale_unscaled(scara):
+    q = [0.5, -1.3]
+    armature = np.array([0.3, 0.1])
+    before = scara.with_payload(2.5, [0.01, 0.0, 0.02], [0.01, 0.02, 0.03]).with_armature(armature)
+    after = scara.with_mass_scale(1.4).with_payload(2.5, [0.01, 0.0, 0.02], [0.01, 0.02, 0.03])
+    np.testing.assert_allclose(before.with_mass_scale(1.4).mass_matrix(q), after.mass_matrix(q) + np.diag(armature))
+    np.testing.assert_allclose(before.with_mass_scale(1.4).armature, armature)
+
+
+@pytest.mark.parametrize(
+    "bodies, error, match",
+    [
+        ({"elbow": (1.0, [0, 0, 0], np.eye(3))}, scara_pin.UnknownJoint, r"unknown joint 'elbow'.*joint1"),
+        ({"joint1": (-1.0, [0, 0, 0], np.eye(3))}, scara_pin.InvalidArgument, "mass of 'joint1' must be .* >= 0"),
+        ({"joint1": (1.0, [0, 0], np.eye(3))}, scara_pin.InvalidArgument, "center of 'joint1' must be 3 finite"),
+        ({"joint1": (1.0, [0, 0, 0], np.eye(2))}, scara_pin.InvalidArgument, r"finite 3 x 3 matrix"),
+        ({"joint1": (1.0, [0, 0, 0], [[1, 0.5, 0], [0, 1, 0], [0, 0, 1]])}, scara_pin.InvalidArgument, "symmetric"),
+        ({"joint1": (1.0, [0, 0, 0], np.diag([1.0, 1.0, -0.1]))}, scara_pin.InvalidArgument, "semi-definite"),
+        ({"joint1": (1.0, [0, 0, 0])}, scara_pin.InvalidArgument, r"must be \(mass, center, inertia\)"),
+        ([(1.0, [0, 0, 0], np.eye(3))], scara_pin.InvalidArgument, "must be a mapping"),
+    ],
+)
+def test_with_inertials_refuses_bodies_that_are_not_physical(scara, bodies, error, match):
+    with pytest.raises(error, match=match):
+        scara.with_inertials(bodies)

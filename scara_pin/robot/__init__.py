@@ -1,4 +1,46 @@
-"""A fixed-base arm in Pinocchio: loading, joint coordinates, limits and rigid-body dynamics (see :mod:`.model`)."""
+"""A fixed-base arm in Pinocchio: loading, joint coordinates, limits and rigid-body dynamics.
 
-from .model import *  # noqa: F403
-from .model import __all__, is_real_number  # noqa: F401
+:func:`load_robot` takes a catalog name (``"scara"``, ``"ur5"``, ``"panda"`` ...) or a URDF path,
+locks any joints with :func:`pinocchio.buildReducedModel` and returns a :class:`Robot`.
+
+The package, upstream first: ``values`` (checked numbers), ``joints`` (joint kinds), ``checks``
+(what a model lacks), ``limits`` (working limits), ``locking`` (the gripper and lock rules),
+``variants`` (mass scale, link scales, payload, armature, inertials), ``model`` (the
+:class:`Robot`), ``loading`` (:func:`load_robot`).
+"""
+
+from .checks import ALL_REQUIREMENTS, LinkInertial, ModelProblem, Requirement
+from .joints import JointKind
+from .limits import (
+    LARGE_EFFORT,
+    PLAUSIBLE_ACCELERATION,
+    PLAUSIBLE_VELOCITY,
+    SENSIBLE_ACCELERATION,
+    SENSIBLE_VELOCITY,
+    WorkingLimits,
+)
+from .loading import load_robot
+from .locking import gripper_joints
+from .model import Robot
+from .values import is_real_number, wrap_angle
+from .variants import BodyInertial
+
+__all__ = [
+    "ALL_REQUIREMENTS",
+    "LARGE_EFFORT",
+    "PLAUSIBLE_ACCELERATION",
+    "PLAUSIBLE_VELOCITY",
+    "SENSIBLE_ACCELERATION",
+    "SENSIBLE_VELOCITY",
+    "BodyInertial",
+    "JointKind",
+    "LinkInertial",
+    "ModelProblem",
+    "Requirement",
+    "Robot",
+    "WorkingLimits",
+    "gripper_joints",
+    "is_real_number",
+    "load_robot",
+    "wrap_angle",
+]

@@ -1,175 +1,42 @@
-"""A fixed-base arm in Pinocchio: loading, joint coordinates, limits and rigid-body dynamics.
-
-:func:`load_robot` takes a catalog name (``"scara"``, ``"ur5"``, ``"panda"`` ...) or a URDF path,
-locks any joints with :func:`pinocchio.buildReducedModel` and returns a :class:`Robot`.
+"""The :class:`Robot`: a fixed-base arm's Pinocchio model, joint coordinates, limits and rigid-body dynamics.
 
 Joint coordinates: every movable joint contributes one coordinate (an angle [rad] or a
 displacement [m]), so references, errors and limits are arrays of size ``nv``. Pinocchio's
 configuration ``q`` has size ``nq``; it differs from ``nv`` for continuous joints, stored as
 ``(cos, sin)``. :meth:`Robot.configuration` and :meth:`Robot.coordinates` convert, and
 :meth:`Robot.position_error` gives ``actual - desired`` with angle wrapping on continuous joints.
+
+The class reads better whole: every method is a view of the same model and data (the checks,
+working limits and variants it delegates to live beside it).
 """
 
 from __future__ import annotations
 
-import enum
 import math
-import numbers
 from collections.abc import Mapping, Sequence
-from pathlib import Path
-from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
-from .. import catalog
-from ..errors import (
-    IncompleteModel,
-    InvalidArgument,
-    InvalidState,
-    InvalidURDF,
-    MissingDependency,
-    RobotNotFound,
-    UnknownFrame,
-    UnknownJoint,
+from ..errors import IncompleteModel, InvalidState, InvalidURDF, UnknownFrame, UnknownJoint
+from .checks import ALL_REQUIREMENTS, LinkInertial, ModelProblem, Requirement, completeness
+from .joints import JOINT_KINDS, JointKind
+from .limits import WorkingLimits, working_limits
+from .locking import lock_plan
+from .values import checked_vector, read_only, read_only_int, wrap_angle
+from .variants import (
+    BodyInertial,
+    Edit,
+    checked_armature,
+    checked_inertials,
+    checked_link_scales,
+    checked_mass_scale,
+    checked_payload,
+    scaled_bodies,
+    tool_frame_index,
 )
-from ..urdf import UrdfDocument, check_urdf_text, quiet_stderr, read_urdf
 
-__all__ = [
-    "ALL_REQUIREMENTS",
-    "LARGE_EFFORT",
-    "PLAUSIBLE_ACCELERATION",
-    "PLAUSIBLE_VELOCITY",
-    "SENSIBLE_ACCELERATION",
-    "SENSIBLE_VELOCITY",
-    "JointKind",
-    "LinkInertial",
-    "ModelProblem",
-    "Requirement",
-    "Robot",
-    "WorkingLimits",
-    "gripper_joints",
-    "load_robot",
-    "wrap_angle",
-]
-
-
-class JointKind(enum.Enum):
-    """The kinds of movable joint the library supports."""
-
-    REVOLUTE = "revolute"
-    CONTINUOUS = "continuous"
-    PRISMATIC = "prismatic"
-
-
-class Requirement(enum.Enum):
-    """What a finding of :meth:`Robot.completeness` stands in the way of."""
-
-    DYNAMICS = "dynamics"
-    """Forward dynamics would be singular: nothing that moves with a joint has mass or inertia."""
-    EFFORT = "effort"
-    """A torque law needs a finite effort limit > 0 to clamp its command."""
-    VELOCITY = "velocity"
-    """A default move needs a finite velocity limit > 0."""
-    POSITION = "position"
-    """A default move and the limit watch need ``lower < upper`` on bounded joints."""
-    NONE = "none"
-    """Nothing is blocked: a warning (a link without inertial, an unphysical inertia ...)."""
-
-
-ALL_REQUIREMENTS = (Requirement.DYNAMICS, Requirement.EFFORT, Requirement.VELOCITY, Requirement.POSITION)
-"""Everything a default scenario (reference, gains, simulation) needs."""
-
-
-class ModelProblem(NamedTuple):
-    """One finding of :meth:`Robot.completeness`.
-
-    Attributes:
-        item: the link or joint concerned.
-        message: what is wrong.
-        requirement: what it blocks (:attr:`Requirement.NONE` for a warning).
-    """
-
-    item: str
-    message: str
-    requirement: Requirement
-
-    @property
-    def blocking(self) -> bool:
-        """True if the finding blocks something (it is not only a warning)."""
-        return self.requirement is not Requirement.NONE
-
-
-_JOINT_KINDS = {
-    "JointModelRX": JointKind.REVOLUTE,
-    "JointModelRY": JointKind.REVOLUTE,
-    "JointModelRZ": JointKind.REVOLUTE,
-    "JointModelRevoluteUnaligned": JointKind.REVOLUTE,
-    "JointModelRUBX": JointKind.CONTINUOUS,
-    "JointModelRUBY": JointKind.CONTINUOUS,
-    "JointModelRUBZ": JointKind.CONTINUOUS,
-    "JointModelRevoluteUnboundedUnaligned": JointKind.CONTINUOUS,
-    "JointModelPX": JointKind.PRISMATIC,
-    "JointModelPY": JointKind.PRISMATIC,
-    "JointModelPZ": JointKind.PRISMATIC,
-    "JointModelPrismaticUnaligned": JointKind.PRISMATIC,
-}
-
-
-PLAUSIBLE_ACCELERATION = 1e6
-"""Above this acceleration [rad/s^2 or m/s^2] of a joint's own inertia, an effort limit is taken as a placeholder."""
-
-LARGE_EFFORT = 1000.0
-"""An effort limit [N m or N] this large is taken as a placeholder if it would still accelerate its joint past
-:data:`SENSIBLE_ACCELERATION`."""
-
-SENSIBLE_ACCELERATION = 1e4
-"""The acceleration [rad/s^2 or m/s^2] a placeholder effort limit is replaced by (about a real wrist's)."""
-
-PLAUSIBLE_VELOCITY = 100.0
-"""Above this joint speed [rad/s] (a tenth of it in m/s) a velocity limit is taken as a placeholder."""
-
-SENSIBLE_VELOCITY = 10.0
-"""The speed [rad/s] (a tenth of it in m/s) a placeholder velocity limit is replaced by."""
-
-
-class WorkingLimits(NamedTuple):
-    """The limits the defaults derive from (see :meth:`Robot.working_limits`).
-
-    Attributes:
-        effort: per joint [N m or N].
-        velocity: per joint [rad/s or m/s].
-        findings: one line per kind of limit replaced.
-    """
-
-    effort: np.ndarray
-    velocity: np.ndarray
-    findings: tuple[str, ...]
-
-
-class LinkInertial(NamedTuple):
-    """A URDF link's ``<inertial>`` as written (``None`` mass: the link has none).
-
-    Attributes:
-        mass: [kg], or None without ``<inertial>``.
-        inertia: 3 x 3 rotational inertia about the centre of mass [kg m^2], or None.
-        has_geometry: the link has visual or collision geometry (a body, not just a frame).
-    """
-
-    mass: float | None
-    inertia: np.ndarray | None
-    has_geometry: bool = False
-
-
-def _vector(name: str, value, size: int, *, batch: bool = False) -> np.ndarray:
-    """``value`` as a finite float vector of ``size`` (rows of them with ``batch``), or InvalidState naming ``name``."""
-    array = np.asarray(value, dtype=float)
-    if array.shape != (size,) and not (batch and array.ndim == 2 and array.shape[1] == size):
-        allowed = f"({size},) or (batch, {size})" if batch else f"({size},)"
-        raise InvalidState(f"{name} must have shape {allowed}, got {array.shape}")
-    if not np.all(np.isfinite(array)):
-        raise InvalidState(f"{name} must be finite, got {array}")
-    return array
+__all__ = ["Robot"]
 
 
 class Robot:
@@ -185,6 +52,9 @@ class Robot:
         data: a :class:`pinocchio.Data` for ``model``, used by the dynamics methods.
         locked_joints: locked joint names and the value each is held at.
         motors: Table A3 motor time constants per joint, where the URDF names a known motor.
+
+    Variants (:meth:`with_mass_scale`, :meth:`with_payload`, :meth:`with_inertials` ...) are new
+    robots that compose in any order (see :mod:`scara_pin.robot.variants`).
     """
 
     def __init__(
@@ -200,6 +70,7 @@ class Robot:
         link_inertials: Mapping[str, LinkInertial] | None = None,
         missing_limits: Mapping[str, tuple[str, ...]] | None = None,
         urdf_notes: Sequence[str] = (),
+        edits: Sequence[Edit] = (),
     ) -> None:
         self.name = name
         self.source = source
@@ -210,7 +81,8 @@ class Robot:
         self._missing_limits = dict(missing_limits or {})
         self._working: WorkingLimits | None = None
         self._urdf_notes = tuple(urdf_notes)
-        self._lock_ids, self._lock_q = _lock_plan(full_model, locked_joints)
+        self._edits = tuple(edits)
+        self._lock_ids, self._lock_q = lock_plan(full_model, locked_joints)
         self.locked_joints = {
             full_model.names[i]: float(
                 math.atan2(self._lock_q[full_model.joints[i].idx_q + 1], self._lock_q[full_model.joints[i].idx_q])
@@ -223,6 +95,8 @@ class Robot:
             self.model = pin.buildReducedModel(full_model, self._lock_ids, self._lock_q)
         else:
             self.model = full_model.copy()
+        for edit in self._edits:
+            edit.apply(self.model)
         self.data = self.model.createData()
         self._visual_model: pin.GeometryModel | None = None
         self._collision_model: pin.GeometryModel | None = None
@@ -234,7 +108,7 @@ class Robot:
         names, kinds, idx_q = [], [], []
         for joint_id in range(1, model.njoints):
             joint = model.joints[joint_id]
-            kind = _JOINT_KINDS.get(joint.shortname())
+            kind = JOINT_KINDS.get(joint.shortname())
             if kind is None:
                 raise InvalidURDF(
                     f"{self.source}: joint '{model.names[joint_id]}' is a {joint.shortname()}; "
@@ -249,9 +123,9 @@ class Robot:
         self.joint_kinds: tuple[JointKind, ...] = tuple(kinds)
         self.nq: int = model.nq
         self.nv: int = model.nv
-        self._idx_q = _read_only_int(idx_q)
+        self._idx_q = read_only_int(idx_q)
         continuous = [i for i, k in enumerate(kinds) if k is JointKind.CONTINUOUS]
-        self._continuous = _read_only_int(continuous)
+        self._continuous = read_only_int(continuous)
         self._cos_index = self._idx_q[self._continuous]
         self.has_continuous = bool(continuous)
         lower = np.empty(self.nv)
@@ -262,11 +136,11 @@ class Robot:
             else:
                 lower[i] = model.lowerPositionLimit[idx_q[i]]
                 upper[i] = model.upperPositionLimit[idx_q[i]]
-        self._position_lower = _read_only(lower)
-        self._position_upper = _read_only(upper)
-        self._velocity_limit = _read_only(model.velocityLimit)
-        self._effort_limit = _read_only(model.effortLimit)
-        self._bounded = _read_only_int(np.flatnonzero(lower < upper))
+        self._position_lower = read_only(lower)
+        self._position_upper = read_only(upper)
+        self._velocity_limit = read_only(model.velocityLimit)
+        self._effort_limit = read_only(model.effortLimit)
+        self._bounded = read_only_int(np.flatnonzero(lower < upper))
 
     # ----------------------------------------------------------------------------- metadata
     @property
@@ -348,7 +222,7 @@ class Robot:
 
     def configuration(self, coordinates) -> np.ndarray:
         """Pinocchio configuration ``q`` (size nq) from joint coordinates (size nv); row by row for (batch, nv)."""
-        coordinates = _vector("coordinates", coordinates, self.nv, batch=True)
+        coordinates = checked_vector("coordinates", coordinates, self.nv, batch=True)
         if not self.has_continuous:
             return coordinates.copy()
         q = np.empty((*coordinates.shape[:-1], self.nq))
@@ -360,7 +234,7 @@ class Robot:
 
     def coordinates(self, q) -> np.ndarray:
         """Joint coordinates (size nv) from a Pinocchio configuration ``q`` (size nq); row by row for (batch, nq)."""
-        q = _vector("q", q, self.nq, batch=True)
+        q = checked_vector("q", q, self.nq, batch=True)
         if not self.has_continuous:
             return q.copy()
         out = q[..., self._idx_q].copy()
@@ -394,8 +268,8 @@ class Robot:
             InvalidState: wrong shape, non-finite values, or a continuous joint's pair far from
                 the unit circle.
         """
-        q = _vector("q", q, self.nq).copy()
-        v = _vector("v", v, self.nv).copy()
+        q = checked_vector("q", q, self.nq).copy()
+        v = checked_vector("v", v, self.nv).copy()
         if self.has_continuous:
             norm = np.hypot(q[self._cos_index], q[self._cos_index + 1])
             if np.any(np.abs(norm - 1.0) > 1e-6):
@@ -406,86 +280,79 @@ class Robot:
     # ------------------------------------------------------------------------------ dynamics
     def mass_matrix(self, q) -> np.ndarray:
         """Joint-space inertia matrix H(q) (nv x nv, symmetric), by CRBA."""
-        q = _vector("q", q, self.nq)
+        q = checked_vector("q", q, self.nq)
         upper = np.triu(pin.crba(self.model, self.data, q))
         return upper + np.triu(upper, 1).T
 
     def bias(self, q, v) -> np.ndarray:
         """C(q, v) v + G(q), by RNEA with zero acceleration [N m or N]."""
-        return pin.nonLinearEffects(self.model, self.data, _vector("q", q, self.nq), _vector("v", v, self.nv))
+        q, v = checked_vector("q", q, self.nq), checked_vector("v", v, self.nv)
+        return pin.nonLinearEffects(self.model, self.data, q, v)
 
     def coriolis_matrix(self, q, v) -> np.ndarray:
         """The Coriolis matrix C(q, v) (nv x nv) with H' - 2C skew-symmetric."""
-        q, v = _vector("q", q, self.nq), _vector("v", v, self.nv)
+        q, v = checked_vector("q", q, self.nq), checked_vector("v", v, self.nv)
         return pin.computeCoriolisMatrix(self.model, self.data, q, v).copy()
 
     def gravity(self, q) -> np.ndarray:
         """Generalised gravity G(q) [N m or N]."""
-        return pin.computeGeneralizedGravity(self.model, self.data, _vector("q", q, self.nq))
+        return pin.computeGeneralizedGravity(self.model, self.data, checked_vector("q", q, self.nq))
 
     def inverse_dynamics(self, q, v, a) -> np.ndarray:
         """Torque that produces acceleration ``a``: H(q) a + C(q, v) v + G(q), by RNEA."""
-        q, v = _vector("q", q, self.nq), _vector("v", v, self.nv)
-        return pin.rnea(self.model, self.data, q, v, _vector("a", a, self.nv))
+        q, v = checked_vector("q", q, self.nq), checked_vector("v", v, self.nv)
+        return pin.rnea(self.model, self.data, q, v, checked_vector("a", a, self.nv))
 
     def forward_dynamics(self, q, v, tau) -> np.ndarray:
         """Joint acceleration under torque ``tau``, by ABA [rad/s^2 or m/s^2]."""
-        q, v = _vector("q", q, self.nq), _vector("v", v, self.nv)
-        return pin.aba(self.model, self.data, q, v, _vector("tau", tau, self.nv))
+        q, v = checked_vector("q", q, self.nq), checked_vector("v", v, self.nv)
+        return pin.aba(self.model, self.data, q, v, checked_vector("tau", tau, self.nv))
 
     def kinetic_energy(self, q, v) -> float:
         """Kinetic energy 1/2 v' H(q) v [J]."""
-        q, v = _vector("q", q, self.nq), _vector("v", v, self.nv)
+        q, v = checked_vector("q", q, self.nq), checked_vector("v", v, self.nv)
         return float(pin.computeKineticEnergy(self.model, self.data, q, v))
 
     def potential_energy(self, q) -> float:
         """Gravitational potential energy [J] (zero at the world origin's height)."""
-        return float(pin.computePotentialEnergy(self.model, self.data, _vector("q", q, self.nq)))
+        return float(pin.computePotentialEnergy(self.model, self.data, checked_vector("q", q, self.nq)))
 
     # -------------------------------------------------------------------------- variants
     def with_mass_scale(self, scale: float) -> Robot:
         """A copy whose link masses and rotational inertias are multiplied by ``scale``.
 
         Centres of mass stay where they are. Used to make a plant that differs from the model a
-        controller was built with.
+        controller was built with. Bodies set with :meth:`with_inertials` are scaled too; a
+        payload and armature are kept as they are (they are not links).
 
         Raises:
             InvalidArgument: ``scale`` is not a finite number > 0.
         """
-        if not (is_real_number(scale) and math.isfinite(scale) and scale > 0):
-            raise InvalidArgument(f"mass scale must be a finite number > 0, got {scale!r}")
-        scale = float(scale)
-        full = self._full_model.copy()
-        for i, inertia in enumerate(full.inertias):
-            full.inertias[i] = pin.Inertia(inertia.mass * scale, inertia.lever, inertia.inertia * scale)
-        return self._rebuilt(full)
+        scale = checked_mass_scale(scale)
+        factors = np.full(self.body_count, scale)
+        return self._scaled(factors, factors)
 
     def with_link_scales(self, mass_scales, inertia_scales=None) -> Robot:
         """A copy whose bodies' masses and rotational inertias are scaled one by one.
 
         Args:
-            mass_scales: per moving body of the URDF model (``full_model.njoints - 1`` of them, in
+            mass_scales: per moving body of the URDF model (:attr:`body_count` of them, in
                 Pinocchio's joint order), > 0; scales mass and, unless ``inertia_scales`` is given,
-                rotational inertia alike. Centres of mass stay where they are.
+                rotational inertia alike. Centres of mass stay where they are. A body set with
+                :meth:`with_inertials` is scaled by the factors of the URDF body its joint moves.
             inertia_scales: separate factors for the rotational inertias, > 0.
         """
-        full = self._full_model.copy()
-        count = full.njoints - 1
-        masses = np.asarray(mass_scales, dtype=float)
-        inertias = masses if inertia_scales is None else np.asarray(inertia_scales, dtype=float)
-        for label, values in (("mass_scales", masses), ("inertia_scales", inertias)):
-            if values.shape != (count,) or not np.all(np.isfinite(values)) or np.any(values <= 0):
-                raise InvalidArgument(
-                    f"{label} must be {count} finite numbers > 0 (one per body), got {values.tolist()}"
-                )
-        for i in range(1, full.njoints):
-            inertia = full.inertias[i]
-            full.inertias[i] = pin.Inertia(
-                inertia.mass * masses[i - 1], inertia.lever, inertia.inertia * inertias[i - 1]
-            )
-        return self._rebuilt(full)
+        masses, inertias = checked_link_scales(self.body_count, mass_scales, inertia_scales)
+        return self._scaled(masses, inertias)
 
-    def _rebuilt(self, full_model: pin.Model) -> Robot:
+    def _scaled(self, mass_scales: np.ndarray, inertia_scales: np.ndarray) -> Robot:
+        full = scaled_bodies(self._full_model, mass_scales, inertia_scales)
+        by_joint = {name: self._full_model.getJointId(name) - 1 for name in self.joint_names}
+        mass_factors = {name: float(mass_scales[i]) for name, i in by_joint.items()}
+        inertia_factors = {name: float(inertia_scales[i]) for name, i in by_joint.items()}
+        return self._rebuilt(full, tuple(edit.scaled(mass_factors, inertia_factors) for edit in self._edits))
+
+    def _rebuilt(self, full_model: pin.Model, edits: Sequence[Edit]) -> Robot:
         return Robot(
             name=self.name,
             source=self.source,
@@ -497,16 +364,8 @@ class Robot:
             link_inertials=self._link_inertials,
             missing_limits=self._missing_limits,
             urdf_notes=self._urdf_notes,
+            edits=edits,
         )
-
-    def _reduced_copy(self) -> Robot:
-        """A copy whose reduced model keeps this one's changes (payload, armature) to change further."""
-        copy = self._rebuilt(self._full_model.copy())
-        for i in range(1, self.model.njoints):
-            copy.model.inertias[i] = self.model.inertias[i]
-        copy.model.armature[:] = self.model.armature
-        copy.data = copy.model.createData()
-        return copy
 
     def with_payload(self, mass: float, center=(0.0, 0.0, 0.0), inertia=(0.0, 0.0, 0.0)) -> Robot:
         """A copy carrying a load at the tool frame (:meth:`tool_frame`).
@@ -516,42 +375,58 @@ class Robot:
             center: its centre of mass in the tool frame [m].
             inertia: principal moments about its centre, along the tool frame's axes [kg m^2], >= 0.
         """
-        center, moments = np.asarray(center, dtype=float), np.asarray(inertia, dtype=float)
-        if not (is_real_number(mass) and math.isfinite(mass) and mass >= 0):
-            raise InvalidArgument(f"payload mass must be a finite number >= 0 [kg], got {mass!r}")
-        if center.shape != (3,) or moments.shape != (3,) or not np.all(np.isfinite(np.r_[center, moments])):
-            raise InvalidArgument("payload center and inertia must be 3 finite numbers each")
-        if np.any(moments < 0):
-            raise InvalidArgument(f"payload inertia must be >= 0, got {moments.tolist()}")
-        copy = self._reduced_copy()
-        frame = copy.model.frames[self.tool_frame()]
-        load = frame.placement.act(pin.Inertia(float(mass), center, np.diag(moments)))
-        copy.model.inertias[frame.parentJoint] = copy.model.inertias[frame.parentJoint] + load
-        copy.data = copy.model.createData()
-        return copy
+        return self._rebuilt(self._full_model, (*self._edits, checked_payload(mass, center, inertia)))
 
     def with_armature(self, armature) -> Robot:
         """A copy with rotor inertia reflected at each joint (added to ``H``'s diagonal) [kg m^2 or kg]."""
-        values = np.asarray(armature, dtype=float) * np.ones(self.nv)
-        if values.shape != (self.nv,) or not np.all(np.isfinite(values)) or np.any(values < 0):
-            raise InvalidArgument(
-                f"armature must be {self.nv} finite numbers >= 0, got {np.asarray(armature).tolist()}"
+        return self._rebuilt(self._full_model, (*self._edits, checked_armature(armature, self.nv)))
+
+    def inertials(self) -> dict[str, BodyInertial]:
+        """Per movable joint (by name), the body it moves as the dynamics see it.
+
+        Each body is the reduced model's: the joint's URDF link with the links locked to it merged
+        in, any payload and edits included. :meth:`with_inertials` takes the same mapping back.
+        """
+        out = {}
+        for joint_id in range(1, self.model.njoints):
+            inertia = self.model.inertias[joint_id]
+            out[self.model.names[joint_id]] = BodyInertial(
+                float(inertia.mass), np.array(inertia.lever, dtype=float), np.array(inertia.inertia, dtype=float)
             )
-        copy = self._reduced_copy()
-        copy.model.armature[:] = values
-        copy.data = copy.model.createData()
-        return copy
+        return out
+
+    def with_inertials(self, bodies: Mapping[str, BodyInertial | tuple]) -> Robot:
+        """A copy whose named joints move the given bodies instead (the others are kept).
+
+        Args:
+            bodies: ``{joint: (mass [kg], center [m] (3,), inertia [kg m^2] 3 x 3)}`` in the frame
+                of the joint, as :meth:`inertials` gives them (a :class:`BodyInertial` or any
+                3-tuple). The body replaces everything that joint moves in the reduced model
+                (locked links and payload included).
+
+        Raises:
+            UnknownJoint: a key is not a movable joint.
+            InvalidArgument: a mass < 0, a centre that is not 3 finite numbers, an inertia that is
+                not a symmetric positive semi-definite 3 x 3 matrix.
+        """
+        return self._rebuilt(self._full_model, (*self._edits, checked_inertials(bodies, self.joint_names)))
 
     @property
     def body_count(self) -> int:
-        """Bodies of the URDF model (one per joint, locked ones included): what ``with_link_scales`` scales."""
+        """Bodies of the URDF model (one per joint, locked ones included): what ``with_link_scales`` scales.
+
+        The dynamics see fewer when joints are locked: :attr:`reduced_body_count`.
+        """
         return self._full_model.njoints - 1
+
+    @property
+    def reduced_body_count(self) -> int:
+        """Bodies the dynamics see: one per movable joint with the links locked to it (keys of :meth:`inertials`)."""
+        return self.model.njoints - 1
 
     def tool_frame(self) -> int:
         """The frame taken as the tool: the last frame attached to the last joint."""
-        model = self.model
-        last_joint = model.njoints - 1
-        return [i for i, frame in enumerate(model.frames) if frame.parentJoint == last_joint][-1]
+        return tool_frame_index(self.model)
 
     def frame_id(self, name: str | None = None) -> int:
         """Index in ``model.frames`` of frame ``name``; ``None``: the tool (:meth:`tool_frame`).
@@ -601,50 +476,8 @@ class Robot:
         The URDF's limits stay the ones the controllers clamp to and the result reports.
         """
         if self._working is None:
-            self._working = self._compute_working_limits()
+            self._working = working_limits(self)
         return self._working
-
-    def _compute_working_limits(self) -> WorkingLimits:
-        effort, velocity = np.array(self._effort_limit), np.array(self._velocity_limit)
-        prismatic = np.array([k is JointKind.PRISMATIC for k in self.joint_kinds])
-        unit = np.where(prismatic, 0.1, 1.0)  # m/s for rad/s
-        findings = []
-        q = self.configuration(self.neutral_coordinates())
-        try:
-            mobility = np.diag(np.linalg.inv(self.mass_matrix(q)))
-        except np.linalg.LinAlgError:  # singular dynamics: completeness() says so
-            mobility = np.zeros(self.nv)
-        with np.errstate(all="ignore"):
-            acceleration = effort * mobility
-        implausible = (
-            np.isfinite(effort)
-            & np.isfinite(acceleration)
-            & (
-                (acceleration > PLAUSIBLE_ACCELERATION)
-                | ((effort > LARGE_EFFORT) & (acceleration > SENSIBLE_ACCELERATION))
-            )
-        )
-        if implausible.any():
-            sensible = SENSIBLE_ACCELERATION / mobility + 2.0 * np.abs(self.gravity(q))
-            names = [self.joint_names[i] for i in np.flatnonzero(implausible)]
-            findings.append(
-                f"effort limits of {names} ({_listing(effort[implausible])}) would accelerate their joints at "
-                f"{_listing(acceleration[implausible])} rad/s^2, far above what a motor gives its links "
-                f"(placeholders?): the default move, gains and realistic plant use {_listing(sensible[implausible])}"
-                " instead"
-            )
-            effort = np.where(implausible, sensible, effort)
-        fast = np.isfinite(velocity) & (velocity > PLAUSIBLE_VELOCITY * unit)
-        if fast.any():
-            names = [self.joint_names[i] for i in np.flatnonzero(fast)]
-            findings.append(
-                f"velocity limits of {names} ({_listing(velocity[fast])}) are far above the "
-                f"{PLAUSIBLE_VELOCITY:g} rad/s "
-                f"({0.1 * PLAUSIBLE_VELOCITY:g} m/s) an arm joint reaches (placeholders?): the default move uses "
-                f"{SENSIBLE_VELOCITY:g} rad/s ({0.1 * SENSIBLE_VELOCITY:g} m/s) instead"
-            )
-            velocity = np.where(fast, SENSIBLE_VELOCITY * unit, velocity)
-        return WorkingLimits(_read_only(effort), _read_only(velocity), tuple(findings))
 
     # ----------------------------------------------------------------------- completeness
     def completeness(self) -> list[ModelProblem]:
@@ -658,66 +491,7 @@ class Robot:
           that breaks the triangle inequality. (A negative mass or principal moment is refused at
           load: :func:`load_robot`.)
         """
-        problems = []
-        for i, name in enumerate(self.joint_names):
-            lacking = self._missing_limits.get(name, ())
-            bounded = self.joint_kinds[i] is not JointKind.CONTINUOUS
-            if "<limit>" in lacking:
-                needs = [Requirement.EFFORT, Requirement.VELOCITY] + ([Requirement.POSITION] if bounded else [])
-                for requirement in needs:
-                    problems.append(
-                        ModelProblem(name, f"no <limit> element ({requirement.value} missing)", requirement)
-                    )
-                continue
-            for requirement, limits in (
-                (Requirement.EFFORT, self._effort_limit),
-                (Requirement.VELOCITY, self._velocity_limit),
-            ):
-                label = requirement.value
-                if label in lacking:
-                    problems.append(ModelProblem(name, f"<limit> has no {label} attribute", requirement))
-                elif not 0 < limits[i] < math.inf:
-                    problems.append(
-                        ModelProblem(name, f"{label} limit is {limits[i]:g}; it must be finite and > 0", requirement)
-                    )
-            if bounded and not self._position_lower[i] < self._position_upper[i]:
-                problems.append(
-                    ModelProblem(
-                        name,
-                        f"position limits [{self._position_lower[i]:g}, {self._position_upper[i]:g}]: "
-                        "lower must be < upper",
-                        Requirement.POSITION,
-                    )
-                )
-        problems.extend(self._singular_joints())
-        moving = _moving_links(self.model)
-        for link, inertial in self._link_inertials.items():
-            if link not in moving:
-                continue
-            problems.extend(ModelProblem(link, message, Requirement.NONE) for message in _inertial_findings(inertial))
-        return problems
-
-    def _singular_joints(self) -> list[ModelProblem]:
-        """Joints whose subtree carries no mass or inertia along their axis (``H_ii = 0``)."""
-        model, data = self.model, self.model.createData()
-        q = self.configuration(np.clip(np.zeros(self.nv), self._position_lower, self._position_upper))
-        diagonal = np.diag(pin.crba(model, data, q))
-        children = {
-            model.frames[f].parentJoint: model.frames[f].name
-            for f in range(len(model.frames))
-            if model.frames[f].type == pin.FrameType.BODY
-        }
-        scale = max(float(np.abs(diagonal).max(initial=0.0)), 1.0)
-        return [
-            ModelProblem(
-                self.joint_names[i],
-                f"nothing of mass or inertia moves with it (link '{children.get(i + 1, '?')}' and below): "
-                "its forward dynamics would be singular",
-                Requirement.DYNAMICS,
-            )
-            for i in range(self.nv)
-            if not diagonal[i] > 1e-12 * scale
-        ]
+        return completeness(self, self._missing_limits, self._link_inertials)
 
     def check_complete(self, needs: Sequence[Requirement] = ALL_REQUIREMENTS) -> None:
         """Raise :class:`IncompleteModel` listing every problem that blocks one of ``needs``.
@@ -734,316 +508,3 @@ class Robot:
         """The non-blocking findings of :meth:`completeness` and of :meth:`working_limits`, one line each."""
         findings = [f"{p.item}: {p.message}" for p in self.completeness() if not p.blocking]
         return [*self._urdf_notes, *findings, *self.working_limits().findings]
-
-
-def _refuse_impossible_inertials(source: str, model: pin.Model, inertials: Mapping[str, LinkInertial]) -> None:
-    """Refuse a moving link whose mass is negative or whose rotational inertia has a negative principal moment.
-
-    Such a body has no physical meaning and can make ``H(q)`` indefinite (forward dynamics then
-    accelerates against the applied torque). A triangle-inequality violation is only warned about
-    (:meth:`Robot.completeness`): ``H`` stays positive definite, and published files need it
-    (pybullet's xArm 6 breaks it by up to 41 %).
-    """
-    moving = _moving_links(model)
-    for link, inertial in inertials.items():
-        if link not in moving or inertial.mass is None:
-            continue
-        if inertial.mass < 0:
-            raise InvalidURDF(f"{source}: link '{link}' has a negative mass {inertial.mass:g} kg; masses must be >= 0")
-        if inertial.inertia is None or inertial.mass == 0:
-            continue
-        moments = np.linalg.eigvalsh(0.5 * (inertial.inertia + inertial.inertia.T))
-        if moments.min() < -1e-12 * max(float(np.abs(moments).max()), 1e-300):
-            raise InvalidURDF(
-                f"{source}: link '{link}': rotational inertia is not positive (semi-)definite, principal moments "
-                f"{moments.round(12).tolist()} kg m^2; a body's moments are >= 0"
-            )
-
-
-def _inertial_findings(inertial: LinkInertial) -> list[str]:
-    """What is unphysical or missing in one link's inertial."""
-    # A link without geometry and without mass is a frame (tool0, a TCP): nothing to report.
-    if inertial.mass is None:
-        return ["link has geometry but no inertial (carried as massless)"] if inertial.has_geometry else []
-    findings = []
-    if inertial.mass < 0:
-        findings.append(f"negative mass {inertial.mass:g} kg")
-    elif inertial.mass == 0 and inertial.has_geometry:
-        findings.append("link has geometry but zero mass (carried as massless)")
-    if inertial.inertia is not None and inertial.mass != 0:
-        moments = np.linalg.eigvalsh(0.5 * (inertial.inertia + inertial.inertia.T))
-        scale = max(float(np.abs(moments).max()), 1e-300)
-        if moments.min() < -1e-12 * scale:
-            findings.append(
-                f"rotational inertia is not positive definite (principal moments {moments.round(12).tolist()})"
-            )
-        elif moments[0] + moments[1] < moments[2] * (1 - 1e-9):
-            findings.append(
-                f"principal moments {moments.round(12).tolist()} break the triangle inequality (I1 + I2 >= I3)"
-            )
-    return findings
-
-
-def _listing(values) -> str:
-    return ", ".join(f"{x:.3g}" for x in values)
-
-
-def is_real_number(value) -> bool:
-    """True for a real number (Python or numpy int/float), False for bools, strings, arrays."""
-    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
-
-
-def wrap_angle(angle):
-    """``angle`` [rad] mapped to [-pi, pi): the short way round."""
-    return np.remainder(angle + math.pi, 2 * math.pi) - math.pi
-
-
-def _read_only(array) -> np.ndarray:
-    out = np.array(array, dtype=float)
-    out.flags.writeable = False
-    return out
-
-
-def _read_only_int(values) -> np.ndarray:
-    out = np.array(values, dtype=int)
-    out.flags.writeable = False
-    return out
-
-
-def _moving_links(model: pin.Model) -> set[str]:
-    """URDF link (body frame) names that move with at least one joint of ``model``."""
-    moving = set()
-    for frame in model.frames:
-        if frame.type == pin.FrameType.BODY and frame.parentJoint > 0:
-            moving.add(frame.name)
-    return moving
-
-
-def _lock_plan(model: pin.Model, locked: Mapping[str, float | None]) -> tuple[list[int], np.ndarray]:
-    """Joint ids to lock and the full configuration they are held at (None: zero, clipped)."""
-    movable = [model.names[i] for i in range(1, model.njoints)]
-    q = pin.neutral(model)
-    q = np.clip(q, model.lowerPositionLimit, model.upperPositionLimit)
-    ids = []
-    for name, value in locked.items():
-        if not model.existJointName(name):
-            raise UnknownJoint(f"cannot lock unknown joint '{name}'; joints are {movable}")
-        joint_id = model.getJointId(name)
-        joint = model.joints[joint_id]
-        ids.append(joint_id)
-        if value is None:
-            continue
-        if not math.isfinite(float(value)):
-            raise InvalidArgument(f"lock value of joint '{name}' must be finite, got {value!r}")
-        if joint.nq == 2:
-            q[joint.idx_q : joint.idx_q + 2] = (math.cos(value), math.sin(value))
-        else:
-            lo, hi = model.lowerPositionLimit[joint.idx_q], model.upperPositionLimit[joint.idx_q]
-            if lo < hi and not lo <= value <= hi:
-                raise InvalidArgument(f"lock value {value} of joint '{name}' is outside its limits [{lo}, {hi}]")
-            q[joint.idx_q] = value
-    return sorted(ids), q
-
-
-# ----------------------------------------------------------------------------------- loading
-def _link_inertials(urdf_xml: str) -> dict[str, LinkInertial]:
-    """Per URDF link, its inertial as written (yourdfpy's model)."""
-    import io
-
-    import yourdfpy
-
-    urdf = yourdfpy.URDF.load(io.BytesIO(urdf_xml.encode("utf-8")), build_scene_graph=False, load_meshes=False)
-    out = {}
-    for link in urdf.robot.links:
-        inertial = link.inertial
-        has_geometry = bool(link.visuals or link.collisions)
-        if inertial is None or inertial.mass is None:
-            out[link.name] = LinkInertial(None, None, has_geometry)
-        else:
-            inertia = None if inertial.inertia is None else np.asarray(inertial.inertia, dtype=float)
-            out[link.name] = LinkInertial(float(inertial.mass), inertia, has_geometry)
-    return out
-
-
-_GRIPPER_WORDS = ("finger", "gripper", "jaw")
-
-
-def gripper_joints(urdf_xml: str) -> dict[str, float]:
-    """The joints of a gripper, and the value each is locked at, by this rule.
-
-    1. ``<mimic>`` joints and the joints they mimic (their drivers). The driver is held at 0
-       moved into its limits, each mimic joint at ``multiplier * driver + offset``: consistent
-       with the coupling, which the plant does not model (Pinocchio's own mimic joints would add
-       no coordinate; locking keeps every coordinate a real, independent joint).
-    2. Movable joints with no movable joint below them (leaves) where two or more such leaves hang
-       below the same movable joint: the fingers of a parallel gripper beyond the last wrist joint.
-    3. Movable leaves whose name contains "finger", "gripper" or "jaw" (single-finger grippers).
-
-    Joints of rules 2 and 3 are held at 0 moved into their limits.
-    """
-    import lxml.etree as etree
-
-    root = etree.fromstring(urdf_xml.encode("utf-8"))
-    joints = {j.get("name"): j for j in root.findall("joint")}
-    movable = {name for name, j in joints.items() if j.get("type") in ("revolute", "prismatic", "continuous")}
-    parent_joint = {}  # child link -> joint
-    for name, joint in joints.items():
-        parent_joint[joint.find("child").get("link")] = name
-
-    def limits(name: str) -> tuple[float, float]:
-        limit = joints[name].find("limit")
-        if joints[name].get("type") == "continuous" or limit is None:
-            return -math.inf, math.inf
-        lower, upper = float(limit.get("lower", 0.0)), float(limit.get("upper", 0.0))
-        return (lower, upper) if lower < upper else (-math.inf, math.inf)
-
-    def held(name: str, value: float) -> float:
-        lower, upper = limits(name)
-        return float(min(max(value, lower), upper))
-
-    def movable_ancestor(name: str) -> str | None:
-        link = joints[name].find("parent").get("link")
-        while link in parent_joint:
-            above = parent_joint[link]
-            if above in movable:
-                return above
-            link = joints[above].find("parent").get("link")
-        return None
-
-    locked: dict[str, float] = {}
-    for name in sorted(movable):
-        mimic = joints[name].find("mimic")
-        if mimic is None or mimic.get("joint") not in movable:
-            continue
-        driver = mimic.get("joint")
-        locked.setdefault(driver, held(driver, 0.0))
-        multiplier, offset = float(mimic.get("multiplier", 1.0)), float(mimic.get("offset", 0.0))
-        locked[name] = held(name, multiplier * locked[driver] + offset)
-    has_movable_child = {movable_ancestor(name) for name in movable}
-    leaves = [name for name in movable if name not in has_movable_child]
-    below: dict[str | None, list[str]] = {}
-    for name in leaves:
-        below.setdefault(movable_ancestor(name), []).append(name)
-    for wrist, fingers in below.items():
-        if len(fingers) >= 2 and wrist is not None:
-            for name in fingers:
-                locked.setdefault(name, held(name, 0.0))
-    for name in leaves:
-        if any(word in name.lower() for word in _GRIPPER_WORDS):
-            locked.setdefault(name, held(name, 0.0))
-    return locked
-
-
-def _build(
-    name: str, source: str, document: UrdfDocument, locked: Mapping[str, float | None], package_dirs: Sequence[str]
-) -> Robot:
-    urdf_xml = document.xml
-    with quiet_stderr() as parser_lines:
-        try:
-            full_model = pin.buildModelFromXML(urdf_xml)
-        except (RuntimeError, ValueError) as exc:
-            failure: str | None = str(exc)
-        else:
-            failure = None
-    if failure is not None:
-        # urdfdom's first line says what is wrong; the exception only that something is.
-        detail = next(
-            (line.removeprefix("Error:").strip() for line in parser_lines if line.startswith("Error:")), failure
-        )
-        raise InvalidURDF(f"{source}: Pinocchio cannot read it: {detail}")
-    if full_model.njoints <= 1:
-        raise InvalidURDF(f"{source}: the URDF has no movable joint")
-    inertials = _link_inertials(urdf_xml)
-    _refuse_impossible_inertials(source, full_model, inertials)
-    motors = {}
-    if source == "generated":
-        from ..models import scara
-
-        motors = {joint: scara.MOTORS[motor] for joint, motor in scara.JOINT_MOTORS.items()}
-    return Robot(
-        name=name,
-        source=source,
-        urdf_xml=urdf_xml,
-        full_model=full_model,
-        locked_joints=locked,
-        package_dirs=package_dirs,
-        motors=motors,
-        link_inertials=inertials,
-        missing_limits=document.missing_limits,
-        urdf_notes=document.notes,
-    )
-
-
-def load_robot(
-    spec: str | Path,
-    *,
-    locked_joints: Mapping[str, float] | Sequence[str] | None = None,
-    package_dirs: Sequence[str | Path] = (),
-    unlocked_joints: Sequence[str] = (),
-) -> Robot:
-    """Load a robot by catalog name or URDF path.
-
-    Args:
-        spec: ``"scara"`` (the paper's 2-DOF case: joints 3 and 4 locked at
-            :data:`scara_pin.catalog.SCARA_2DOF_LOCK`), ``"scara-4dof"``, another name from
-            :data:`scara_pin.catalog.CATALOG` (``ur5``, ``panda`` ...), or a path to a URDF.
-        locked_joints: joints to lock, as ``{name: value}`` or a list of names (held at zero,
-            moved inside the joint's limits). ``None`` keeps the default: the catalog's (Panda's
-            fingers, the SCARA's joints 3-4), or for a URDF path its gripper joints found by
-            :func:`gripper_joints`; ``{}`` locks nothing.
-        package_dirs: extra folders for resolving ``package://`` mesh paths; the
-            example-robot-data root and the URDF's folder's ancestors are always searched.
-        unlocked_joints: joints to take out of the default lock (with ``locked_joints=None``).
-
-    Raises:
-        RobotNotFound: unknown name and no such file (the message lists the known names).
-        InvalidURDF: malformed XML, entity declarations, no movable joint, unsupported joints.
-        UnknownJoint: a joint to lock does not exist.
-    """
-    spec_str = str(spec)
-    entry = catalog.CATALOG.get(spec_str)
-    dirs = [str(d) for d in package_dirs]
-    if entry is not None:
-        if entry.urdf is None:
-            from ..models import scara
-
-            name, source, xml = spec_str, "generated", check_urdf_text(scara.urdf_string(), "generated SCARA")
-        else:
-            root = catalog.example_robot_data_root()
-            path = root / "example-robot-data" / "robots" / entry.urdf
-            name, source, xml = spec_str, str(path), read_urdf(path)
-            dirs.append(str(root))
-        default_lock = entry.locked_joints
-    else:
-        path = Path(spec_str).expanduser()
-        if not path.is_file():
-            raise RobotNotFound(
-                f"unknown robot '{spec_str}': not a URDF file, and not a known name; "
-                f"known: {', '.join(catalog.known_robot_names())}"
-            )
-        name, source, xml = path.stem, str(path), read_urdf(path)
-        dirs.extend(str(p) for p in path.resolve().parents)
-        try:
-            dirs.append(str(catalog.example_robot_data_root()))
-        except MissingDependency:  # meshes of example-robot-data simply stay unresolved
-            pass
-        default_lock = gripper_joints(xml.xml)
-    locked: dict[str, float | None]
-    if locked_joints is None:
-        locked = dict(default_lock)
-        for joint in unlocked_joints:
-            if joint not in locked:
-                raise UnknownJoint(
-                    f"cannot unlock '{joint}': it is not locked by default; locked by default: {sorted(default_lock)}"
-                )
-            del locked[joint]
-    elif isinstance(locked_joints, Mapping):
-        bad = {k: v for k, v in locked_joints.items() if not is_real_number(v)}
-        if bad:
-            raise InvalidArgument(f"lock values must be numbers [rad or m], got {bad}")
-        locked = {str(k): float(v) for k, v in locked_joints.items()}
-    elif isinstance(locked_joints, str):
-        raise InvalidArgument(f"locked_joints must be a list of names or a mapping, got the string {locked_joints!r}")
-    else:
-        locked = {str(k): None for k in locked_joints}
-    return _build(name, source, xml, locked, dirs)
