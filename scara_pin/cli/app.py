@@ -12,7 +12,7 @@ import signal
 import sys
 from collections.abc import Iterator, Sequence
 
-from .errors import ScaraPinError
+from ..errors import ScaraPinError
 
 __all__ = ["main"]
 
@@ -48,8 +48,8 @@ def _stop_on_signals() -> Iterator[None]:
 
 
 def _cmd_robots(args: argparse.Namespace) -> int:
-    from .catalog import CATALOG
-    from .robot import load_robot
+    from ..catalog import CATALOG
+    from ..robot import load_robot
 
     for name, entry in CATALOG.items():
         try:
@@ -79,7 +79,7 @@ def _add_gain_options(target, describe) -> None:
 
 def _gain_options() -> dict[str, tuple[str, str, bool, list[str]]]:
     """CLI option -> (gain name, help, flag, controllers), from the controller registry."""
-    from .controllers import CONTROLLERS
+    from ..controllers import CONTROLLERS
 
     options: dict[str, tuple[str, str, bool, list[str]]] = {}
     for name, cls in CONTROLLERS.items():
@@ -101,7 +101,7 @@ def _numbers(text: str) -> float | list[float]:
 def _scenario_from_args(args: argparse.Namespace):
     import dataclasses
 
-    from .scenario import Scenario, load_scenario
+    from ..scenario import Scenario, load_scenario
 
     scenario = load_scenario(args.config) if args.config else Scenario()
     changes: dict = {}
@@ -173,7 +173,7 @@ def _point(text: str) -> list[float]:
 
 
 def _add_reference_options(parser: argparse.ArgumentParser, *, speed: bool) -> None:
-    from .planning import TIME_LAWS
+    from ..planning import TIME_LAWS
 
     group = parser.add_argument_group("the move (a tool path: --start and one --tool-pose per line segment)")
     group.add_argument("--kind", choices=list(TIME_LAWS), help="the time law of the move [default: lspb]")
@@ -235,7 +235,7 @@ def _add_plant_options(parser: argparse.ArgumentParser) -> None:
     for option, (field, _, text) in _PLANT_OPTIONS.items():
         kind = int if field in ("delay_ticks", "seed") else float if field in ("velocity_cutoff",) else _numbers
         if field == "velocity_estimator":
-            from .estimation import ESTIMATORS
+            from ..estimation import ESTIMATORS
 
             text = f"{text} one of {', '.join(ESTIMATORS)} (its defaults) [default: difference]"
             group.add_argument(f"--{option}", dest="plant_velocity_estimator", choices=list(ESTIMATORS), help=text)
@@ -341,8 +341,8 @@ def summary_json(result, metrics, tool=None) -> dict:
 def _cmd_simulate(args: argparse.Namespace) -> int:
     import json
 
-    from .loop import chattering_finding, torque_sweep_rate
-    from .metrics import tool_metrics, tracking_metrics, with_tool_path
+    from ..loop import chattering_finding, torque_sweep_rate
+    from ..metrics import tool_metrics, tracking_metrics, with_tool_path
 
     scenario = _scenario_from_args(args)
     _check_outputs(args)
@@ -381,8 +381,8 @@ def _check_outputs(args: argparse.Namespace) -> None:
     """Reject outputs that cannot be written before the run, so a long run never ends in a write error."""
     from pathlib import Path
 
-    from .errors import InvalidArgument, MissingDependency
-    from .files import check_writable
+    from ..errors import InvalidArgument, MissingDependency
+    from ..files import check_writable
 
     seen: dict[Path, str] = {}
     for option, suffixes in _OUTPUTS:
@@ -411,8 +411,8 @@ def _check_outputs(args: argparse.Namespace) -> None:
 
 def _write_outputs(args: argparse.Namespace, result, robot=None) -> None:
     """Every file output the options ask for, all or none (see :class:`scara_pin.files.StagedOutputs`)."""
-    from .files import StagedOutputs
-    from .results import save_csv, save_npz
+    from ..files import StagedOutputs
+    from ..results import save_csv, save_npz
 
     wanted = [(option, getattr(args, option, None)) for option, _ in _OUTPUTS]
     if not any(path for _, path in wanted):
@@ -426,11 +426,11 @@ def _write_outputs(args: argparse.Namespace, result, robot=None) -> None:
             elif option == "csv":
                 outputs.stage(path, lambda tmp: save_csv(result, tmp))
             elif option == "plot":
-                from .viz import plot_result
+                from ..viz import plot_result
 
                 outputs.stage(path, lambda tmp: plot_result(result, tmp, robot=robot))
             else:
-                from .viz import export_html, robot_for_result
+                from ..viz import export_html, robot_for_result
 
                 drawn = robot if robot is not None else robot_for_result(result)
 
@@ -459,7 +459,7 @@ def _live_view(args: argparse.Namespace, result, robot=None) -> None:
         return
     import time
 
-    from .viz import TrackingScene, robot_for_result
+    from ..viz import TrackingScene, robot_for_result
 
     scene = TrackingScene(robot if robot is not None else robot_for_result(result))
     try:
@@ -481,7 +481,7 @@ def _live_view(args: argparse.Namespace, result, robot=None) -> None:
 
 
 def _cmd_view(args: argparse.Namespace) -> int:
-    from .results import load_result
+    from ..results import load_result
 
     args.out = args.csv = args.plot = None
     _check_outputs(args)
@@ -503,7 +503,7 @@ def _scales(text: str) -> list[float]:
 
 def _speed_scales(text: str) -> list[float]:
     """``--speed-scale``: finite numbers > 0, comma-separated."""
-    from .trajectories.scaled import MAX_SPEED_SCALE
+    from ..trajectories.scaled import MAX_SPEED_SCALE
 
     values = _scales(text)
     bad = [v for v in values if not (0 < v <= MAX_SPEED_SCALE)]
@@ -536,8 +536,8 @@ def _add_study_scenario_options(parser: argparse.ArgumentParser) -> None:
 def _cmd_compare(args: argparse.Namespace) -> int:
     import json
 
-    from .controllers import CONTROLLERS
-    from .studies import compare
+    from ..controllers import CONTROLLERS
+    from ..studies import compare
 
     if args.plot:
         _check_outputs(argparse.Namespace(plot=args.plot))
@@ -547,7 +547,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         return _speed_study(args, base, controllers)
     rows = compare(base, controllers, args.mass_scales, batch=args.batch)
     if args.plot:
-        from .viz import plot_comparison
+        from ..viz import plot_comparison
 
         plot_comparison(rows, args.plot)
         _wrote(args.plot, "figure")
@@ -577,11 +577,11 @@ def _speed_study(args: argparse.Namespace, base, controllers: list[str]) -> int:
     """``compare --speed-scale``: the grid over speeds, its table, the fastest speed within the tolerance."""
     import json
 
-    from .studies import compare
-    from .studies.speed import fastest_within, motor_speed_limits
+    from ..studies import compare
+    from ..studies.speed import fastest_within, motor_speed_limits
 
     if not (args.tolerance > 0 and args.tolerance < float("inf")):
-        from .errors import InvalidArgument
+        from ..errors import InvalidArgument
 
         raise InvalidArgument(f"--tolerance must be a finite number > 0 [mm], got {args.tolerance}")
     robot = base.load_robot()
@@ -589,7 +589,7 @@ def _speed_study(args: argparse.Namespace, base, controllers: list[str]) -> int:
     rows = compare(base, controllers, args.mass_scales, batch=args.batch, speed_scales=args.speed_scales)
     fastest = fastest_within(rows, args.tolerance)
     if args.plot:
-        from .viz.speed import plot_speed_study
+        from ..viz.speed import plot_speed_study
 
         plot_speed_study(rows, args.plot, tolerance_mm=args.tolerance, motor_limits=limits)
         _wrote(args.plot, "figure")
@@ -627,9 +627,9 @@ def _speed_study(args: argparse.Namespace, base, controllers: list[str]) -> int:
 def _cmd_montecarlo(args: argparse.Namespace) -> int:
     import json
 
-    from .controllers import CONTROLLERS
-    from .studies import close_executor
-    from .studies.montecarlo import check_rows_output, montecarlo, summarise, write_rows
+    from ..controllers import CONTROLLERS
+    from ..studies import close_executor
+    from ..studies.montecarlo import check_rows_output, montecarlo, summarise, write_rows
 
     if args.out:  # its format, its writer and its folder, before the study
         check_rows_output(args.out, "--out")
@@ -680,7 +680,7 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
         write_rows(rows, args.out, settings)
         _wrote(args.out, "rows")
     if args.plot:
-        from .viz import plot_distributions
+        from ..viz import plot_distributions
 
         plot_distributions(rows, args.plot)
         _wrote(args.plot, "figure")
@@ -703,7 +703,7 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
 
 def _study_executor(args: argparse.Namespace):
     """The executor ``--workers``, ``--scheduler`` and ``--cluster-timeout`` ask for (None: this process)."""
-    from .studies import executor_for
+    from ..studies import executor_for
 
     if args.scheduler is None and args.workers == 1:
         return None
@@ -720,14 +720,14 @@ def _study_executor(args: argparse.Namespace):
 def _cmd_tune(args: argparse.Namespace) -> int:
     import json
 
-    from .studies import close_executor
-    from .studies.tune import scenario_toml, tune, write_scenario
+    from ..studies import close_executor
+    from ..studies.tune import scenario_toml, tune, write_scenario
 
     if args.out:
-        from .files import check_writable
+        from ..files import check_writable
 
         if not args.out.lower().endswith(".toml"):
-            from .errors import InvalidArgument
+            from ..errors import InvalidArgument
 
             raise InvalidArgument(f"--out must end in .toml, got '{args.out}'")
         check_writable(args.out, "--out")
@@ -797,7 +797,7 @@ def _add_visual_options(parser: argparse.ArgumentParser, *, live_flag: bool) -> 
 
 
 def _add_simulate_options(parser: argparse.ArgumentParser) -> None:
-    from .controllers import CONTROLLERS
+    from ..controllers import CONTROLLERS
 
     parser.add_argument("--config", metavar="SCENARIO.toml", help="a TOML scenario; options given here override it")
     parser.add_argument("--robot", help="catalog name (see `scara-pin robots`) or URDF path [default: scara]")
@@ -832,11 +832,11 @@ def _add_simulate_options(parser: argparse.ArgumentParser) -> None:
 
 
 def _cmd_ros_controller(args: argparse.Namespace) -> int:
-    from .ros.dds import import_rclpy
+    from ..ros.dds import import_rclpy
 
     _check_ros_outputs(args)
     import_rclpy()  # one line naming the extra, before any work
-    from .ros.controller import ControllerOptions, run_controller
+    from ..ros.controller import ControllerOptions, run_controller
 
     scenario = _scenario_from_args(args)
     options = ControllerOptions(
@@ -861,11 +861,11 @@ def _cmd_ros_controller(args: argparse.Namespace) -> int:
 
 
 def _cmd_ros_sim(args: argparse.Namespace) -> int:
-    from .ros.dds import import_rclpy
+    from ..ros.dds import import_rclpy
 
     _check_ros_outputs(args)
     import_rclpy()
-    from .ros.sim import SimOptions, run_sim
+    from ..ros.sim import SimOptions, run_sim
 
     scenario = _scenario_from_args(args)
     options = SimOptions(
@@ -884,8 +884,8 @@ def _cmd_ros_sim(args: argparse.Namespace) -> int:
 
 
 def _check_ros_outputs(args: argparse.Namespace) -> None:
-    from .errors import InvalidArgument
-    from .files import check_writable
+    from ..errors import InvalidArgument
+    from ..files import check_writable
 
     for option in ("out", "timing"):
         value = getattr(args, option)
@@ -899,7 +899,7 @@ def _check_ros_outputs(args: argparse.Namespace) -> None:
 
 
 def _add_ros_options(parser: argparse.ArgumentParser, *, controller: bool) -> None:
-    from .ros.driver import EXECUTORS
+    from ..ros.driver import EXECUTORS
 
     group = parser.add_argument_group("ROS 2")
     group.add_argument(
@@ -979,7 +979,7 @@ def _add_ros_options(parser: argparse.ArgumentParser, *, controller: bool) -> No
 
 
 def _add_ros_scenario_options(parser: argparse.ArgumentParser, *, plant: bool) -> None:
-    from .controllers import CONTROLLERS
+    from ..controllers import CONTROLLERS
 
     parser.add_argument(
         "--config", metavar="SCENARIO.toml", help="a TOML scenario (as simulate's); options override it"
@@ -1001,7 +1001,7 @@ def _add_ros_scenario_options(parser: argparse.ArgumentParser, *, plant: bool) -
 
 
 def _add_cluster_timeout(parser: argparse.ArgumentParser) -> None:
-    from .studies.runner import CLUSTER_TIMEOUT
+    from ..studies.runner import CLUSTER_TIMEOUT
 
     parser.add_argument(
         "--cluster-timeout",
@@ -1022,7 +1022,7 @@ class _OneLineParser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``scara-pin`` (all subcommands)."""
-    from .studies.runner import DEFAULT_BATCH
+    from ..studies.runner import DEFAULT_BATCH
 
     parser = _OneLineParser(
         prog="scara-pin", description="Sliding-mode control of robot arms on Pinocchio (Mendes et al. 2002)."

@@ -1,0 +1,5 @@
+"""The ``scara-pin`` command (see :mod:`.app`)."""
+
+from .app import main
+
+__all__ = ["main"]

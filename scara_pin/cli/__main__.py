@@ -1,0 +1,7 @@
+"""``python -m scara_pin.cli``: the ``scara-pin`` command."""
+
+import sys
+
+from .app import main
+
+sys.exit(main())
