@@ -20,20 +20,20 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from . import paper
-from .controllers import CONTROLLERS, Controller
-from .errors import InvalidArgument, InvalidScenario
-from .feasibility import EFFORT_SHARE, effort_demand, time_scale_to_fit
-from .loop import ControlLoop, SimulatedDriver, switching_gain_findings
-from .planning import TIME_LAWS, TOOL_LIMIT_RANGE, jerk_limited_reference, time_optimal_reference, tool_path_reference
-from .plant import PLANT_PRESETS, PRESET_FIELDS, Integrator, PlantSpec, check_plant_field, plant_preset
-from .robot import JointKind, Requirement, Robot, is_real_number, load_robot
-from .simulation import BatchSimulation, Simulation
-from .trajectories import LSPB, Piecewise, Quintic, Trajectory
-from .trajectories.path import JointPath
-from .trajectories.scaled import TimeScaled, check_speed_scale
-from .trajectories.tool_path import ToolWaypoint
-from .tuning import (
+from .. import paper
+from ..controllers import CONTROLLERS, Controller
+from ..errors import InvalidArgument, InvalidScenario
+from ..feasibility import EFFORT_SHARE, effort_demand, time_scale_to_fit
+from ..loop import ControlLoop, SimulatedDriver, switching_gain_findings
+from ..planning import TIME_LAWS, TOOL_LIMIT_RANGE, jerk_limited_reference, time_optimal_reference, tool_path_reference
+from ..plant import PLANT_PRESETS, PRESET_FIELDS, Integrator, PlantSpec, check_plant_field, plant_preset
+from ..robot import JointKind, Requirement, Robot, is_real_number, load_robot
+from ..simulation import BatchSimulation, Simulation
+from ..trajectories import LSPB, Piecewise, Quintic, Trajectory
+from ..trajectories.path import JointPath
+from ..trajectories.scaled import TimeScaled, check_speed_scale
+from ..trajectories.tool_path import ToolWaypoint
+from ..tuning import (
     MODEL_ERROR,
     TOLERANCE_SHARE,
     default_gains,
@@ -791,7 +791,7 @@ def scenario_from_dict(data: Mapping[str, Any], *, origin: str = "scenario") -> 
         raise InvalidScenario(f"{origin}: {exc}") from None
 
 
-SHIPPED_SCENARIOS = Path(__file__).resolve().parent / "scenarios"
+SHIPPED_SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
 """Example scenario files shipped with the package (``--config NAME`` finds them)."""
 
 
