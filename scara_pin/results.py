@@ -21,6 +21,7 @@ __all__ = [
     "LimitViolation",
     "SimulationResult",
     "ToolPath",
+    "build_result",
     "limit_violations",
     "load_result",
     "logged_positions",
@@ -194,6 +195,76 @@ class SimulationResult:
     def sim_time_s(self) -> float:
         """Simulated time [s]."""
         return float(self.t[-1] - self.t[0])
+
+
+def build_result(
+    plant,
+    *,
+    controller: str,
+    t: np.ndarray,
+    q: np.ndarray,
+    v: np.ndarray,
+    reference: Reference,
+    tau: np.ndarray,
+    sigma: np.ndarray | None,
+    effort_limit: np.ndarray,
+    control_period: float,
+    plant_step: float,
+    integrator: str,
+    wall_time_s: float,
+    parameters: dict[str, Any],
+    metadata: dict[str, Any],
+) -> SimulationResult:
+    """A run's result from its logs: the one place a :class:`SimulationResult` is assembled from a run.
+
+    The simulation, the control loop and ``ros-sim`` call it; :func:`load_result` gives back what
+    it assembled. From the logs it derives the joint coordinates (continuous joints unwrapped on
+    the reference's turn, :func:`logged_positions`), the ticks at the effort limit and the joints
+    that left their position limits (:func:`limit_violations`), all on ``plant``'s joints.
+
+    Args:
+        plant: the :class:`~scara_pin.robot.Robot` that ran (its name, joints and position limits).
+        controller: the law's name.
+        t: tick times [s], (N,).
+        q: logged configurations, (N, nq).
+        v: logged joint velocities, (N, nv).
+        reference: desired coordinates, velocities and accelerations per tick, (N, nv) each.
+        tau: applied torques, (N, nv).
+        sigma: the sliding variable per tick, or None.
+        effort_limit: the limits the law clamps to [N m or N], (nv,).
+        control_period: [s].
+        plant_step: [s].
+        integrator: its name (``"hardware"`` for a real arm).
+        wall_time_s: wall time of the loop [s].
+        parameters: the law's gains.
+        metadata: whatever reproduces the run.
+    """
+    # An empty log has no first reference sample to unwrap on.
+    position = logged_positions(plant, q, reference.q[0]) if len(t) else plant.coordinates(q)
+    return SimulationResult(
+        robot=plant.name,
+        controller=controller,
+        joint_names=plant.joint_names,
+        joint_kinds=tuple(k.value for k in plant.joint_kinds),
+        t=t,
+        q=q,
+        position=position,
+        v=v,
+        reference=reference,
+        tau=tau,
+        saturated=np.abs(tau) >= effort_limit,
+        sigma=sigma,
+        effort_limit=np.array(effort_limit),
+        control_period=control_period,
+        plant_step=plant_step,
+        integrator=integrator,
+        wall_time_s=wall_time_s,
+        parameters=parameters,
+        metadata=metadata,
+        joint_limit_violations=limit_violations(
+            plant.joint_names, position, t, plant.position_lower, plant.position_upper
+        ),
+    )
 
 
 def save_npz(result: SimulationResult, path: str | Path) -> Path:

@@ -29,7 +29,7 @@ import numpy as np
 from .controllers import Controller
 from .errors import DivergenceError, InvalidArgument, InvalidState
 from .plant import Integrator, Plant
-from .results import SimulationResult, limit_violations, logged_positions
+from .results import SimulationResult, build_result
 from .robot import Robot, is_real_number
 from .trajectories import Reference, Trajectory
 
@@ -228,31 +228,23 @@ class Simulation:
         if member is not ...:  # a member's own arrays, as a single run has them
             q_log, v_log, tau_log = q_log.copy(), v_log.copy(), tau_log.copy()
             sigma_log = None if sigma_log is None else sigma_log.copy()
-        times, ref = logs.times, logs.reference
-        position = logged_positions(plant, q_log, ref.q[0])
-        return SimulationResult(
-            robot=plant.name,
+        ref = logs.reference
+        return build_result(
+            plant,
             controller=controller.name,
-            joint_names=plant.joint_names,
-            joint_kinds=tuple(k.value for k in plant.joint_kinds),
-            t=times,
+            t=logs.times,
             q=q_log,
-            position=position,
             v=v_log,
             reference=Reference(ref.q, ref.v, ref.a),
             tau=tau_log,
-            saturated=np.abs(tau_log) >= controller.robot.effort_limit,
             sigma=sigma_log,
-            effort_limit=np.array(controller.robot.effort_limit),
+            effort_limit=controller.robot.effort_limit,
             control_period=self.control_period,
             plant_step=self.plant_step,
             integrator=self.integrator.value,
             wall_time_s=logs.wall_time if self._batch is None else logs.wall_time / self._batch,
             parameters=controller.parameters(),
             metadata=metadata,
-            joint_limit_violations=limit_violations(
-                plant.joint_names, position, times, plant.position_lower, plant.position_upper
-            ),
         )
 
     def _diverged(self, t: float, q: np.ndarray, v: np.ndarray | None, why: str) -> None:

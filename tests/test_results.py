@@ -219,3 +219,71 @@ def test_csv_carries_the_tool_in_mm_and_mrad(tool_run, tmp_path):
     table = np.loadtxt(tmp_path / "run.csv", delimiter=",", skiprows=4)
     np.testing.assert_allclose(table[:, -2], 1e3 * tool_run.tool.position_error_norm)
     np.testing.assert_allclose(table[:, -1], 1e3 * tool_run.tool.orientation_error)
+
+
+# ------------------------------------------------- build_result: one assembly for every run
+def result_of(robot, coordinates, tau=None, reference_start=None):
+    """``build_result`` on a hand-made log through ``coordinates`` (ticks x nv) at 1 ms."""
+    from scara_pin.results import build_result
+    from scara_pin.trajectories import Reference
+
+    coordinates = np.asarray(coordinates, dtype=float)
+    ticks = coordinates.shape[0]
+    desired = coordinates.copy()
+    if reference_start is not None:
+        desired[:] = reference_start
+    zeros = np.zeros_like(coordinates)
+    return build_result(
+        robot,
+        controller="test",
+        t=1e-3 * np.arange(ticks),
+        q=robot.configuration(coordinates),
+        v=zeros,
+        reference=Reference(desired, zeros, zeros),
+        tau=zeros if tau is None else np.asarray(tau, dtype=float),
+        sigma=None,
+        effort_limit=robot.effort_limit,
+        control_period=1e-3,
+        plant_step=1e-3,
+        integrator="rk4",
+        wall_time_s=1.0,
+        parameters={},
+        metadata={},
+    )
+
+
+def test_build_result_unwraps_continuous_joints_on_the_references_turn(load):
+    robot = load("kinova")  # continuous joints, stored as (cos, sin) in q
+    joint = int(robot.continuous_joints[0])
+    angles = np.linspace(3.0, 3.6, 7)  # crosses pi, where atan2 jumps to -pi
+    coordinates = np.zeros((7, robot.nv))
+    coordinates[:, joint] = angles
+    start = coordinates[0].copy()
+    start[joint] += 2 * np.pi  # the reference is one turn up: the log is put on its turn
+    result = result_of(robot, coordinates, reference_start=start)
+    np.testing.assert_allclose(result.position[:, joint], angles + 2 * np.pi, atol=1e-12)
+    assert result.joint_kinds[joint] == "continuous"
+    np.testing.assert_allclose(result.position_error[:, joint], angles - angles[0], atol=1e-12)
+
+
+def test_build_result_has_the_unlocked_joints_and_the_ticks_at_the_limit(scara):
+    limit = scara.effort_limit
+    tau = np.array([[0.5 * limit[0], -limit[1]], [limit[0], 0.0], [-1.01 * limit[0], 0.999 * limit[1]]])
+    result = result_of(scara, np.zeros((3, 2)), tau=tau)
+    assert result.joint_names == ("joint1", "joint2") and result.position.shape == (3, 2)  # joints 3-4 locked
+    np.testing.assert_array_equal(result.saturated, [[False, True], [True, False], [True, False]])
+    np.testing.assert_array_equal(result.effort_limit, limit)
+
+
+def test_build_result_names_each_joint_that_left_its_limits(load):
+    robot = load("panda")
+    upper, lower = robot.position_upper, robot.position_lower
+    coordinates = np.tile(robot.neutral_coordinates(), (6, 1))
+    coordinates[3:5, 3] = upper[3] + np.array([0.02, 0.05])  # ticks 3 and 4 past the upper limit
+    coordinates[5, 1] = lower[1] - 0.01
+    result = result_of(robot, coordinates)
+    violations = {v.joint: v for v in result.joint_limit_violations}
+    assert sorted(violations) == sorted([robot.joint_names[1], robot.joint_names[3]])
+    assert violations[robot.joint_names[3]].first_time == pytest.approx(3e-3)
+    assert violations[robot.joint_names[3]].largest_excursion == pytest.approx(0.05, abs=1e-12)
+    assert violations[robot.joint_names[1]].largest_excursion == pytest.approx(0.01, abs=1e-12)

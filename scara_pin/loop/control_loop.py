@@ -28,7 +28,7 @@ import numpy as np
 from ..controllers import Controller
 from ..errors import InvalidArgument, InvalidState
 from ..metrics import with_tool_path
-from ..results import SimulationResult, limit_violations, logged_positions
+from ..results import SimulationResult, build_result
 from ..robot import is_real_number
 from ..safety import Guard, SafeCommand, SafeState, TickView, Trip, default_guards
 from ..simulation import tick_count
@@ -393,7 +393,6 @@ class ControlLoop:
             sigma = np.full((len(records), robot.nv), np.nan)
             if computed:
                 sigma[[r is not None for r in records]] = controller.sigma_history(computed)
-        position = logged_positions(robot, q, reference.q[0])
         work = np.array(compute)
         metadata = dict(self.metadata)
         metadata.setdefault("robot", {"spec": robot.name if robot.source == "generated" else robot.source})
@@ -410,29 +409,22 @@ class ControlLoop:
             },
             "warnings": list(self.warnings),
         }
-        result = SimulationResult(
-            robot=robot.name,
+        result = build_result(
+            robot,
             controller=controller.name,
-            joint_names=robot.joint_names,
-            joint_kinds=tuple(k.value for k in robot.joint_kinds),
             t=t,
             q=q,
-            position=position,
             v=v,
             reference=reference,
             tau=tau,
-            saturated=np.abs(tau) >= robot.effort_limit,
             sigma=sigma,
-            effort_limit=np.array(robot.effort_limit),
+            effort_limit=robot.effort_limit,
             control_period=self.control_period,
             plant_step=float(getattr(self.driver, "plant_step", self.control_period)),
             integrator=str(getattr(self.driver, "integrator", "hardware")),
             wall_time_s=float(work.sum()),
             parameters=controller.parameters(),
             metadata=metadata,
-            joint_limit_violations=limit_violations(
-                robot.joint_names, position, t, robot.position_lower, robot.position_upper
-            ),
         )
         return with_tool_path(result, robot, self.tool_frame)
 

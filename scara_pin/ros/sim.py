@@ -248,7 +248,7 @@ def _save_timing(path: str, arm: _Arm) -> None:
 
 def _true_log(driver, applied, robot, reference, scenario, spec, period, wall, statistics):
     """The plant's true state and the torque applied each period, as a result file."""
-    from ..results import SimulationResult, limit_violations, logged_positions
+    from ..results import build_result
     from ..trajectories import Reference
 
     rows = len(applied)
@@ -257,22 +257,16 @@ def _true_log(driver, applied, robot, reference, scenario, spec, period, wall, s
     v = np.array(driver.true_v[:rows]).reshape(rows, robot.nv)
     tau = np.array(applied).reshape(rows, robot.nv)
     ref = reference.sample_many(t)
-    # Continuous joints unwrapped on the reference's turn, as a simulation's log has them.
-    position = logged_positions(robot, q, ref.q[0]) if rows else robot.coordinates(q)
-    return SimulationResult(
-        robot=robot.name,
+    return build_result(
+        robot,
         controller="ros",
-        joint_names=robot.joint_names,
-        joint_kinds=tuple(k.value for k in robot.joint_kinds),
         t=t,
         q=q,
-        position=position,
         v=v,
         reference=Reference(ref.q, ref.v, ref.a),
         tau=tau,
-        saturated=np.abs(tau) >= robot.effort_limit,
         sigma=None,
-        effort_limit=np.array(robot.effort_limit),
+        effort_limit=robot.effort_limit,
         control_period=period,
         plant_step=period / scenario.plant_substeps,
         integrator=scenario.integrator,
@@ -287,7 +281,4 @@ def _true_log(driver, applied, robot, reference, scenario, spec, period, wall, s
                 "locked_joints": robot.locked_joints,
             },
         },
-        joint_limit_violations=limit_violations(
-            robot.joint_names, position, t, robot.position_lower, robot.position_upper
-        ),
     )
