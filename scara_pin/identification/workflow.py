@@ -45,7 +45,7 @@ from .estimate import (
 from .excitation import ExcitationDesign, design_excitation
 from .model import ArmModel
 from .regressor import BaseParameters, Friction, base_parameters, parameter_vector
-from .validation import Validation, validate
+from .validation import Validation, predicted_torque, validate
 
 __all__ = ["IdentificationResult", "estimate_model", "identify", "record_move"]
 
@@ -116,6 +116,9 @@ class IdentificationResult(NamedTuple):
         validation: the held-out prediction (None without a validation log).
         excitation: the excitation's design (None if the excitation was given).
         seconds: wall time of each step [s].
+        held_out: the prepared held-out log the validation is of (None without one).
+        held_out_nominal: the nominal model's torque on it, ``(samples, nv)`` [N m or N].
+        held_out_identified: the identified model's.
     """
 
     model: ArmModel
@@ -127,6 +130,9 @@ class IdentificationResult(NamedTuple):
     validation: Validation | None
     excitation: ExcitationDesign | None
     seconds: dict[str, float]
+    held_out: IdentificationData | None = None
+    held_out_nominal: np.ndarray | None = None
+    held_out_identified: np.ndarray | None = None
 
     @property
     def base_values(self) -> np.ndarray:
@@ -195,14 +201,22 @@ def estimate_model(
     else:
         theta = _completed(base, prior, (fit or ordinary).values)
     model = ArmModel.from_parameters(robot, theta)
-    validation = None
+    validation: Validation | None = None
+    held_out: IdentificationData | None = None
+    nominal_torque: np.ndarray | None = None
+    identified_torque: np.ndarray | None = None
     if validation_log is not None:
         held_out = prepare(
             robot, validation_log, filter=data.filter, velocity_threshold=velocity_threshold, decimation=decimation
         )
-        validation = validate(robot, parameter_vector(robot), theta, held_out)
+        nominal = parameter_vector(robot)
+        validation = validate(robot, nominal, theta, held_out)
+        nominal_torque = predicted_torque(robot, nominal, held_out)
+        identified_torque = predicted_torque(robot, theta, held_out)
         model = ArmModel.from_parameters(robot, theta, validation=validation.as_dict())
-    return IdentificationResult(model, base, ordinary, fit, full, data, validation, None, seconds)
+    return IdentificationResult(
+        model, base, ordinary, fit, full, data, validation, None, seconds, held_out, nominal_torque, identified_torque
+    )
 
 
 def identify(
