@@ -1,4 +1,4 @@
-"""Seeing the tracking: meshcat live view and playback page, and the paper-style figures."""
+"""Seeing the tracking: meshcat live view and playback page, the paper-style figures, identification's figure."""
 
 from .figures import (
     comparison_figure,
@@ -9,6 +9,7 @@ from .figures import (
     result_figure,
     switching_band_center,
 )
+from .identification import build_identification_figure, identification_figure, parameter_labels
 from .meshcat_scene import TrackingScene, export_html, legend_html, robot_for_result, tool_frame
 from .server import LocalServer, ServerError
 
@@ -16,9 +17,12 @@ __all__ = [
     "LocalServer",
     "ServerError",
     "TrackingScene",
+    "build_identification_figure",
     "comparison_figure",
     "export_html",
+    "identification_figure",
     "legend_html",
+    "parameter_labels",
     "plant_label",
     "plot_comparison",
     "plot_distributions",
