@@ -30,19 +30,6 @@ __all__ = ["build_identification_figure", "identification_figure", "parameter_la
 
 _SHORT_KINDS = {"armature": "Ia", "viscous": "fv", "coulomb": "fc", "offset": "off"}
 
-_LEGEND_ORDER = (
-    "excitation",
-    "position limit",
-    "measured",
-    "at rest",
-    "nominal model's torque",
-    "identified model's torque",
-    "value > 0",
-    "value < 0",
-    "consistent",
-    "nominal model's parameter",
-)
-
 # A relative standard deviation above this reads as "not well identified" (drawn in red).
 _LOOSE = 0.1
 
@@ -190,15 +177,7 @@ def build_identification_figure(result: IdentificationResult, *, nominal_robot: 
                 ax.set_xlabel("time [s]")
 
     _parameter_panels(figure, grid, result, labels, nominal_robot)
-    handles: dict[str, object] = {}
-    for ax in figure.axes:
-        for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
-            handles.setdefault(label, handle)
-    # The legend fills column by column: pairs that belong together share a column.
-    order = sorted(handles, key=lambda label: next(i for i, key in enumerate(_LEGEND_ORDER) if key in label))
-    figure.legend(
-        [handles[label] for label in order], order, loc="outside lower center", ncols=5, fontsize=8, frameon=False
-    )
+    _legend(figure)
     excitation = result.excitation
     condition = (
         ""
@@ -230,6 +209,26 @@ def _draw_limits(ax, position: np.ndarray, limits: tuple[float, float], unit: st
     if len(far) == 2 and abs(far[0] + far[1]) < 1e-9 * abs(far[1]):
         return f"limits ±{far[1]:.3g} {unit}, off scale"
     return f"limit{'s' if len(far) == 2 else ''} {', '.join(f'{limit:.3g}' for limit in far)} {unit}, off scale"
+
+
+def _legend(figure) -> None:
+    """One legend below the axes: the time series' entries on its first row, the parameters' on its second."""
+    rows: list[dict[str, object]] = [{}, {}]
+    for ax in figure.axes:
+        parameters = ax.get_xscale() == "log"
+        for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
+            rows[parameters].setdefault(label, handle)
+    series, parameters = (list(row.items()) for row in rows)
+    parameters.sort(key=lambda entry: "least squares" not in entry[0])  # the estimate first, then the others
+    # Matplotlib fills a legend column by column, the first columns taking the extra entries.
+    entries = []
+    for column, entry in enumerate(series):
+        entries.append(entry)
+        if column < len(parameters):
+            entries.append(parameters[column])
+    entries += parameters[len(series) :]
+    labels, handles = zip(*entries, strict=True)
+    figure.legend(handles, labels, loc="outside lower center", ncols=len(series), fontsize=8, frameon=False)
 
 
 def _excitation(result: IdentificationResult) -> tuple[np.ndarray, np.ndarray, str]:
