@@ -11,10 +11,12 @@ from .figures import (
 )
 from .identification import build_identification_figure, identification_figure, parameter_labels
 from .meshcat_scene import TrackingScene, export_html, legend_html, robot_for_result, tool_frame
+from .progress import SearchProgress
 from .server import LocalServer, ServerError
 
 __all__ = [
     "LocalServer",
+    "SearchProgress",
     "ServerError",
     "TrackingScene",
     "build_identification_figure",
