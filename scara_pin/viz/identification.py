@@ -30,6 +30,9 @@ __all__ = ["build_identification_figure", "identification_figure", "parameter_la
 
 _SHORT_KINDS = {"armature": "Ia", "viscous": "fv", "coulomb": "fc", "offset": "off"}
 
+# A position limit is drawn where the axis that includes it is at most this many times the move's span.
+_LIMIT_ZOOM = 4.0
+
 # A relative standard deviation above this reads as "not well identified" (drawn in red).
 _LOOSE = 0.1
 
@@ -193,14 +196,14 @@ def build_identification_figure(result: IdentificationResult, *, nominal_robot: 
 
 
 def _draw_limits(ax, position: np.ndarray, limits: tuple[float, float], unit: str) -> str:
-    """Draw the position limits near the move as dashed lines; say in words those far off it (more than its span)."""
+    """Draw the position limits as dashed lines, or say in words those that would shrink the move below a quarter."""
     low, high = float(position.min()), float(position.max())
     span = max(high - low, 1e-9)
     far = []
-    for limit, nearest in zip(limits, (low, high), strict=True):
+    for limit in limits:
         if not np.isfinite(limit):
             continue
-        if abs(limit - nearest) <= span:
+        if max(high, limit) - min(low, limit) <= _LIMIT_ZOOM * span:
             ax.axhline(limit, color="C3", linestyle="--", linewidth=0.9, label="position limit")
         else:
             far.append(float(limit))
@@ -285,11 +288,13 @@ def _parameter_panels(figure, grid, result: IdentificationResult, labels, nomina
     spread = figure.add_subplot(grid[:, 4], sharey=ax)
     with np.errstate(divide="ignore", invalid="ignore"):
         relative = np.where(magnitude > 0, fit.std / magnitude, np.inf)
-    shown_relative = np.clip(relative, 1e-6, 1e3)
+    shown_relative = np.clip(relative, 1e-9, 1e3)  # a parameter of value 0 (inf) reaches the right edge
+    edge = max(float(shown_relative.min()) / 3.0, 1e-9)
     spread.set_xscale("log")
-    spread.barh(rows, shown_relative, left=1e-6, color=np.where(relative > _LOOSE, "C3", "C0"), height=0.6)
+    colors = np.where(relative > _LOOSE, "C3", "C0")
+    spread.barh(rows, shown_relative - edge, left=edge, color=colors, height=0.6)
     spread.axvline(_LOOSE, color="C3", linestyle=":", linewidth=0.9)
-    spread.set_xlim(max(float(shown_relative.min()) / 3.0, 1e-6), max(float(shown_relative.max()) * 3.0, 1.0))
+    spread.set_xlim(edge, max(float(shown_relative.max()) * 3.0, 1.0))
     spread.tick_params(axis="y", labelleft=False)
     spread.grid(axis="x", which="major", color="0.9")
     spread.set_xlabel(f"std / |value|\n(red: > {_LOOSE:.0%})")
