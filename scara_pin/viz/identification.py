@@ -30,8 +30,11 @@ __all__ = ["build_identification_figure", "identification_figure", "parameter_la
 
 _SHORT_KINDS = {"armature": "Ia", "viscous": "fv", "coulomb": "fc", "offset": "off"}
 
-# A position limit is drawn where the axis that includes it is at most this many times the move's span.
-_LIMIT_ZOOM = 4.0
+# The time series' legend entries, in this order (a label contains one of these).
+_SERIES_ORDER = ("excitation", "position limit", "at rest", "measured", "nominal", "identified")
+
+# The position limits are drawn where the axis that includes them is at most this many times the move's span.
+_LIMIT_ZOOM = 5.0
 
 # A relative standard deviation above this reads as "not well identified" (drawn in red).
 _LOOSE = 0.1
@@ -196,22 +199,21 @@ def build_identification_figure(result: IdentificationResult, *, nominal_robot: 
 
 
 def _draw_limits(ax, position: np.ndarray, limits: tuple[float, float], unit: str) -> str:
-    """Draw the position limits as dashed lines, or say in words those that would shrink the move below a quarter."""
-    low, high = float(position.min()), float(position.max())
-    span = max(high - low, 1e-9)
-    far = []
-    for limit in limits:
-        if not np.isfinite(limit):
-            continue
-        if max(high, limit) - min(low, limit) <= _LIMIT_ZOOM * span:
-            ax.axhline(limit, color="C3", linestyle="--", linewidth=0.9, label="position limit")
-        else:
-            far.append(float(limit))
-    if not far:
+    """Draw the position limits as dashed lines if the move keeps a fifth of the axis; else say them in words.
+
+    Returns the limits not drawn, in words (empty if none).
+    """
+    finite = [float(limit) for limit in limits if np.isfinite(limit)]
+    if not finite:
         return ""
-    if len(far) == 2 and abs(far[0] + far[1]) < 1e-9 * abs(far[1]):
-        return f"limits ±{far[1]:.3g} {unit}, off scale"
-    return f"limit{'s' if len(far) == 2 else ''} {', '.join(f'{limit:.3g}' for limit in far)} {unit}, off scale"
+    low, high = float(position.min()), float(position.max())
+    if max(high, *finite) - min(low, *finite) <= _LIMIT_ZOOM * max(high - low, 1e-9):
+        for limit in finite:
+            ax.axhline(limit, color="C3", linestyle="--", linewidth=0.9, label="position limit")
+        return ""
+    if len(finite) == 2 and abs(finite[0] + finite[1]) < 1e-9 * abs(finite[1]):
+        return f"limits ±{finite[1]:.3g} {unit}, off scale"
+    return f"limit{'s' if len(finite) == 2 else ''} {', '.join(f'{limit:.3g}' for limit in finite)} {unit}, off scale"
 
 
 def _legend(figure) -> None:
@@ -222,6 +224,7 @@ def _legend(figure) -> None:
         for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
             rows[parameters].setdefault(label, handle)
     series, parameters = (list(row.items()) for row in rows)
+    series.sort(key=lambda entry: [key in entry[0] for key in _SERIES_ORDER].index(True))
     parameters.sort(key=lambda entry: "least squares" not in entry[0])  # the estimate first, then the others
     # Matplotlib fills a legend column by column, the first columns taking the extra entries.
     entries = []
