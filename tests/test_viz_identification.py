@@ -102,6 +102,23 @@ def test_figure_without_the_robot_draws_no_limits_and_names_no_unit(result):
         matplotlib.pyplot.close(figure)
 
 
+def test_a_given_excitation_is_drawn_as_recorded_and_ordinary_least_squares_without_weights(scara, result):
+    figure = build_identification_figure(result._replace(excitation=None, weighted=None), nominal_robot=scara)
+    try:
+        for j in range(scara.nv):
+            line = figure.axes[3 * j].get_lines()[0]
+            np.testing.assert_allclose(line.get_xdata(), result.data.t)
+            np.testing.assert_allclose(line.get_ydata(), result.data.position[:, j])
+        assert "as recorded" in figure.axes[0].get_title(loc="left")
+        spread = figure.axes[-1]
+        relative = np.array([patch.get_x() + patch.get_width() for patch in spread.patches])
+        np.testing.assert_allclose(relative, result.ordinary.std / np.abs(result.ordinary.values))
+        labels = figure.legends[0].get_texts()
+        assert any("ordinary least squares" in text.get_text() for text in labels)
+    finally:
+        matplotlib.pyplot.close(figure)
+
+
 def scaled_excitation(result, robot, share: float):
     """The result with its excitation scaled to reach ``share`` of the room to the nearest limit."""
     move = result.excitation.trajectory
