@@ -380,9 +380,14 @@ def default_gains(
 ) -> dict:
     """Gains for ``controller`` by the rules of this module.
 
+    The gains follow the model they are given: with an identified model (a scenario's ``model``,
+    ``--model``; :func:`scara_pin.identification.apply_model`), the rules read its inertias,
+    gravity and armature, so they change with what was identified; they are not kept as tuned on
+    the URDF's model. Gains given explicitly (a scenario's ``gains``) stay as given.
+
     Args:
         controller: a name of :data:`scara_pin.controllers.CONTROLLERS`.
-        robot: the controller's model.
+        robot: the controller's model (identified or the URDF's).
         reference: the motion to follow (the rules sample it).
         control_period: the controller's sampling period [s].
         model_error: relative error of the model's masses and inertias the switching gain covers.

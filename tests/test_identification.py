@@ -255,7 +255,13 @@ def test_model_file_round_trips_and_applies(tmp_path, scara, truth):
     applied = apply_model(scara, loaded)
     q = [0.3, -0.8]
     np.testing.assert_allclose(applied.mass_matrix(q), truth.mass_matrix(q), atol=1e-12)
-    np.testing.assert_allclose(applied.joint_damping, FRICTION.viscous)
+    for applied_term, term in zip(applied.friction, FRICTION, strict=True):
+        np.testing.assert_array_equal(applied_term, term)
+    np.testing.assert_array_equal(applied.joint_damping, scara.joint_damping)  # the URDF's <dynamics> untouched
+    # Kept through a mass scale, as any variant (the inertials scale, the friction and armature stay).
+    scaled = applied.with_mass_scale(1.3)
+    np.testing.assert_array_equal(scaled.friction.offset, FRICTION.offset)
+    np.testing.assert_array_equal(scaled.armature, applied.armature)
     assert not np.allclose(scara.mass_matrix(q), truth.mass_matrix(q))  # the given robot is not changed
 
 

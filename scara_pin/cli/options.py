@@ -71,6 +71,15 @@ def add_scenario_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--hold", type=float, metavar="S", help="time the goal is held after the motion [default: 0.5]")
 
 
+def add_model_option(parser: argparse.ArgumentParser) -> None:
+    """``--model``: the controller's model from an identified model file (the plant stays the URDF's)."""
+    parser.add_argument(
+        "--model",
+        metavar="MODEL.toml",
+        help="control with this identified model (`scara-pin identify --out`); the plant stays the URDF's arm",
+    )
+
+
 def add_duration_option(parser: argparse.ArgumentParser) -> None:
     """``--duration`` of a simulation."""
     parser.add_argument("--duration", type=float, metavar="S", help="simulated time [s] [default: reference + hold]")
@@ -167,6 +176,7 @@ def add_visual_options(parser: argparse.ArgumentParser, *, live_flag: bool) -> N
 def add_study_scenario_options(parser: argparse.ArgumentParser) -> None:
     """The scenario of a study (compare, montecarlo, tune): a simulate scenario without a controller."""
     add_scenario_options(parser)
+    add_model_option(parser)
     add_duration_option(parser)
     parser.add_argument(
         "--controllers", type=parse_names, default=None, metavar="A,B,...", help="controllers [default: all registered]"
@@ -184,6 +194,7 @@ def add_ros_scenario_options(parser: argparse.ArgumentParser, *, plant: bool) ->
         add_plant_options(parser)
     else:
         add_controller_option(parser)
+        add_model_option(parser)
         add_gains_group(parser)
 
 
@@ -315,6 +326,7 @@ def scenario_from_args(args: argparse.Namespace):
         ("plant_substeps", "plant_substeps"),
         ("integrator", "integrator"),
         ("tool_frame", "tool_frame"),
+        ("model", "model"),
     ):
         value = getattr(args, option, None)
         if value is not None:

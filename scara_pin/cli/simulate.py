@@ -9,6 +9,7 @@ from .options import (
     add_controller_option,
     add_duration_option,
     add_gains_group,
+    add_model_option,
     add_plant_model_options,
     add_plant_options,
     add_reference_options,
@@ -33,6 +34,7 @@ def add_options(parser: argparse.ArgumentParser) -> None:
     """The scenario, its plant, move and gains, and what to write or show."""
     add_scenario_options(parser)
     add_controller_option(parser)
+    add_model_option(parser)
     add_duration_option(parser)
     add_plant_model_options(parser)
     add_tool_frame_option(parser)

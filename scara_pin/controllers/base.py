@@ -123,7 +123,11 @@ class Controller(abc.ABC):
 
     Args:
         robot: the model the controller uses (may differ from the simulated plant). Only its
-            effort limits are required (a torque law clamps to them).
+            effort limits are required (a torque law clamps to them). A law with a model term
+            (``ct``, ``vs-eq``) also feeds forward the model's joint friction
+            (:attr:`~scara_pin.Robot.friction`, :meth:`~scara_pin.robot.Friction.feedforward`); the
+            nominal URDF model believes in none, an identified one
+            (:func:`scara_pin.identification.apply_model`) in what was identified.
     """
 
     name: ClassVar[str] = "controller"
@@ -141,6 +145,8 @@ class Controller(abc.ABC):
         # Without continuous joints the position error is a plain difference (the fast path).
         self._plain_error = not robot.has_continuous
         self._single = Dynamics(robot.model, self.data)
+        friction = robot.friction
+        self._friction = friction if friction.active else None  # None: the frictionless fast path
         self._batches: dict[int, Dynamics] = {}
         Controller.reset(self)
 
@@ -253,6 +259,12 @@ class Controller(abc.ABC):
             self._dynamics = self._batches[self.batch]
             self._state_shapes = ((self.batch, robot.nq), (self.batch, robot.nv))
         self._last_tau = self._zeros()
+
+    def _add_friction_feedforward(self, tau: np.ndarray, ref: Reference) -> np.ndarray:
+        """``tau`` plus the model's friction at the desired velocity (in place; unchanged without friction)."""
+        if self._friction is not None:
+            tau += self._friction.feedforward(ref.v)
+        return tau
 
     def _zeros(self) -> np.ndarray:
         """Zeros of one torque (nv) or of the batch's (batch, nv)."""

@@ -11,10 +11,12 @@ __all__ = ["ComputedTorqueController"]
 
 
 class ComputedTorqueController(Controller):
-    """``u = H(q) (a_d - Kd e' - Kp e) + C(q, v) v + G(q)``, one RNEA call.
+    """``u = H(q) (a_d - Kd e' - Kp e) + C(q, v) v + G(q) + f(v_d)``, one RNEA call.
 
     With an exact model each joint's error obeys ``e'' + Kd e' + Kp e = 0``; the paper's
-    criticism is that the model is never exact. Gains are in acceleration units.
+    criticism is that the model is never exact. Gains are in acceleration units. ``f`` is the
+    model's joint friction at the desired velocity (:meth:`~scara_pin.robot.Friction.feedforward`;
+    zero on the nominal URDF model).
 
     Args:
         robot: the controller's model.
@@ -34,4 +36,4 @@ class ComputedTorqueController(Controller):
         robot = self.robot
         error = q - ref.q if self._plain_error else robot.position_error(q, ref.q)
         command = ref.a - self.kd * (v - ref.v) - self.kp * error
-        return self._dynamics.rnea(q, v, command)
+        return self._add_friction_feedforward(self._dynamics.rnea(q, v, command), ref)

@@ -110,11 +110,13 @@ class SlidingModeController(Controller):
 class EquivalentControlSlidingMode(SlidingModeController):
     """Sliding mode with a model-based equivalent control (beyond the paper).
 
-    ``u = H(q) (a_d - (k1/k2) e') + C(q, v) v + G(q) - u0 sat(sigma / eps)``, computed as one
-    RNEA call plus the switched term. With an exact model the state then obeys
-    ``sigma' = k2 H(q)^-1 (-u0 sat(sigma / eps))``: the model term keeps the state on the
-    surface, the switched term only has to reject the model error, so a smaller ``u0`` and a
-    thinner boundary layer give less chattering than the paper's purely switched law.
+    ``u = H(q) (a_d - (k1/k2) e') + C(q, v) v + G(q) + f(v_d) - u0 sat(sigma / eps)``, computed as
+    one RNEA call plus the switched term; ``f`` is the model's joint friction at the desired
+    velocity (:meth:`~scara_pin.robot.Friction.feedforward`; zero on the nominal URDF model).
+    With an exact model the state then obeys ``sigma' = k2 H(q)^-1 (-u0 sat(sigma / eps))``: the
+    model term keeps the state on the surface, the switched term only has to reject the model
+    error, so a smaller ``u0`` and a thinner boundary layer give less chattering than the paper's
+    purely switched law.
     Same arguments as :class:`SlidingModeController` (gravity is always in the model term).
     """
 
@@ -136,4 +138,5 @@ class EquivalentControlSlidingMode(SlidingModeController):
         switched = self._switched(q, v, ref)
         velocity_error = v - ref.v
         tau = self._dynamics.rnea(q, v, ref.a - self._lambda * velocity_error)
-        return tau + switched
+        tau += switched
+        return self._add_friction_feedforward(tau, ref)

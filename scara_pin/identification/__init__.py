@@ -8,6 +8,7 @@ parameters, least squares, the physically consistent estimate), validate on a he
 finds only the tool's load when the arm's model is known.
 """
 
+from ..robot import Friction
 from .estimate import (
     IdentificationData,
     LeastSquares,
@@ -22,7 +23,7 @@ from .estimate import (
 from .excitation import ExcitationDesign, FourierExcitation, design_excitation, rest_projection
 from .model import ArmModel, BodyInertial, apply_model, load_model, save_model
 from .payload import PayloadEstimate, estimate_payload
-from .regressor import BaseParameters, Friction, base_parameters, parameter_names, parameter_vector, regressor
+from .regressor import BaseParameters, base_parameters, parameter_names, parameter_vector, regressor
 from .validation import Validation, predicted_torque, prediction_error, validate
 from .workflow import IdentificationResult, estimate_model, identify, record_move
 

@@ -26,9 +26,8 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import InvalidModelFile
-from ..robot import Robot
+from ..robot import Friction, Robot
 from .estimate import pseudo_inertia
-from .regressor import Friction
 
 try:
     import tomllib
@@ -126,13 +125,13 @@ class ArmModel:
 
     @classmethod
     def of_robot(cls, robot: Robot, friction: Friction | None = None) -> ArmModel:
-        """``robot``'s own model (its reduced model's inertials and armature; the URDF's friction by default)."""
+        """``robot``'s own model: its reduced model's inertials and armature, its friction by default."""
         model = robot.model
         return cls(
             robot.name,
             robot.joint_names,
             tuple(BodyInertial.of(model.inertias[i]) for i in range(1, model.njoints)),
-            Friction.of_urdf(robot) if friction is None else friction,
+            robot.friction if friction is None else friction,
             robot.armature,
         )
 
@@ -213,25 +212,25 @@ class ArmModel:
 def apply_model(robot: Robot, model: ArmModel) -> Robot:
     """A copy of ``robot`` whose dynamics are ``model``'s: inertials, armature, friction, and the load at the tool.
 
-    Viscous and Coulomb friction go into the copy's ``<dynamics>`` values
-    (:attr:`~scara_pin.Robot.joint_damping`, :attr:`~scara_pin.Robot.joint_friction`); the offset
-    stays in the model.
+    The variants of :class:`~scara_pin.Robot` do it (:meth:`~scara_pin.Robot.with_inertials`,
+    :meth:`~scara_pin.Robot.with_armature`, :meth:`~scara_pin.Robot.with_friction`,
+    :meth:`~scara_pin.Robot.with_payload`), so the copy keeps them through a later mass scale like
+    any variant. The friction (offset included) becomes :attr:`~scara_pin.Robot.friction`, what the
+    laws with a model term feed forward; the URDF's ``<dynamics>`` values stay as they are.
 
     Raises:
         InvalidModelFile: the model is for another arm or is non-physical.
     """
     model.check_for(robot)
-    copy = robot.with_armature(np.asarray(model.armature, dtype=float))
-    for index, body in enumerate(model.bodies, start=1):
-        copy.model.inertias[index] = body.pinocchio()
-    copy.model.damping[:] = np.asarray(model.friction.viscous, dtype=float)
-    copy.model.friction[:] = np.asarray(model.friction.coulomb, dtype=float)
+    copy = robot.with_inertials(
+        {
+            name: (body.mass, body.center, body.inertia)
+            for name, body in zip(model.joint_names, model.bodies, strict=True)
+        }
+    )
+    copy = copy.with_armature(np.asarray(model.armature, dtype=float)).with_friction(model.friction)
     if model.load is not None:
-        frame = copy.model.frames[copy.tool_frame()]
-        copy.model.inertias[frame.parentJoint] = copy.model.inertias[frame.parentJoint] + frame.placement.act(
-            model.load.pinocchio()
-        )
-    copy.data = copy.model.createData()
+        copy = copy.with_payload(model.load.mass, model.load.center, model.load.inertia)
     return copy
 
 

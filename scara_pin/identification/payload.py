@@ -19,11 +19,11 @@ import pinocchio as pin
 import scipy.linalg
 
 from ..errors import NotIdentifiable
-from ..robot import Robot
+from ..robot import Friction, Robot
 from ._threads import single_thread
 from .estimate import MotionLog, ZeroPhaseFilter, prepare
 from .model import BodyInertial
-from .regressor import INERTIAL_KINDS, Friction, parameter_vector, regressor
+from .regressor import INERTIAL_KINDS, parameter_vector, regressor
 
 __all__ = ["PayloadEstimate", "estimate_payload"]
 
@@ -73,7 +73,7 @@ def estimate_payload(
     Args:
         robot: the arm's model (e.g. :func:`~scara_pin.identification.apply_model` of an identified one).
         log: the move with the load.
-        friction: the arm's friction (default the model's ``<dynamics>``, no offset).
+        friction: the arm's friction (default the model's own, :attr:`~scara_pin.Robot.friction`).
         filter: as for :func:`~scara_pin.identification.prepare`.
         velocity_threshold: as for :func:`~scara_pin.identification.prepare`.
         decimation: as for :func:`~scara_pin.identification.prepare`.

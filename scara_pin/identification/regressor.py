@@ -22,14 +22,13 @@ every state.
 from __future__ import annotations
 
 import dataclasses
-from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
 import scipy.linalg
 
 from ..errors import InvalidArgument
-from ..robot import JointKind, Robot
+from ..robot import Friction, JointKind, Robot
 
 __all__ = [
     "INERTIAL_KINDS",
@@ -50,34 +49,6 @@ JOINT_KINDS = ("armature", "viscous", "coulomb", "offset")
 """The four per-joint columns, in the order they follow the inertial ones."""
 
 
-class Friction(NamedTuple):
-    """Per-joint friction of the identified form ``viscous v + coulomb sgn(v) + offset``.
-
-    Attributes:
-        viscous: [N m s/rad or N s/m].
-        coulomb: [N m or N].
-        offset: a constant torque (a drive's current offset, asymmetric friction) [N m or N].
-    """
-
-    viscous: np.ndarray
-    coulomb: np.ndarray
-    offset: np.ndarray
-
-    @classmethod
-    def zero(cls, nv: int) -> Friction:
-        """No friction on ``nv`` joints."""
-        return cls(np.zeros(nv), np.zeros(nv), np.zeros(nv))
-
-    @classmethod
-    def of_urdf(cls, robot: Robot) -> Friction:
-        """The URDF's ``<dynamics damping friction>`` (what the nominal model believes), no offset."""
-        return cls(robot.joint_damping, robot.joint_friction, np.zeros(robot.nv))
-
-    def torque(self, velocity: np.ndarray) -> np.ndarray:
-        """The friction torque at ``velocity`` (``(nv,)`` or ``(N, nv)``) [N m or N]."""
-        return self.viscous * velocity + self.coulomb * np.sign(velocity) + self.offset
-
-
 def parameter_names(robot: Robot) -> tuple[str, ...]:
     """The full parameter vector's names: ``"Izz[joint1]"`` (the body moving with joint1), ``"viscous[joint2]"`` ..."""
     names = [f"{kind}[{joint}]" for joint in robot.joint_names for kind in INERTIAL_KINDS]
@@ -90,9 +61,9 @@ def parameter_vector(robot: Robot, friction: Friction | None = None) -> np.ndarr
 
     Args:
         robot: the arm (its :attr:`~scara_pin.Robot.model` is read, payload and armature included).
-        friction: default :meth:`Friction.of_urdf`.
+        friction: default the model's own (:attr:`~scara_pin.Robot.friction`).
     """
-    friction = Friction.of_urdf(robot) if friction is None else friction
+    friction = robot.friction if friction is None else friction
     model = robot.model
     inertial = [model.inertias[i].toDynamicParameters() for i in range(1, model.njoints)]
     return np.concatenate([*inertial, robot.armature, friction.viscous, friction.coulomb, friction.offset])

@@ -27,7 +27,7 @@ from ..controllers.computed_torque import ComputedTorqueController
 from ..errors import InvalidArgument
 from ..loop import ControlLoop, SimulatedDriver
 from ..plant import Plant
-from ..robot import Robot
+from ..robot import Friction, Robot
 from ..trajectories import Trajectory
 from ._threads import single_thread
 from .estimate import (
@@ -44,7 +44,7 @@ from .estimate import (
 )
 from .excitation import ExcitationDesign, design_excitation
 from .model import ArmModel
-from .regressor import BaseParameters, Friction, base_parameters, parameter_vector
+from .regressor import BaseParameters, base_parameters, parameter_vector
 from .validation import Validation, validate
 
 __all__ = ["IdentificationResult", "estimate_model", "identify", "record_move"]

@@ -5,11 +5,13 @@ locks any joints with :func:`pinocchio.buildReducedModel` and returns a :class:`
 
 The package, upstream first: ``values`` (checked numbers), ``joints`` (joint kinds), ``checks``
 (what a model lacks), ``limits`` (working limits), ``locking`` (the gripper and lock rules),
-``variants`` (mass scale, link scales, payload, armature, inertials), ``model`` (the
+``friction`` (the friction a model believes in), ``variants`` (mass scale, link scales, payload,
+armature, inertials, friction), ``model`` (the
 :class:`Robot`), ``loading`` (:func:`load_robot`).
 """
 
 from .checks import ALL_REQUIREMENTS, LinkInertial, ModelProblem, Requirement
+from .friction import FEEDFORWARD_VELOCITY, Friction
 from .joints import JointKind
 from .limits import (
     LARGE_EFFORT,
@@ -27,12 +29,14 @@ from .variants import BodyInertial
 
 __all__ = [
     "ALL_REQUIREMENTS",
+    "FEEDFORWARD_VELOCITY",
     "LARGE_EFFORT",
     "PLAUSIBLE_ACCELERATION",
     "PLAUSIBLE_VELOCITY",
     "SENSIBLE_ACCELERATION",
     "SENSIBLE_VELOCITY",
     "BodyInertial",
+    "Friction",
     "JointKind",
     "LinkInertial",
     "ModelProblem",

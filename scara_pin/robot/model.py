@@ -18,8 +18,9 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 import pinocchio as pin
 
-from ..errors import IncompleteModel, InvalidState, InvalidURDF, UnknownFrame, UnknownJoint
+from ..errors import IncompleteModel, InvalidArgument, InvalidState, InvalidURDF, UnknownFrame, UnknownJoint
 from .checks import ALL_REQUIREMENTS, LinkInertial, ModelProblem, Requirement, completeness
+from .friction import Friction
 from .joints import JOINT_KINDS, JointKind
 from .limits import WorkingLimits, working_limits
 from .locking import lock_plan
@@ -27,7 +28,9 @@ from .values import checked_vector, read_only, read_only_int, wrap_angle
 from .variants import (
     BodyInertial,
     Edit,
+    FrictionEdit,
     checked_armature,
+    checked_friction,
     checked_inertials,
     checked_link_scales,
     checked_mass_scale,
@@ -82,6 +85,7 @@ class Robot:
         self._working: WorkingLimits | None = None
         self._urdf_notes = tuple(urdf_notes)
         self._edits = tuple(edits)
+        self._no_friction: Friction | None = None
         self._lock_ids, self._lock_q = lock_plan(full_model, locked_joints)
         self.locked_joints = {
             full_model.names[i]: float(
@@ -373,13 +377,55 @@ class Robot:
         Args:
             mass: [kg], >= 0.
             center: its centre of mass in the tool frame [m].
-            inertia: principal moments about its centre, along the tool frame's axes [kg m^2], >= 0.
+            inertia: principal moments about its centre, along the tool frame's axes [kg m^2], >= 0;
+                or the full 3 x 3 inertia about its centre in the tool frame (symmetric, positive
+                semi-definite).
         """
         return self._rebuilt(self._full_model, (*self._edits, checked_payload(mass, center, inertia)))
 
     def with_armature(self, armature) -> Robot:
         """A copy with rotor inertia reflected at each joint (added to ``H``'s diagonal) [kg m^2 or kg]."""
         return self._rebuilt(self._full_model, (*self._edits, checked_armature(armature, self.nv)))
+
+    def with_friction(self, friction) -> Robot:
+        """A copy whose model believes in this joint friction (what a law with a model term feeds forward).
+
+        Args:
+            friction: a :class:`~scara_pin.robot.friction.Friction` (or any ``(viscous, coulomb,
+                offset)``, each a number or one per joint), or ``"urdf"``: the URDF's
+                ``<dynamics damping friction>`` with no offset.
+
+        Raises:
+            InvalidArgument: not three finite terms of ``nv`` values, or a negative viscous or
+                Coulomb term.
+        """
+        if isinstance(friction, str):
+            if friction != "urdf":
+                raise InvalidArgument(f'friction must be (viscous, coulomb, offset) or "urdf", got {friction!r}')
+            friction = Friction.of_urdf(self)
+        return self._rebuilt(self._full_model, (*self._edits, checked_friction(friction, self.nv)))
+
+    @property
+    def friction(self) -> Friction:
+        """The joint friction the model believes in (read-only arrays); zeros unless given.
+
+        Set by :meth:`with_friction` or an identified model
+        (:func:`scara_pin.identification.apply_model`); kept by every other variant. See
+        :mod:`scara_pin.robot.friction` for why the URDF's ``<dynamics>`` does not seed it by default.
+        """
+        for edit in reversed(self._edits):
+            if isinstance(edit, FrictionEdit):
+                return edit.friction
+        if self._no_friction is None:
+            zero = Friction.zero(self.nv)
+            for array in zero:
+                array.flags.writeable = False
+            self._no_friction = zero
+        return self._no_friction
+
+    def friction_torque(self, velocity) -> np.ndarray:
+        """The model's friction torque at ``velocity`` (``(nv,)`` or ``(N, nv)``) [N m or N]."""
+        return self.friction.torque(np.asarray(velocity, dtype=float))
 
     def inertials(self) -> dict[str, BodyInertial]:
         """Per movable joint (by name), the body it moves as the dynamics see it.

@@ -1,10 +1,11 @@
-"""What a model variant changes: scaled URDF bodies, and edits of the reduced model (payload, armature, inertials).
+"""What a model variant changes: scaled URDF bodies, and edits of the reduced model (payload, armature, inertials ...).
 
 A :class:`Robot` is its URDF's bodies (Pinocchio's full model), the joints locked, then a list of
 edits applied in order to the reduced model the dynamics see. A mass or link scale scales the
 URDF's bodies and keeps the edits, so variants compose in any order: a payload is a load, not a
 link, and keeps its mass under a mass scale; armature is a rotor, not a link, and stays; a body
-set with :meth:`Robot.with_inertials` is scaled as the URDF body its joint moves.
+set with :meth:`Robot.with_inertials` is scaled as the URDF body its joint moves; the model's
+friction (:meth:`Robot.with_friction`) is a joint's, not a link's, and stays.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import InvalidArgument, UnknownJoint
+from .friction import Friction
 from .values import is_real_number
 
 __all__ = ["BodyInertial"]
@@ -49,7 +51,10 @@ class Edit(Protocol):
 
 @dataclass(frozen=True)
 class Payload:
-    """A load at the tool frame (:func:`tool_frame_index`): mass [kg], centre [m], principal moments [kg m^2]."""
+    """A load at the tool frame (:func:`tool_frame_index`): mass [kg], centre [m], inertia about it [kg m^2].
+
+    ``moments``: principal moments along the tool frame's axes (3,), or the full 3 x 3 inertia.
+    """
 
     mass: float
     center: np.ndarray
@@ -58,7 +63,8 @@ class Payload:
     def apply(self, model: pin.Model) -> None:
         """Add the load to the body of the tool frame's joint."""
         frame = model.frames[tool_frame_index(model)]
-        load = frame.placement.act(pin.Inertia(self.mass, self.center, np.diag(self.moments)))
+        inertia = np.diag(self.moments) if self.moments.ndim == 1 else self.moments
+        load = frame.placement.act(pin.Inertia(self.mass, self.center, inertia))
         model.inertias[frame.parentJoint] = model.inertias[frame.parentJoint] + load
 
     def scaled(self, mass_factors: Mapping[str, float], inertia_factors: Mapping[str, float]) -> Payload:
@@ -78,6 +84,20 @@ class Armature:
 
     def scaled(self, mass_factors: Mapping[str, float], inertia_factors: Mapping[str, float]) -> Armature:
         """The same armature: a rotor is not a link of the URDF."""
+        return self
+
+
+@dataclass(frozen=True)
+class FrictionEdit:
+    """The friction the model believes in (:class:`~scara_pin.robot.friction.Friction`); no Pinocchio field changes."""
+
+    friction: Friction
+
+    def apply(self, model: pin.Model) -> None:
+        """Nothing on the Pinocchio model: the friction is read from the edit (:attr:`Robot.friction`)."""
+
+    def scaled(self, mass_factors: Mapping[str, float], inertia_factors: Mapping[str, float]) -> FrictionEdit:
+        """The same friction: it is a joint's, not a link's."""
         return self
 
 
@@ -140,15 +160,47 @@ def checked_link_scales(count: int, mass_scales, inertia_scales) -> tuple[np.nda
 
 
 def checked_payload(mass, center, inertia) -> Payload:
-    """A :class:`Payload`, or InvalidArgument naming what is wrong."""
-    center, moments = np.asarray(center, dtype=float), np.asarray(inertia, dtype=float)
+    """A :class:`Payload` (``inertia``: 3 principal moments or a 3 x 3 matrix), or InvalidArgument naming the fault."""
+    center, moments = np.array(center, dtype=float), np.array(inertia, dtype=float)
     if not (is_real_number(mass) and math.isfinite(mass) and mass >= 0):
         raise InvalidArgument(f"payload mass must be a finite number >= 0 [kg], got {mass!r}")
+    if moments.shape == (3, 3):
+        if not (np.all(np.isfinite(moments)) and np.allclose(moments, moments.T, rtol=0, atol=1e-12)):
+            raise InvalidArgument(f"payload inertia must be a finite symmetric 3 x 3 matrix, got {moments.tolist()}")
+        if np.linalg.eigvalsh(moments).min() < -1e-12 * max(float(np.abs(moments).max()), 1e-300):
+            raise InvalidArgument(f"payload inertia must be positive semi-definite, got {moments.tolist()}")
+        if center.shape != (3,) or not np.all(np.isfinite(center)):
+            raise InvalidArgument("payload center must be 3 finite numbers")
+        return Payload(float(mass), center, moments)
     if center.shape != (3,) or moments.shape != (3,) or not np.all(np.isfinite(np.r_[center, moments])):
         raise InvalidArgument("payload center and inertia must be 3 finite numbers each")
     if np.any(moments < 0):
         raise InvalidArgument(f"payload inertia must be >= 0, got {moments.tolist()}")
     return Payload(float(mass), center, moments)
+
+
+def checked_friction(friction, nv: int) -> FrictionEdit:
+    """A :class:`FrictionEdit` of ``nv`` joints from a :class:`Friction` or any (viscous, coulomb, offset).
+
+    Each term is a number (every joint) or ``nv`` numbers; viscous and Coulomb >= 0.
+    """
+    try:
+        viscous, coulomb, offset = friction
+    except (TypeError, ValueError):
+        raise InvalidArgument(f"friction must be (viscous, coulomb, offset), got {friction!r}") from None
+    values = []
+    for label, value in (("viscous", viscous), ("coulomb", coulomb), ("offset", offset)):
+        try:
+            array = np.array(value, dtype=float) * np.ones(nv)
+        except (TypeError, ValueError):
+            raise InvalidArgument(f"friction {label} must be numbers, got {value!r}") from None
+        if array.shape != (nv,) or not np.all(np.isfinite(array)):
+            raise InvalidArgument(f"friction {label} must be {nv} finite numbers, got {np.asarray(value).tolist()}")
+        if label != "offset" and np.any(array < 0):
+            raise InvalidArgument(f"friction {label} must be >= 0 on every joint, got {array.tolist()}")
+        array.flags.writeable = False
+        values.append(array)
+    return FrictionEdit(Friction(*values))
 
 
 def checked_armature(armature, nv: int) -> Armature:

@@ -64,7 +64,7 @@ def run_controller(scenario, options: ControllerOptions, log=None) -> int:
     """
     from .session import Session
 
-    robot = scenario.load_robot()
+    robot = scenario.controller_robot()  # the URDF's model, or the identified one (--model)
     robot.check_complete(scenario.requirements())
     plan = scenario.plan_reference(robot)
     move = plan.trajectory

@@ -86,18 +86,21 @@ def tolerance(scenario: Scenario, controller: Controller, reference: Trajectory)
 
 def build_simulation(scenario: Scenario, robot: Robot | None = None) -> Simulation:
     """See :meth:`Scenario.build`."""
-    robot = scenario.load_robot() if robot is None else robot
-    robot.check_complete(scenario.requirements())  # reported before any default is derived
-    robot.frame_id(scenario.tool_frame)  # an unknown tool frame is reported before the run
+    arm = scenario.load_robot() if robot is None else robot  # the URDF's robot: the plant's body
+    arm.check_complete(scenario.requirements())  # reported before any default is derived
+    arm.frame_id(scenario.tool_frame)  # an unknown tool frame is reported before the run
+    # The controller's model (an identified one, with --model) plans, tunes and controls; the plant
+    # is the URDF's robot with the [plant] effects, whatever the controller believes.
+    robot = scenario.controller_robot(arm)
     plan = scenario.plan_reference(robot)
     reference = plan.trajectory
-    spec = scenario.plant_spec(robot)
+    spec = scenario.plant_spec(arm)
     # Gains are derived from the move as planned: a faster run of it meets the same controller.
     controller = scenario.build_controller(robot, plan.planned or reference, spec.delay_ticks)
-    plant = spec.build(robot, integrator=scenario.integrator)
+    plant = spec.build(arm, integrator=scenario.integrator)
     tolerance, loose = scenario.tolerance(controller, reference)
     coverage = scenario.coverage_findings(controller, reference, plant.friction)
-    warnings = [*robot.warnings(), *plan.findings, *coverage, *loose, *switching_gain_findings(controller)]
+    warnings = [*arm.warnings(), *plan.findings, *coverage, *loose, *switching_gain_findings(controller)]
     options = simulation_options(scenario, reference)
     if spec.delay_ticks * scenario.control_period >= options["duration"]:
         warnings.append(

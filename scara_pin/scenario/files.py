@@ -55,7 +55,8 @@ def load_scenario(path: str | Path) -> Scenario:
 
     Args:
         path: a ``.toml`` file, or the name of a shipped scenario (see :func:`shipped_scenarios`).
-            A relative URDF path in the file is taken relative to the file's folder.
+            A relative URDF path (``robot``) or model path (``model``) in the file is taken
+            relative to the file's folder.
 
     Raises:
         InvalidScenario: missing file, TOML syntax error, unknown keys or bad values.
@@ -86,4 +87,7 @@ def load_scenario(path: str | Path) -> Scenario:
     robot = data.get("robot")
     if isinstance(robot, str) and robot.endswith(".urdf") and not Path(robot).is_absolute():
         data["robot"] = str((path.parent / robot).resolve())
+    model = data.get("model")
+    if isinstance(model, str) and not Path(model).is_absolute():
+        data["model"] = str((path.parent / model).resolve())
     return scenario_from_dict(data, origin=str(path))

@@ -71,6 +71,11 @@ class Scenario:
             the plant's.
         tool_frame: the frame whose task-space error is reported (a frame of the robot model);
             ``None``: the robot's tool (:meth:`~scara_pin.robot.Robot.tool_frame`).
+        model: an identified model file (``scara-pin identify --out``) the controller uses
+            instead of the URDF's inertials (:meth:`controller_robot`): the law, its default gains,
+            the feasibility checks, the time-optimal planner and the braking model believe it,
+            friction feed-forward included, while the plant stays the URDF's robot with the
+            ``[plant]`` effects. ``None``: the URDF's model.
     """
 
     robot: str = "scara"
@@ -88,6 +93,7 @@ class Scenario:
     unlocked_joints: tuple[str, ...] = ()
     plant: Mapping[str, Any] = dataclasses.field(default_factory=dict)
     tool_frame: str | None = None
+    model: str | None = None
 
     def __post_init__(self) -> None:
         """Check every value's type and range, in one place; normalise sequences to tuples."""
@@ -105,6 +111,8 @@ class Scenario:
         object.__setattr__(self, "unlocked_joints", tuple(self.unlocked_joints))
         if self.tool_frame is not None:
             check_string("tool_frame", self.tool_frame)
+        if self.model is not None:
+            check_string("model", self.model)
         if self.duration is not None:
             check_number("duration", self.duration, minimum=0.0, unit="s")
         if isinstance(self.plant_substeps, bool) or not isinstance(self.plant_substeps, int) or self.plant_substeps < 1:
@@ -178,8 +186,21 @@ class Scenario:
         return spec
 
     def load_robot(self) -> Robot:
-        """The controller's (nominal) robot model."""
+        """The URDF's robot: the plant's rigid body before the ``[plant]`` changes, and the nominal model."""
         return load_robot(self.robot, locked_joints=self.locked_joints, unlocked_joints=self.unlocked_joints)
+
+    def controller_robot(self, robot: Robot | None = None) -> Robot:
+        """The controller's model: ``robot`` (default :meth:`load_robot`) with :attr:`model` applied, if any.
+
+        Raises:
+            InvalidModelFile: the model file does not parse, is for another arm or is non-physical.
+        """
+        robot = self.load_robot() if robot is None else robot
+        if self.model is None:
+            return robot
+        from ..identification.model import apply_model, load_model
+
+        return apply_model(robot, load_model(self.model, robot))
 
     def trajectory(self, robot: Robot) -> Trajectory:
         """The reference trajectory, with defaults filled in for ``robot`` (see :meth:`plan_reference`)."""

@@ -140,7 +140,7 @@ def tune(
         raise InvalidArgument(f"base must be a Scenario, got {type(base).__name__}")
     # The rows of one generation (the largest set kept at once) and a batch's logs, before any run.
     check_study_size([base], min(batch, max(train_plants, test_plants)), population * train_plants + 2 * test_plants)
-    robot = base.load_robot()
+    robot = base.controller_robot()  # the gains start from the rules on the controller's model
     reference = base.trajectory(robot)
     start = {k: v for k, v in base.build_controller(robot, reference).parameters().items() if k != "name"}
     declared = {g.name: g for g in CONTROLLERS[base.controller].gains}
