@@ -18,15 +18,18 @@ measured in ``scripts/identify_benchmark.py``).
 from __future__ import annotations
 
 import time
+import zipfile
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
 
 from ..controllers.computed_torque import ComputedTorqueController
-from ..errors import InvalidArgument
-from ..loop import ControlLoop, SimulatedDriver
+from ..errors import InvalidArgument, InvalidLog
+from ..loop import ControlLoop, Driver, SimulatedDriver
 from ..plant import Plant
+from ..results import SimulationResult
 from ..robot import Friction, Robot
 from ..trajectories import Trajectory
 from ._threads import single_thread
@@ -47,12 +50,37 @@ from .model import ArmModel
 from .regressor import BaseParameters, base_parameters, parameter_vector
 from .validation import Validation, validate
 
-__all__ = ["IdentificationResult", "estimate_model", "identify", "record_move"]
+__all__ = [
+    "IdentificationResult",
+    "Recording",
+    "estimate_model",
+    "identify",
+    "load_log",
+    "record",
+    "record_move",
+    "save_log",
+]
 
 
-def record_move(
+class Recording(NamedTuple):
+    """A move recorded through the control loop.
+
+    Attributes:
+        log: what identification reads (:class:`~scara_pin.identification.estimate.MotionLog`).
+        result: the loop's full result (the ordinary :class:`~scara_pin.results.SimulationResult`).
+        torque_source: ``"applied"`` (the log's torque is what acted, from the driver's
+            ``applied_torque``) or ``"commanded"`` (what the controller wrote: the choice, or a
+            driver that measures no torque, as over ROS 2 today).
+    """
+
+    log: MotionLog
+    result: SimulationResult
+    torque_source: str
+
+
+def record(
     robot: Robot,
-    plant: Robot | Plant,
+    arm: Robot | Plant | Driver,
     trajectory: Trajectory,
     *,
     control_period: float = 1e-3,
@@ -60,47 +88,111 @@ def record_move(
     kp=2500.0,
     kd=100.0,
     torque: str = "applied",
-) -> MotionLog:
-    """Run ``trajectory`` on ``plant`` with computed torque on ``robot`` (the nominal model) and log it.
+    before_run: Callable[[ControlLoop], object] | None = None,
+    **loop_options,
+) -> Recording:
+    """Run ``trajectory`` on the arm with computed torque on ``robot`` (the nominal model) and keep the log.
+
+    The move goes through the ordinary :class:`~scara_pin.loop.ControlLoop` with its default
+    guards, on any driver: a simulated plant (a Robot or :class:`~scara_pin.plant.Plant`, behind a
+    :class:`~scara_pin.loop.SimulatedDriver` in lockstep) or a real one (the ROS 2 driver,
+    :class:`scara_pin.ros.driver.RosDriver`, paced by its joint states).
 
     Args:
         robot: the controller's model.
-        plant: the arm (a Robot: the ideal plant).
-        trajectory: the move (it starts where the plant starts, at rest).
+        arm: a Robot (the ideal plant), a Plant, or a :class:`~scara_pin.loop.Driver` already at
+            the move's start.
+        trajectory: the move (it starts where the arm is, at rest).
         control_period: [s].
         settle: logged time after the move ends [s].
         kp: the computed-torque position gain [1/s^2] (stiff: the realistic plant's breakaway friction
             must not stall a joint long enough to trip the tracking guard).
         kd: its velocity gain [1/s].
-        torque: ``"applied"`` (the torque the plant felt, see the module docstring) or ``"commanded"``.
+        torque: ``"applied"`` (the torque the plant felt, see the module docstring; a driver
+            without ``applied_torque`` gives the commanded one) or ``"commanded"``.
+        before_run: called with the loop before it runs (a ROS node hooks its signals to
+            :meth:`~scara_pin.loop.ControlLoop.stop`).
+        loop_options: for :class:`~scara_pin.loop.ControlLoop` (``pacing``, ``estimator`` ...).
 
     Raises:
-        InvalidArgument: an unknown torque choice; the loop's own errors.
+        InvalidArgument: an unknown torque choice, or the move tripped a guard (named); the
+            loop's own errors.
     """
     if torque not in ("applied", "commanded"):
         raise InvalidArgument(f"torque must be 'applied' or 'commanded', got {torque!r}")
-    driver = SimulatedDriver(plant, control_period=control_period, initial_position=trajectory.start)
+    if isinstance(arm, (Robot, Plant)):
+        driver: Any = SimulatedDriver(arm, control_period=control_period, initial_position=trajectory.start)
+    else:
+        driver = arm
     controller = ComputedTorqueController(robot, kp=kp, kd=kd)
+    loop_options.setdefault("check", False)
     loop = ControlLoop(
-        controller,
-        trajectory,
-        driver,
-        control_period=control_period,
-        duration=trajectory.duration + settle,
-        check=False,
-    )
+        controller, trajectory, driver, control_period=control_period, duration=trajectory.duration + settle,
+        **loop_options,
+    )  # fmt: skip
+    if before_run is not None:
+        before_run(loop)
     run = loop.run()
     if run.tripped:
         raise InvalidArgument(f"the move tripped a guard: {run.trips[0]}")
     result = run.result
     count = len(result.t)
-    applied = np.array(driver.applied_torque[: count + 1])
-    before = np.vstack([np.zeros((1, robot.nv)), applied[:-1]])
-    acting = 0.5 * (before[:count] + applied[:count])
     commanded = np.array(result.tau)
-    return MotionLog(
-        np.array(result.t), np.array(result.position), acting if torque == "applied" else commanded, commanded
-    )
+    applied_log = getattr(driver, "applied_torque", None)
+    if torque == "applied" and applied_log is not None and len(applied_log) >= count:
+        applied = np.array(applied_log[: count + 1])
+        before = np.vstack([np.zeros((1, robot.nv)), applied[:-1]])
+        acting, source = 0.5 * (before[:count] + applied[:count]), "applied"
+    else:
+        acting, source = commanded, "commanded"
+    log = MotionLog(np.array(result.t), np.array(result.position), acting, commanded)
+    return Recording(log, result, source)
+
+
+def record_move(robot: Robot, arm: Robot | Plant | Driver, trajectory: Trajectory, **options) -> MotionLog:
+    """The log of :func:`record` alone (same arguments)."""
+    return record(robot, arm, trajectory, **options).log
+
+
+def save_log(log: MotionLog, path: str | Path) -> Path:
+    """Write ``log`` to a ``.npz`` file (``t``, ``position``, ``torque``, ``commanded``), complete or not at all.
+
+    Raises:
+        InvalidArgument: the path does not end in ``.npz``.
+    """
+    from ..files import StagedOutputs
+
+    path = Path(path)
+    if path.suffix != ".npz":
+        raise InvalidArgument(f"a motion log file must end in .npz, got '{path}'")
+
+    def write(temporary: str) -> None:
+        with open(temporary, "wb") as handle:
+            np.savez(handle, **{name: np.asarray(getattr(log, name)) for name in MotionLog._fields})
+
+    with StagedOutputs() as outputs:
+        outputs.stage(str(path), write)
+    return path
+
+
+def load_log(path: str | Path, nv: int | None = None) -> MotionLog:
+    """Read a log :func:`save_log` wrote; with ``nv``, also check it (:meth:`MotionLog.check`).
+
+    Raises:
+        InvalidLog: the file cannot be read, lacks an array, or (with ``nv``) is not a usable log.
+    """
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as arrays:
+            missing = [name for name in MotionLog._fields if name not in arrays.files]
+            if missing:
+                raise InvalidLog(f"{path}: not a motion log (no {', '.join(missing)})")
+            log = MotionLog(*(np.array(arrays[name], dtype=float) for name in MotionLog._fields))
+    except (OSError, ValueError, zipfile.BadZipFile) as exc:
+        raise InvalidLog(f"{path}: cannot read it as a motion log: {' '.join(str(exc).split())}") from None
+    if nv is not None:
+        log.check(nv)
+    return log
 
 
 class IdentificationResult(NamedTuple):
