@@ -1,7 +1,7 @@
 """The ``scara-pin`` command: a thin layer over the library API.
 
-One module per command (``simulate``, ``compare``, ``montecarlo``, ``tune``, ``view``, ``robots``,
-``ros_controller``, ``ros_sim``), each with its ``register(sub)`` and ``run(args)``; the option
+One module per command (``simulate``, ``compare``, ``montecarlo``, ``tune``, ``identify``, ``view``,
+``robots``, ``ros_controller``, ``ros_sim``), each with its ``register(sub)`` and ``run(args)``; the option
 groups they share are in :mod:`.options`, the files they write in :mod:`.outputs`. Library errors
 become one line on stderr and exit code 2; no traceback for bad input.
 """
@@ -15,7 +15,7 @@ import sys
 from collections.abc import Sequence
 
 from ..errors import ScaraPinError
-from . import compare, montecarlo, robots, ros_controller, ros_sim, simulate, tune, view
+from . import compare, identify, montecarlo, robots, ros_controller, ros_sim, simulate, tune, view
 from .signals import Stopped, stop_on_signals
 
 __all__ = ["build_parser", "main"]
@@ -35,7 +35,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="scara-pin", description="Sliding-mode control of robot arms on Pinocchio (Mendes et al. 2002)."
     )
     sub = parser.add_subparsers(dest="command", required=True)
-    for command in (robots, simulate, compare, montecarlo, tune, ros_controller, ros_sim, view):
+    for command in (robots, simulate, compare, montecarlo, tune, identify, ros_controller, ros_sim, view):
         command.register(sub)
     return parser
 

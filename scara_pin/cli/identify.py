@@ -1,0 +1,266 @@
+"""``scara-pin identify``: find the arm's model from its own motion and write it as a model file.
+
+The excitation and a held-out move run through the same guarded control loop and driver as any
+move: the scenario's plant behind the simulated driver (``--plant``, ``--config``), or a ROS 2 arm
+(``--ros``, the ROS driver of ``ros-controller``). The model is then estimated from the log,
+validated on the held-out move and written (``--out``, complete or not at all) for ``--model``.
+``--payload --model ARM.toml`` estimates only the tool's load on an arm whose model is known.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+from pathlib import Path
+
+from .options import (
+    add_model_option,
+    add_plant_model_options,
+    add_plant_options,
+    add_scenario_options,
+    scenario_from_args,
+)
+
+
+def register(sub) -> None:
+    """Add the ``identify`` command to the subparsers ``sub``."""
+    identify = sub.add_parser("identify", help="identify the arm's dynamic model from an excitation move")
+    add_options(identify)
+    identify.set_defaults(func=run)
+
+
+def add_options(parser: argparse.ArgumentParser) -> None:
+    """The scenario and its plant (or a ROS 2 arm), the excitation, and the files to write."""
+    add_scenario_options(parser)
+    add_plant_model_options(parser)
+    add_plant_options(parser)
+    add_model_option(parser)
+    excitation = parser.add_argument_group("the excitation (a Fourier series from rest to rest)")
+    excitation.add_argument(
+        "--base-frequency",
+        type=float,
+        metavar="HZ",
+        help="its base frequency; it lasts 1/HZ [default: 0.1; 0.5 with --payload]",
+    )
+    excitation.add_argument("--harmonics", type=int, default=5, metavar="N", help="harmonics [default: %(default)s]")
+    excitation.add_argument(
+        "--evaluations", type=int, metavar="N", help="candidates the search tries [default: 3000; 30 with --payload]"
+    )
+    excitation.add_argument("--seed", type=int, default=0, metavar="N", help="the search's seed [default: 0]")
+    excitation.add_argument(
+        "--no-consistent",
+        dest="consistent",
+        action="store_false",
+        help="skip the physically consistent estimate (least squares only; no cvxpy needed)",
+    )
+    excitation.add_argument(
+        "--payload",
+        action="store_true",
+        help="estimate only the tool's load, the arm being --model's (a short move)",
+    )
+    ros = parser.add_argument_group("a ROS 2 arm instead of the simulated one (extra: ros)")
+    ros.add_argument("--ros", action="store_true", help="run the moves on a ROS 2 arm through the ROS driver")
+    ros.add_argument(
+        "--state-topic", default="/joint_states", metavar="TOPIC", help="sensor_msgs/JointState [default: %(default)s]"
+    )
+    ros.add_argument(
+        "--command-topic",
+        default="/effort_controller/commands",
+        metavar="TOPIC",
+        help="std_msgs/Float64MultiArray of an effort controller [default: %(default)s]",
+    )
+    ros.add_argument("--command-joints", metavar="A,B,...", help="the effort controller's joints, in its order")
+    ros.add_argument("--allow-network", action="store_true", help="do not restrict DDS to loopback and shared memory")
+    ros.add_argument("--executor", choices=["events", "single-threaded"], default="events", help="rclpy executor")
+    ros.add_argument(
+        "--wait-for-states", type=float, metavar="S", help="give up after S s without a joint state [default: wait]"
+    )
+    ros.add_argument(
+        "--start-tolerance",
+        type=float,
+        default=0.01,
+        metavar="X",
+        help="largest gap between the arm and the excitation's start [rad or m] [default: %(default)s]",
+    )
+    out = parser.add_argument_group("outputs")
+    out.add_argument("--out", required=True, metavar="MODEL.toml", help="the model file (for --model)")
+    out.add_argument(
+        "--log", metavar="RUN.npz", help="the excitation's log (scara_pin.identification.load_log reads it)"
+    )
+    out.add_argument("--plot", metavar="FIG.png", help="measured vs predicted torque, parameters, the excitation")
+
+
+def check_outputs(args: argparse.Namespace) -> None:
+    """Refuse outputs that cannot be written, before any move runs."""
+    from ..errors import InvalidArgument, MissingDependency
+    from ..files import check_writable
+
+    seen: dict[Path, str] = {}
+    for option, suffixes in (("out", (".toml",)), ("log", (".npz",)), ("plot", (".png", ".svg", ".pdf"))):
+        value = getattr(args, option)
+        if value is None:
+            continue
+        path = Path(value)
+        if path.suffix.lower() not in suffixes:
+            raise InvalidArgument(f"--{option} must end in {' or '.join(suffixes)}, got '{value}'")
+        check_writable(path, f"--{option}")
+        if path.resolve() in seen:
+            raise InvalidArgument(f"--{option} and --{seen[path.resolve()]} name the same file '{value}'")
+        seen[path.resolve()] = option
+    if args.plot:
+        try:
+            import matplotlib  # noqa: F401
+        except ImportError:
+            raise MissingDependency("matplotlib is not installed; pip install 'scara_pin[plot]'") from None
+        if args.payload:
+            raise InvalidArgument("--plot shows a full identification; --payload has no figure")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Identify (or, with ``--payload``, the load alone), print the figures and write the model file."""
+    from ..errors import InvalidArgument
+    from ..robot import Requirement
+
+    check_outputs(args)
+    for name in ("evaluations", "harmonics"):
+        value = getattr(args, name)
+        if value is not None and value < 1:
+            raise InvalidArgument(f"--{name} must be a whole number >= 1, got {value}")
+    if args.payload and args.model is None:
+        raise InvalidArgument("--payload needs --model ARM.toml: the arm's identified model the load is added to")
+    if not args.payload and args.model is not None:
+        raise InvalidArgument("--model is the known arm of --payload; a full identification starts from the URDF")
+    scenario = scenario_from_args(args)
+    arm = scenario.load_robot()
+    arm.check_complete((Requirement.DYNAMICS, Requirement.EFFORT, Requirement.VELOCITY, Requirement.POSITION))
+    if args.payload:
+        return _payload(args, scenario, arm)
+    return _identify(args, scenario, arm)
+
+
+def _progress(count: int, condition: float) -> None:
+    if count % 500 == 0:
+        print(f"scara-pin: excitation search: {count} candidates, condition {condition:.1f}", file=sys.stderr)
+
+
+def _record(args, scenario, robot, moves):
+    """Each move's :class:`~scara_pin.identification.Recording`, on the simulated plant or the ROS 2 arm."""
+    from ..identification import record
+    from .signals import Stopped
+    from .values import parse_names
+
+    if not args.ros:
+        plant = scenario.plant_spec(robot).build(robot, integrator=scenario.integrator)
+        return [record(robot, plant, move, control_period=scenario.control_period) for move in moves]
+    from ..ros.dds import import_rclpy
+
+    import_rclpy()  # one line naming the extra, before any work
+    from ..ros.identification import RosIdentifyOptions, record_over_ros
+
+    options = RosIdentifyOptions(
+        state_topic=args.state_topic,
+        command_topic=args.command_topic,
+        command_joints=None if args.command_joints is None else tuple(parse_names(args.command_joints)),
+        allow_network=args.allow_network,
+        executor=args.executor,
+        wait_for_states=args.wait_for_states,
+        start_tolerance=args.start_tolerance,
+    )
+    outcome = record_over_ros(robot, moves, options, control_period=scenario.control_period)
+    if outcome.stopped_by is not None:
+        raise Stopped(outcome.stopped_by)
+    return outcome.recordings
+
+
+def _design(args, robot, *, payload: bool):
+    from ..identification import design_excitation
+
+    frequency = args.base_frequency if args.base_frequency is not None else (0.5 if payload else 0.1)
+    evaluations = args.evaluations if args.evaluations is not None else (30 if payload else 3000)
+    return design_excitation(
+        robot,
+        base_frequency=frequency,
+        harmonics=args.harmonics,
+        max_evaluations=evaluations,
+        seed=args.seed,
+        progress=None if payload else _progress,
+    ), frequency
+
+
+def _identify(args, scenario, robot) -> int:
+    from ..identification import design_excitation, estimate_model
+
+    design, frequency = _design(args, robot, payload=False)
+    held_out = design_excitation(
+        robot, base_frequency=frequency, harmonics=args.harmonics, max_evaluations=20, seed=args.seed + 1
+    ).trajectory
+    print(
+        f"excitation: {design.trajectory.duration:g} s, base regressor condition number {design.condition_before:.1f} "
+        f"-> {design.condition_after:.1f} ({design.evaluations} candidates in {design.seconds:.1f} s)"
+    )
+    excitation, validation = _record(args, scenario, robot, [design.trajectory, held_out])
+    result = estimate_model(robot, excitation.log, validation_log=validation.log, consistent=args.consistent)
+    result = result._replace(excitation=design)
+    print(
+        f"{robot.name}: {result.base.size} base parameters (of {len(result.base.names)} inertial, armature and "
+        f"friction parameters); torque: {excitation.torque_source}; filter: {result.data.filter.describe()}"
+    )
+    print("held-out torque prediction error (RMS error / RMS torque where the joint moves):")
+    assert result.validation is not None  # estimate_model validates when given a held-out log
+    for line in result.validation.lines():
+        print("  " + line)
+    _write(args, result.model, excitation.log, result)
+    return 0
+
+
+def _payload(args, scenario, arm) -> int:
+    from ..identification import apply_model, estimate_payload, load_model
+
+    known = load_model(args.model, arm)
+    robot = apply_model(arm, dataclasses.replace(known, load=None))  # the arm without the old load
+    design, _ = _design(args, robot, payload=True)
+    (recording,) = _record(args, scenario, robot, [design.trajectory])
+    estimate = estimate_payload(robot, recording.log)
+    load = estimate.load
+    print(
+        f"tool load from a {design.trajectory.duration:g} s move: mass {load.mass:.4g} kg "
+        f"(std {estimate.std[0]:.2g}), centre of mass {[round(float(x), 4) for x in load.center]} m in the tool frame"
+        + (
+            f"; not excited (left at the prior): {', '.join(estimate.not_identified)}"
+            if estimate.not_identified
+            else ""
+        )
+    )
+    _write(args, dataclasses.replace(known, load=load), recording.log)
+    return 0
+
+
+def _write(args, model, log, result=None) -> None:
+    """The model file, the log and the figure: all of them or none."""
+    from ..files import StagedOutputs
+    from ..identification import save_log, save_model
+
+    with StagedOutputs() as outputs:
+        outputs.stage(args.out, lambda tmp: save_model(model, tmp))
+        if args.log:
+            outputs.stage(args.log, lambda tmp: save_log(log, tmp))
+        if args.plot and result is not None:
+            outputs.stage(args.plot, lambda tmp: _figure(result, tmp))
+    print(
+        f"wrote {args.out} (model)"
+        + (f", {args.log} (log)" if args.log else "")
+        + (f", {args.plot}" if args.plot else "")
+    )
+
+
+def _figure(result, path: str) -> None:
+    from ..errors import MissingDependency
+
+    try:
+        from ..viz.identification import identification_figure  # type: ignore[import-not-found,unused-ignore]
+    except ImportError as exc:
+        if "matplotlib" in str(exc):
+            raise MissingDependency("matplotlib is not installed; pip install 'scara_pin[plot]'") from None
+        raise MissingDependency(f"the identification figure is not available in this version: {exc}") from None
+    identification_figure(result, path)
