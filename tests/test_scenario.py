@@ -274,3 +274,66 @@ def test_preset_fields_are_the_fields_the_presets_set(robot):
             f.name for f in dataclasses.fields(PlantSpec) if getattr(spec, f.name) != getattr(PlantSpec(), f.name)
         }
         assert changed == PRESET_FIELDS[name], name
+
+
+# ------------------------------------------------------------------------ an identified model
+def identified_scara(scara):
+    """A SCARA model that is not the URDF's: a load, rotor inertia and friction, per joint different."""
+    from scara_pin.robot import Friction
+
+    friction = Friction(np.array([6.5, 3.1]), np.array([9.9, 4.7]), np.array([0.8, -0.35]))
+    return scara.with_payload(3.0, (0.02, -0.01, 0.0)).with_armature([0.07, 0.045]).with_friction(friction)
+
+
+def write_model(robot, path):
+    from scara_pin.identification import ArmModel, save_model
+
+    return save_model(ArmModel.of_robot(robot), path)
+
+
+def test_a_scenario_model_is_the_controllers_while_the_plant_stays_the_urdfs(tmp_path, scara):
+    model = identified_scara(scara)
+    path = write_model(model, tmp_path / "model.toml")
+    scenario = Scenario(controller="ct", model=str(path), plant={"preset": "realistic", "delay_ticks": 0})
+    simulation = scenario.build()
+    q = np.array([0.3, -0.8])
+    np.testing.assert_allclose(simulation.controller.robot.mass_matrix(q), model.mass_matrix(q), rtol=1e-12)
+    for believed, identified in zip(simulation.controller.robot.friction, model.friction, strict=True):
+        np.testing.assert_array_equal(believed, identified)
+    # The plant is the URDF's arm with the [plant] effects (the realistic preset's friction), not the model.
+    urdf_plant = scenario.plant_spec(scara).rigid_body(scara)
+    np.testing.assert_allclose(simulation.plant.mass_matrix(q), urdf_plant.mass_matrix(q), rtol=1e-12)
+    assert not np.allclose(urdf_plant.mass_matrix(q), model.mass_matrix(q), rtol=1e-3)
+    np.testing.assert_array_equal(simulation.effects.friction.coulomb, REALISTIC_SCARA.friction["coulomb"])
+    assert simulation.metadata["scenario"]["model"] == str(path)
+
+
+def test_default_gains_follow_the_identified_model(tmp_path, scara):
+    from scara_pin.tuning import default_gains
+
+    model = identified_scara(scara)
+    scenario = Scenario(controller="vs-eq", model=str(write_model(model, tmp_path / "model.toml")))
+    controller = scenario.build().controller
+    reference = scenario.trajectory(scenario.controller_robot())
+    expected = default_gains("vs-eq", model, reference, scenario.control_period, scenario.model_error)
+    np.testing.assert_allclose(controller.switching_gain, expected["switching_gain"])
+    nominal = Scenario(controller="vs-eq").build().controller
+    assert np.all(controller.switching_gain > nominal.switching_gain)  # the heavier believed arm needs more
+
+
+def test_a_scenario_file_takes_its_model_path_relative_to_itself(tmp_path, scara):
+    folder = tmp_path / "cell"
+    folder.mkdir()
+    write_model(identified_scara(scara), folder / "arm.toml")
+    (folder / "run.toml").write_text('controller = "ct"\nmodel = "arm.toml"\n')
+    scenario = load_scenario(folder / "run.toml")
+    assert scenario.model == str((folder / "arm.toml").resolve())
+    np.testing.assert_allclose(scenario.controller_robot().armature, [0.07, 0.045])
+
+
+def test_a_model_for_another_arm_is_refused_at_build(tmp_path, load):
+    from scara_pin.errors import InvalidModelFile
+
+    path = write_model(load("ur5"), tmp_path / "ur5.toml")
+    with pytest.raises(InvalidModelFile, match=r"for joints \['shoulder_pan_joint'"):
+        Scenario(model=str(path)).build()

@@ -59,6 +59,14 @@ def add_options(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="estimate only the tool's load, the arm being --model's (a short move)",
     )
+    excitation.add_argument(
+        "--from-log",
+        metavar="RUN.npz",
+        help="estimate from a recorded excitation log (an earlier --log) instead of running a move",
+    )
+    excitation.add_argument(
+        "--validation-log", metavar="RUN.npz", help="with --from-log: the held-out move's log to validate on"
+    )
     ros = parser.add_argument_group("a ROS 2 arm instead of the simulated one (extra: ros)")
     ros.add_argument("--ros", action="store_true", help="run the moves on a ROS 2 arm through the ROS driver")
     ros.add_argument(
@@ -129,6 +137,12 @@ def run(args: argparse.Namespace) -> int:
             raise InvalidArgument(f"--{name} must be a whole number >= 1, got {value}")
     if args.payload and args.model is None:
         raise InvalidArgument("--payload needs --model ARM.toml: the arm's identified model the load is added to")
+    if args.validation_log is not None and args.from_log is None:
+        raise InvalidArgument("--validation-log goes with --from-log (a recorded excitation)")
+    if args.from_log is not None and args.log is not None:
+        raise InvalidArgument("--from-log reads a log; --log writes the one a move records: give one of them")
+    if args.from_log is not None and (args.payload or args.ros):
+        raise InvalidArgument("--from-log estimates from a file: it runs no move (no --payload, no --ros)")
     if not args.payload and args.model is not None:
         raise InvalidArgument("--model is the known arm of --payload; a full identification starts from the URDF")
     scenario = scenario_from_args(args)
@@ -144,7 +158,7 @@ def _progress(count: int, condition: float) -> None:
         print(f"scara-pin: excitation search: {count} candidates, condition {condition:.1f}", file=sys.stderr)
 
 
-def _record(args, scenario, robot, moves):
+def _record(args, scenario, robot, moves, **gains):
     """Each move's :class:`~scara_pin.identification.Recording`, on the simulated plant or the ROS 2 arm."""
     from ..identification import record
     from .signals import Stopped
@@ -152,7 +166,7 @@ def _record(args, scenario, robot, moves):
 
     if not args.ros:
         plant = scenario.plant_spec(robot).build(robot, integrator=scenario.integrator)
-        return [record(robot, plant, move, control_period=scenario.control_period) for move in moves]
+        return [record(robot, plant, move, control_period=scenario.control_period, **gains) for move in moves]
     from ..ros.dds import import_rclpy
 
     import_rclpy()  # one line naming the extra, before any work
@@ -167,7 +181,7 @@ def _record(args, scenario, robot, moves):
         wait_for_states=args.wait_for_states,
         start_tolerance=args.start_tolerance,
     )
-    outcome = record_over_ros(robot, moves, options, control_period=scenario.control_period)
+    outcome = record_over_ros(robot, moves, options, control_period=scenario.control_period, **gains)
     if outcome.stopped_by is not None:
         raise Stopped(outcome.stopped_by)
     return outcome.recordings
@@ -188,9 +202,34 @@ def _design(args, robot, *, payload: bool):
     ), frequency
 
 
+def _from_log(args, robot) -> int:
+    """Estimate from recorded logs: no move runs."""
+    from ..identification import estimate_model, load_log
+
+    log = load_log(args.from_log, robot.nv)
+    validation = None if args.validation_log is None else load_log(args.validation_log, robot.nv)
+    result = estimate_model(robot, log, validation_log=validation, consistent=args.consistent)
+    _report(robot, result, "as logged")
+    _write(args, result.model, None, result)
+    return 0
+
+
+def _report(robot, result, torque_source: str) -> None:
+    print(
+        f"{robot.name}: {result.base.size} base parameters (of {len(result.base.names)} inertial, armature and "
+        f"friction parameters); torque: {torque_source}; filter: {result.data.filter.describe()}"
+    )
+    if result.validation is not None:
+        print("held-out torque prediction error (RMS error / RMS torque where the joint moves):")
+        for line in result.validation.lines():
+            print("  " + line)
+
+
 def _identify(args, scenario, robot) -> int:
     from ..identification import design_excitation, estimate_model
 
+    if args.from_log is not None:
+        return _from_log(args, robot)
     design, frequency = _design(args, robot, payload=False)
     held_out = design_excitation(
         robot, base_frequency=frequency, harmonics=args.harmonics, max_evaluations=20, seed=args.seed + 1
@@ -202,14 +241,7 @@ def _identify(args, scenario, robot) -> int:
     excitation, validation = _record(args, scenario, robot, [design.trajectory, held_out])
     result = estimate_model(robot, excitation.log, validation_log=validation.log, consistent=args.consistent)
     result = result._replace(excitation=design)
-    print(
-        f"{robot.name}: {result.base.size} base parameters (of {len(result.base.names)} inertial, armature and "
-        f"friction parameters); torque: {excitation.torque_source}; filter: {result.data.filter.describe()}"
-    )
-    print("held-out torque prediction error (RMS error / RMS torque where the joint moves):")
-    assert result.validation is not None  # estimate_model validates when given a held-out log
-    for line in result.validation.lines():
-        print("  " + line)
+    _report(robot, result, excitation.torque_source)
     _write(args, result.model, excitation.log, result)
     return 0
 
@@ -220,7 +252,8 @@ def _payload(args, scenario, arm) -> int:
     known = load_model(args.model, arm)
     robot = apply_model(arm, dataclasses.replace(known, load=None))  # the arm without the old load
     design, _ = _design(args, robot, payload=True)
-    (recording,) = _record(args, scenario, robot, [design.trajectory])
+    # Stiff gains: the unknown load's weight must not open a light wrist's error past the tracking guard.
+    (recording,) = _record(args, scenario, robot, [design.trajectory], kp=1e4, kd=200.0)
     estimate = estimate_payload(robot, recording.log)
     load = estimate.load
     print(
@@ -243,7 +276,7 @@ def _write(args, model, log, result=None) -> None:
 
     with StagedOutputs() as outputs:
         outputs.stage(args.out, lambda tmp: save_model(model, tmp))
-        if args.log:
+        if args.log and log is not None:
             outputs.stage(args.log, lambda tmp: save_log(log, tmp))
         if args.plot and result is not None:
             outputs.stage(args.plot, lambda tmp: _figure(result, tmp))

@@ -6,8 +6,12 @@ its ten dynamic parameters to the tool's body and nothing else: with the arm's f
 the regressor's ten columns of the body the tool frame is fixed to and ``M`` maps the load's
 parameters ``psi`` in the tool frame into that body's joint frame (an exact linear map for a fixed
 placement). The least-squares ``psi`` is taken on the directions the move excites; the others
-(a planar arm feels neither its load's height nor its tilt) stay at a prior (a load at the tool
-frame's origin with no rotational inertia) and are named in :attr:`PayloadEstimate.not_identified`.
+(a planar arm feels neither its load's height nor its tilt) are named in
+:attr:`PayloadEstimate.not_identified` and completed so that the load is a body that can exist:
+an unexcited first moment puts the centre at the tool frame's origin along that axis; an
+unexcited product of inertia (about the centre) is 0; an unexcited principal moment is the least
+the triangle inequality allows with the excited ones (a planar arm's load: a flat body,
+``Ixx = Iyy = Izz / 2``; none excited: a point mass).
 """
 
 from __future__ import annotations
@@ -107,4 +111,31 @@ def estimate_payload(
     std = np.zeros(10)
     std[excited] = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
     missing = tuple(INERTIAL_KINDS[i] for i in range(10) if i not in set(excited.tolist()))
-    return PayloadEstimate(BodyInertial.from_parameters(values), values, std, missing)
+    load = _completed(BodyInertial.from_parameters(values), set(missing))
+    return PayloadEstimate(load, load.parameters(), std, missing)
+
+
+# The rotational parameters' entries in the 3 x 3 inertia, in INERTIAL_KINDS' order.
+_ENTRIES = {"Ixx": (0, 0), "Ixy": (0, 1), "Iyy": (1, 1), "Ixz": (0, 2), "Iyz": (1, 2), "Izz": (2, 2)}
+
+
+def _completed(load: BodyInertial, missing: set[str]) -> BodyInertial:
+    """``load`` with its unexcited inertia entries (about the centre) set as the module docstring says."""
+    if load.mass <= 0:
+        return load
+    inertia = np.array(load.inertia)
+    for name, (row, column) in _ENTRIES.items():
+        if name in missing and row != column:
+            inertia[row, column] = inertia[column, row] = 0.0
+    diagonal = np.maximum(np.diag(inertia), 0.0)  # a noisy excited moment below zero is no moment
+    unexcited = [i for i, name in enumerate(("Ixx", "Iyy", "Izz")) if name in missing]
+    excited = [i for i in range(3) if i not in unexcited]
+    if len(unexcited) == 1:
+        a, b = excited
+        diagonal[unexcited[0]] = abs(diagonal[a] - diagonal[b])
+    elif len(unexcited) == 2:
+        diagonal[unexcited] = 0.5 * diagonal[excited[0]]
+    elif len(unexcited) == 3:
+        diagonal[:] = 0.0
+    np.fill_diagonal(inertia, diagonal)
+    return BodyInertial(load.mass, np.array(load.center), inertia)

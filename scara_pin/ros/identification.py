@@ -45,6 +45,7 @@ def record_over_ros(
     *,
     control_period: float,
     say: Callable[[str], object] | None = None,
+    **gains,
 ) -> RosRecordings:
     """Run ``moves`` one after the other on the ROS 2 arm and record each.
 
@@ -99,6 +100,7 @@ def record_over_ros(
                 pacing="driver",
                 final_torque="safe",
                 before_run=lambda loop: setattr(session, "on_signal", loop.stop),
+                **gains,
             )
             if session.signal is not None:
                 driver.flush(1.0)
