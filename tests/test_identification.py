@@ -302,3 +302,49 @@ def test_prepare_keeps_the_equations_where_joints_move(scara, truth, excitation)
     assert np.all(speed[data.rows] >= 0.1) and np.all(speed[~data.rows] < 0.1)
     full, _, _ = full_system(scara, data)
     assert full.shape[1] == 28
+
+
+# ------------------------------------------------------------------- friction in the model term
+@pytest.mark.parametrize("law", ["ct", "vs-eq"])
+def test_a_model_law_feeds_the_model_friction_forward_at_the_desired_velocity(scara, law):
+    from scara_pin.controllers import CONTROLLERS
+    from scara_pin.robot import FEEDFORWARD_VELOCITY
+    from scara_pin.trajectories import Reference
+
+    gains = (
+        {"kp": [400.0, 900.0], "kd": [40.0, 60.0]}
+        if law == "ct"
+        else {"k1": [30.0, 20.0], "k2": [1.0, 1.5], "switching_gain": [7.0, 3.0], "boundary_layer": [0.4, 0.2]}
+    )
+    believing = CONTROLLERS[law](scara.with_friction(FRICTION), **gains)
+    plain = CONTROLLERS[law](scara, **gains)
+    q, v = np.array([0.3, -0.8]), np.array([0.5, -0.2])
+    # Joint 1 well past the ramp, joint 2 inside it (a quarter of the way): continuous through a reversal.
+    desired_velocity = np.array([0.4, -0.25 * FEEDFORWARD_VELOCITY])
+    ref = Reference(np.array([0.31, -0.79]), desired_velocity, np.array([1.0, -2.0]))
+    expected = FRICTION.viscous * desired_velocity + FRICTION.coulomb * [1.0, -0.25] + FRICTION.offset
+    np.testing.assert_allclose(believing.compute(0.0, q, v, ref) - plain.compute(0.0, q, v, ref), expected, rtol=1e-12)
+    assert not scara.friction.active  # the URDF's model believes in none: the plain law adds nothing
+
+
+def test_with_friction_refuses_negative_terms_and_seeds_from_the_urdf(scara, load):
+    from scara_pin.errors import InvalidArgument
+
+    with pytest.raises(InvalidArgument, match=r"friction coulomb must be >= 0 on every joint"):
+        scara.with_friction(([1.0, 2.0], [1.0, -2.0], 0.0))
+    xarm = load("xarm7")
+    np.testing.assert_array_equal(xarm.with_friction("urdf").friction.viscous, xarm.joint_damping)
+    assert not xarm.friction.active
+
+
+@pytest.mark.parametrize("mass", [0.5, 5.0])
+def test_ur5_payload_mass_within_2_percent_and_center_within_5_mm(load, mass):
+    ur5 = load("ur5")
+    move = design_excitation(ur5, base_frequency=0.5, max_evaluations=30, seed=9, acceleration_limit=4.0).trajectory
+    center = np.array([0.02, -0.03, 0.04])
+    plant = ur5.with_payload(mass, center, (0.004, 0.002, 0.003))
+    # Stiff gains: the unknown load's weight must not open the light wrist's error past the tracking guard.
+    estimate = estimate_payload(ur5, record_move(ur5, plant, move, kp=1e4, kd=200.0))
+    assert estimate.not_identified == ()  # a 6-DOF arm feels every parameter of its load
+    assert abs(estimate.load.mass - mass) <= 0.02 * mass
+    assert np.linalg.norm(estimate.load.center - center) <= 5e-3
