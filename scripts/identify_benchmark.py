@@ -41,19 +41,33 @@ from scara_pin.plant import plant_preset
 PAYLOADS = {"scara": 2.0, "ur5": 3.0, "panda": 1.0}
 
 
-def true_plant(robot: scara_pin.Robot):
-    """The realistic preset with per-link mass errors of 15-20 %, a payload and armature."""
+def true_plant_changes(robot: scara_pin.Robot) -> dict:
+    """What the true plant changes in the realistic preset: per-link mass errors of 15-20 %, a payload, armature.
+
+    The same changes are a scenario's ``[plant]`` table with ``preset = "realistic"``.
+    """
     count = robot.body_count
     scales = tuple(1.15 + 0.05 * (i % 2) if i % 2 == 0 else 0.85 - 0.05 * ((i // 2) % 2) for i in range(count))
-    spec = plant_preset("realistic", robot).with_changes(
-        mass_scale=1.0,
-        link_mass_scales=scales,
-        payload={"mass": PAYLOADS.get(robot.name, 1.0), "center": [0.01, -0.02, 0.04], "inertia": [4e-3, 5e-3, 3e-3]},
+    return {
+        "mass_scale": 1.0,
+        "link_mass_scales": scales,
+        "payload": {
+            "mass": PAYLOADS.get(robot.name, 1.0),
+            "center": [0.01, -0.02, 0.04],
+            "inertia": [4e-3, 5e-3, 3e-3],
+        },
         # Rotor inertia a fifth of each joint's own inertia at the neutral configuration (more, and the
         # nominal computed-torque law cannot break a light wrist's stiction before the tracking guard trips).
-        armature=tuple((0.2 * np.diag(robot.mass_matrix(robot.configuration(robot.neutral_coordinates())))).tolist()),
-    )
-    return spec.build(robot), scales
+        "armature": tuple(
+            (0.2 * np.diag(robot.mass_matrix(robot.configuration(robot.neutral_coordinates())))).tolist()
+        ),
+    }
+
+
+def true_plant(robot: scara_pin.Robot):
+    """The realistic preset with per-link mass errors of 15-20 %, a payload and armature."""
+    changes = true_plant_changes(robot)
+    return plant_preset("realistic", robot).with_changes(**changes).build(robot), changes["link_mass_scales"]
 
 
 def relative(estimate: np.ndarray, truth: np.ndarray) -> np.ndarray:
