@@ -429,3 +429,33 @@ def test_a_joint_trajectory_topic_drives_the_arm_and_diagnostics_report(procs, t
     assert len(seen) >= 5 and all(d["safety"] == "ok" for d in seen)
     assert {"sigma", "saturated", "overruns", "states_lost", "dropped", "trip", "trajectories"} <= set(seen[-1])
     assert len(seen[-1]["sigma"]) == 2
+
+
+def test_identify_over_ros_against_ros_sim(procs, tmp_path):
+    """``identify --ros`` runs both moves through the ROS driver on ``ros-sim``'s arm and finds its load and rotors."""
+    from scara_pin.identification import load_model
+    from scara_pin.identification.excitation import default_center
+
+    robot = Scenario().load_robot()
+    start = ", ".join(f"{x:.17g}" for x in default_center(robot))
+    (tmp_path / "arm.toml").write_text(f"[reference]\nstart = [{start}]\n")
+    sim = procs.start(
+        "ros-sim", "--config", "arm.toml", "--lockstep", "--payload-mass", "1.5", "--armature", "0.07,0.045",
+        name="sim",
+    )  # fmt: skip
+    identify = procs.start(
+        "identify", "--ros", "--base-frequency", "0.5", "--evaluations", "30", "--out", "model.toml",
+        "--wait-for-states", "30", "--stale-periods", "2000", name="identify",
+    )  # fmt: skip
+    assert procs.finish(identify, timeout=120) == 0, procs.log("identify")
+    sim.send_signal(signal.SIGINT)
+    assert procs.finish(sim) == 0, procs.log("sim")
+    text = procs.log("identify")
+    assert "torque: commanded" in text and "move 2 of 2" in text, text
+    model = load_model(tmp_path / "model.toml", robot)
+    nominal, identified = (np.array(model.validation[key]) for key in ("nominal_error", "identified_error"))
+    # The URDF misses the 1.5 kg load and the rotors; the model identified over ROS does not.
+    assert np.all(nominal > 0.05) and np.all(identified < 0.02) and np.all(identified < nominal / 5), (
+        nominal,
+        identified,
+    )

@@ -85,6 +85,13 @@ def add_options(parser: argparse.ArgumentParser) -> None:
         "--wait-for-states", type=float, metavar="S", help="give up after S s without a joint state [default: wait]"
     )
     ros.add_argument(
+        "--stale-periods",
+        type=int,
+        default=3,
+        metavar="N",
+        help="the watchdog trips after N periods without a state [default: %(default)s]",
+    )
+    ros.add_argument(
         "--start-tolerance",
         type=float,
         default=0.01,
@@ -181,7 +188,13 @@ def _record(args, scenario, robot, moves, **gains):
         wait_for_states=args.wait_for_states,
         start_tolerance=args.start_tolerance,
     )
-    outcome = record_over_ros(robot, moves, options, control_period=scenario.control_period, **gains)
+    if args.stale_periods < 1:
+        from ..errors import InvalidArgument
+
+        raise InvalidArgument(f"--stale-periods must be a whole number >= 1, got {args.stale_periods}")
+    outcome = record_over_ros(
+        robot, moves, options, control_period=scenario.control_period, stale_periods=args.stale_periods, **gains
+    )
     if outcome.stopped_by is not None:
         raise Stopped(outcome.stopped_by)
     return outcome.recordings

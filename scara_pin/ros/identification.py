@@ -45,12 +45,20 @@ def record_over_ros(
     *,
     control_period: float,
     say: Callable[[str], object] | None = None,
-    **gains,
+    **loop_options,
 ) -> RosRecordings:
     """Run ``moves`` one after the other on the ROS 2 arm and record each.
 
     SIGINT or SIGTERM stops the move running after its tick (the loop writes its final torque);
     the result then names the signal and holds no recording.
+
+    Args:
+        robot: the nominal model (the controller's).
+        moves: the moves, each starting where the last ended (at rest).
+        options: the topics, the transport and the start check.
+        control_period: [s].
+        say: where the progress lines go (stderr by default).
+        loop_options: for :func:`~scara_pin.identification.record` (its gains, ``stale_periods`` ...).
 
     Raises:
         NoJointStates: no joint state within ``wait_for_states``.
@@ -100,7 +108,7 @@ def record_over_ros(
                 pacing="driver",
                 final_torque="safe",
                 before_run=lambda loop: setattr(session, "on_signal", loop.stop),
-                **gains,
+                **loop_options,
             )
             if session.signal is not None:
                 driver.flush(1.0)
