@@ -168,7 +168,13 @@ def save_log(log: MotionLog, path: str | Path) -> Path:
 
     def write(temporary: str) -> None:
         with open(temporary, "wb") as handle:
-            np.savez(handle, **{name: np.asarray(getattr(log, name)) for name in MotionLog._fields})
+            np.savez(
+                handle,
+                t=np.asarray(log.t),
+                position=np.asarray(log.position),
+                torque=np.asarray(log.torque),
+                commanded=np.asarray(log.commanded),
+            )
 
     with StagedOutputs() as outputs:
         outputs.stage(str(path), write)

@@ -11,7 +11,7 @@ no torque that acted (over ROS 2 the drive's delay and lag, if any, are not corr
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from typing import NamedTuple
+from typing import Any, NamedTuple, cast
 
 from ..robot import Robot
 from ..trajectories import Trajectory
@@ -92,11 +92,13 @@ def record_over_ros(
             f"scara_pin_identify: {len(moves)} moves on {robot.name}; states on {options.state_topic}, "
             f"commands on {options.command_topic}"
         )
-        first = _first_state(session, driver, options, session.say)
+        # The controller's helpers read only the wait and the state topic, which these options have too.
+        waiting = cast(Any, options)
+        first = _first_state(session, driver, waiting, session.say)
         if first is None:
             if session.signal is not None:
                 return RosRecordings([], session.signal)
-            _no_states(options)
+            _no_states(waiting)
         _check_start(robot, first.position, moves[0].start, options.start_tolerance)
         for index, move in enumerate(moves):
             session.say(f"scara_pin_identify: move {index + 1} of {len(moves)}, {move.duration:g} s")
