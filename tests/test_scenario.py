@@ -306,6 +306,9 @@ def test_a_scenario_model_is_the_controllers_while_the_plant_stays_the_urdfs(tmp
     assert not np.allclose(urdf_plant.mass_matrix(q), model.mass_matrix(q), rtol=1e-3)
     np.testing.assert_array_equal(simulation.effects.friction.coulomb, REALISTIC_SCARA.friction["coulomb"])
     assert simulation.metadata["scenario"]["model"] == str(path)
+    # The loop's braking model (position guard and safe state) plans with the controller's model too.
+    braking = scenario.build_loop().braking.robot
+    np.testing.assert_allclose(braking.mass_matrix(q), model.mass_matrix(q), rtol=1e-12)
 
 
 def test_default_gains_follow_the_identified_model(tmp_path, scara):
