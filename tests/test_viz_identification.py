@@ -27,8 +27,8 @@ def result(scara):
     return identify(scara, plant, design_options={"base_frequency": 0.25, "max_evaluations": 150, "seed": 4})
 
 
-def rnea_with_friction(robot, data, offset=None) -> np.ndarray:
-    """Torque at the data's states by Pinocchio's RNEA (armature included) plus the robot's <dynamics> friction."""
+def rnea_with_friction(robot, data) -> np.ndarray:
+    """Torque at the data's states by Pinocchio's RNEA (armature included) plus the friction the model believes in."""
     model, pin_data = robot.model, robot.model.createData()
     torque = np.array(
         [
@@ -36,8 +36,8 @@ def rnea_with_friction(robot, data, offset=None) -> np.ndarray:
             for q, v, a in zip(data.position, data.velocity, data.acceleration, strict=True)
         ]
     )
-    torque += robot.joint_damping * data.velocity + robot.joint_friction * np.sign(data.velocity)
-    return torque if offset is None else torque + offset
+    friction = robot.friction
+    return torque + friction.viscous * data.velocity + friction.coulomb * np.sign(data.velocity) + friction.offset
 
 
 # ------------------------------------------------------------------------ the result's held-out fields
@@ -46,7 +46,7 @@ def test_held_out_predictions_are_each_models_inverse_dynamics(scara, result):
     held_out = result.held_out
     np.testing.assert_allclose(result.held_out_nominal, rnea_with_friction(scara, held_out), rtol=1e-9, atol=1e-9)
     identified = apply_model(scara, result.model)
-    expected = rnea_with_friction(identified, held_out, result.model.friction.offset)
+    expected = rnea_with_friction(identified, held_out)
     np.testing.assert_allclose(result.held_out_identified, expected, rtol=1e-7, atol=1e-7)
     # The validation's errors are of these predictions.
     np.testing.assert_allclose(
