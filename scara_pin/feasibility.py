@@ -24,16 +24,27 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from .robot import Robot
+from .errors import InvalidReference
+from .robot import Robot, is_real_number
 from .trajectories import Trajectory
 
-__all__ = ["EFFORT_SHARE", "EffortDemand", "effort_demand", "speed_scale_to_fit", "time_scale_to_fit"]
+__all__ = [
+    "EFFORT_SHARE",
+    "EffortDemand",
+    "check_sample_period",
+    "effort_demand",
+    "sample_count",
+    "speed_scale_to_fit",
+    "time_scale_to_fit",
+]
 
 EFFORT_SHARE = 0.5
 """Largest share of a joint's effort limit a default move may need (see the module docstring)."""
 
 _SAMPLE_PERIOD = 1e-3
 _MIN_SAMPLES = 200
+_MAX_SAMPLES = 1e8
+"""Most samples a check takes: RNEA in a Python loop, about 10 us each (1e8: a quarter of an hour)."""
 
 
 class EffortDemand(NamedTuple):
@@ -68,9 +79,47 @@ class EffortDemand(NamedTuple):
         ]
 
 
+def check_sample_period(sample_period) -> float:
+    """``sample_period`` as a float, or InvalidReference unless it is a finite number > 0 [s]."""
+    if not (is_real_number(sample_period) and math.isfinite(sample_period) and sample_period > 0):
+        raise InvalidReference(f"sample_period must be a finite number > 0 [s], got {sample_period!r}")
+    return float(sample_period)
+
+
+def sample_count(robot: Robot, duration: float, sample_period: float, minimum: int = 2) -> int:
+    """Samples of a ``duration`` [s] move every ``sample_period`` [s] (at least ``minimum``), checked first.
+
+    Raises:
+        InvalidReference: ``sample_period`` is not a finite number > 0, or the samples (times, the
+            reference and the torques along it) would need more than half of this machine's memory.
+    """
+    sample_period = check_sample_period(sample_period)
+    ratio = duration / sample_period
+    # times, q, v, a, torque and gravity per sample, float64 each; and Python's loop over them.
+    needed = (ratio + 1) * 8 * (1 + 5 * robot.nv)
+    available = _memory()
+    if not math.isfinite(ratio) or ratio > _MAX_SAMPLES or needed > 0.5 * available:
+        raise InvalidReference(
+            f"a move of {duration:.4g} s checked every {sample_period:g} s is {ratio:.3g} samples, "
+            f"about {needed / 2**30:.3g} GiB (at most {_MAX_SAMPLES:.0e} samples and half of this machine's "
+            f"{available / 2**30:.3g} GiB): a shorter move (a larger speed scale) or a longer period"
+        )
+    return max(minimum, math.ceil(ratio) + 1)
+
+
+def _memory() -> float:
+    from .simulation import physical_memory  # the same measure the run's own size check uses
+
+    return physical_memory()
+
+
 def effort_demand(robot: Robot, reference: Trajectory, sample_period: float = _SAMPLE_PERIOD) -> EffortDemand:
-    """Inverse dynamics (RNEA, gravity included) along ``reference``, sampled every ``sample_period`` [s] (1 ms)."""
-    count = max(_MIN_SAMPLES, math.ceil(reference.duration / sample_period) + 1)
+    """Inverse dynamics (RNEA, gravity included) along ``reference``, sampled every ``sample_period`` [s] (1 ms).
+
+    Raises:
+        InvalidReference: see :func:`sample_count` (checked before anything is sampled).
+    """
+    count = sample_count(robot, reference.duration, sample_period, _MIN_SAMPLES)
     times = np.linspace(0.0, reference.duration, count)
     samples = reference.sample_many(times)
     model, data = robot.model, robot.model.createData()
@@ -122,7 +171,11 @@ def speed_scale_to_fit(
     once at the control period, ``k^2`` is the least, over samples and joints, of the room
     ``(+-share limit - G) / (tau - G)`` on the side the motion torque pushes.
     """
-    count = max(2, math.ceil(trajectory.duration / sample_period) + 1)
+    count = sample_count(robot, trajectory.duration, sample_period)
+    for name, value in (("share", share), ("velocity_share", velocity_share)):
+        # A share above 1 is a question this answers (how fast would need that much); 0 or less is not.
+        if not (is_real_number(value) and math.isfinite(value) and value > 0):
+            raise InvalidReference(f"{name} must be a finite number > 0 (a share of the URDF's limit), got {value!r}")
     samples = trajectory.sample_many(np.linspace(0.0, trajectory.duration, count))
     model, data = robot.model, robot.model.createData()
     torque, gravity = np.empty((count, robot.nv)), np.empty((count, robot.nv))

@@ -23,13 +23,13 @@ from typing import NamedTuple
 import numpy as np
 
 from .errors import InvalidReference
-from .feasibility import EFFORT_SHARE, effort_demand, speed_scale_to_fit
-from .robot import Robot
+from .feasibility import EFFORT_SHARE, check_sample_period, effort_demand, sample_count, speed_scale_to_fit
+from .robot import Robot, is_real_number
 from .trajectories import LSPB, Piecewise, Quintic, Trajectory
 from .trajectories.jerk_limited import JerkLimited
 from .trajectories.path import JointPath, PathTrajectory
 from .trajectories.scaled import TimeScaled
-from .trajectories.time_optimal import time_optimal_law
+from .trajectories.time_optimal import check_share, time_optimal_law
 from .trajectories.tool_path import ToolPath, ToolWaypoint
 
 __all__ = [
@@ -87,7 +87,7 @@ class MoveCheck(NamedTuple):
 def check_move(robot: Robot, trajectory: Trajectory, sample_period: float = 1e-3) -> MoveCheck:
     """Torque and speed of ``trajectory`` sampled every ``sample_period`` [s], and its continuity."""
     demand = effort_demand(robot, trajectory, sample_period=sample_period)
-    count = max(2, math.ceil(trajectory.duration / sample_period) + 1)
+    count = sample_count(robot, trajectory.duration, sample_period)
     times = np.linspace(0.0, trajectory.duration, count)
     samples = trajectory.sample_many(times)
     velocity = float(np.max(np.abs(samples.v) / np.asarray(robot.velocity_limit)))
@@ -125,7 +125,17 @@ def time_optimal_reference(
     sampled every ``sample_period`` [s] by RNEA and, where a sample between grid points needs more
     (collocation is exact only at the grid), slowed by the least factor that fits
     (:func:`scara_pin.feasibility.speed_scale_to_fit`).
+
+    Raises:
+        InvalidReference: no paths, a share outside (0, 1], a ``sample_period`` that is not a
+            finite number > 0, a path that does not move, or no move fits (the message says what
+            binds).
     """
+    effort_share = check_share("effort_share", effort_share)
+    velocity_share = check_share("velocity_share", velocity_share)
+    check_sample_period(sample_period)  # before TOPP-RA runs
+    if not paths:
+        raise InvalidReference("a time-optimal move needs at least one path; got none")
     segments: list[Trajectory] = []
     for path in paths:
         optimal = PathTrajectory(path, time_optimal_law(robot, path, effort_share, velocity_share))
@@ -144,7 +154,11 @@ def time_optimal_reference(
 
 
 def jerk_limited_reference(points, max_velocity, acceleration, jerk, robot: Robot) -> Trajectory:
-    """Rest-to-rest jerk-limited moves (Ruckig) through joint ``points`` in turn."""
+    """Rest-to-rest jerk-limited moves (Ruckig) through joint ``points`` in turn (at least two)."""
+    if len(points) < 2:
+        raise InvalidReference(
+            f"a jerk-limited reference needs at least two points (start and goal), got {len(points)}"
+        )
     segments = [JerkLimited(a, b, max_velocity, acceleration, jerk, robot=robot) for a, b in itertools.pairwise(points)]
     return segments[0] if len(segments) == 1 else Piecewise(segments)
 
@@ -175,8 +189,10 @@ def tool_path_reference(
         ("tool_angular_speed", tool_angular_speed, "rad/s"),
     ):
         low, high = TOOL_LIMIT_RANGE
-        if not (isinstance(value, (int, float)) and math.isfinite(value) and low <= value <= high):
+        if not (is_real_number(value) and math.isfinite(value) and low <= value <= high):
             raise InvalidReference(f"{name} must be a number in [{low:g}, {high:g}] [{unit}], got {value!r}")
+    effort_share = check_share("effort_share", effort_share)
+    check_sample_period(sample_period)
     tool_path = ToolPath(robot, start, waypoints, frame)
     if kind == "time-optimal":
         return time_optimal_reference(

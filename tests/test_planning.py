@@ -3,13 +3,16 @@
 from __future__ import annotations
 
 import math
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+from scara_pin import load_robot
 from scara_pin.errors import InvalidReference
-from scara_pin.feasibility import EFFORT_SHARE, speed_scale_to_fit
-from scara_pin.planning import VELOCITY_SHARE, check_move, time_optimal_reference
+from scara_pin.feasibility import EFFORT_SHARE, effort_demand, speed_scale_to_fit
+from scara_pin.planning import VELOCITY_SHARE, check_move, jerk_limited_reference, time_optimal_reference
 from scara_pin.trajectories import LSPB
 from scara_pin.trajectories.jerk_limited import JerkLimited
 from scara_pin.trajectories.path import JointPath, PathTrajectory
@@ -131,3 +134,90 @@ def test_path_trajectory_is_the_chain_rule(scara):
     times = np.linspace(0.0, trajectory.duration, 41)
     for ours, theirs in zip(trajectory.sample_many(times), joint.sample_many(times), strict=True):
         np.testing.assert_allclose(ours, theirs, atol=1e-12)
+
+
+SCARA_PATH = JointPath([0.0, 1.0], [[0.0, 0.0], [0.5, 0.5]])
+
+
+@pytest.mark.parametrize(
+    ("options", "match"),
+    [
+        ({"effort_share": 2.0}, r"effort_share must be a number in \(0, 1\] .* got 2.0"),
+        ({"velocity_share": 5.0}, r"velocity_share must be a number in \(0, 1\] .* got 5.0"),
+        ({"effort_share": 0.0}, r"effort_share must be a number in \(0, 1\]"),
+        ({"effort_share": math.nan}, r"effort_share must be a number in \(0, 1\]"),
+        ({"velocity_share": True}, r"velocity_share must be a number in \(0, 1\]"),
+        ({"sample_period": 0.0}, r"sample_period must be a finite number > 0 \[s\], got 0.0"),
+        ({"sample_period": -1e-3}, r"sample_period must be a finite number > 0"),
+    ],
+)
+def test_time_optimal_options_outside_their_range_are_refused(scara, options, match):
+    # Shares above 1 planned past the URDF's limits; a zero period was a ZeroDivisionError.
+    with pytest.raises(InvalidReference, match=match):
+        time_optimal_reference(scara, [SCARA_PATH], **options)
+
+
+def test_a_time_optimal_move_that_does_not_move_is_refused(scara):
+    # It was planned as a 0.2 ms "move" of zero length.
+    with pytest.raises(InvalidReference, match="needs a path that moves; this one ends where it starts"):
+        time_optimal_reference(scara, [JointPath([0.0, 1.0], np.zeros((2, 2)))])
+
+
+def test_a_time_optimal_move_on_a_joint_with_a_zero_velocity_limit_names_the_joint(scara, tmp_path):
+    text = (Path(__file__).parents[1] / "urdf" / "scara.urdf").read_text()
+    urdf = tmp_path / "zero_velocity.urdf"
+    urdf.write_text(re.sub(r'velocity="[0-9.]+"', 'velocity="0"', text, count=1))
+    robot = load_robot(str(urdf))
+    path = JointPath([0.0, 1.0], [np.zeros(robot.nv), np.full(robot.nv, 0.2)])
+    with pytest.raises(InvalidReference, match=r"velocity limit finite and > 0; joint joint1 has 0"):
+        time_optimal_reference(robot, [path])
+
+
+def test_check_move_refuses_a_zero_sample_period(scara):
+    with pytest.raises(InvalidReference, match="sample_period must be a finite number > 0"):
+        check_move(scara, LSPB([0.0, 0.0], [1.0, 1.0], 1.0, 1.0), sample_period=0.0)
+
+
+@pytest.mark.parametrize("speed", [1e-6, 1e-9])
+def test_a_move_too_long_to_check_is_refused_before_any_allocation(scara, speed):
+    # 1e-6 asked numpy for 10.5 GiB of sample times (1e-9: 10 TiB) before any size check.
+    slow = TimeScaled(LSPB([0.0, 0.0], [2.0, 1.5], 3.0, 4.0), speed)
+    with pytest.raises(
+        InvalidReference, match=r"a move of .* s checked every 0.001 s is .* samples.*larger speed scale"
+    ):
+        effort_demand(scara, slow)
+    with pytest.raises(InvalidReference, match=r"samples"):
+        speed_scale_to_fit(scara, slow)
+
+
+@pytest.mark.parametrize(
+    ("limits", "match"),
+    [
+        # ruckig 0.19's binding has no name for -101 (ErrorTrajectoryDuration): it was a raw ValueError.
+        ((1.0, 1.0, 1e-12), r"jerk \[1e-12, 1e-12\].*would last longer than ruckig can synchronise"),
+        ((1.0, 1.0, 1e-300), r"ruckig cannot time this move: .* jerk \[1e-300, 1e-300\]"),
+        ((1e-300, 1.0, 1.0), r"ruckig cannot time this move: velocity \[1e-300, 1e-300\]"),
+        ((1.0, 1.0, 0.0), r"jerk must be > 0"),
+    ],
+)
+def test_jerk_limits_ruckig_cannot_time_are_named(limits, match):
+    with pytest.raises(InvalidReference, match=match):
+        JerkLimited([0.0, 0.0], [2.0, 1.5], *limits)
+
+
+def test_the_slowest_jerk_ruckig_times_is_the_closed_form():
+    # Far from v and a: the profile is jerk-only, T = (32 D / j)^(1/3); 3.2e3 s is within ruckig's range.
+    move = JerkLimited([0.0], [1.0], 1.0, 1.0, 1e-9)
+    assert move.duration == pytest.approx((32.0 / 1e-9) ** (1 / 3), rel=1e-6)
+
+
+@pytest.mark.parametrize("duration", [math.nan, -1.0, "2"])
+def test_a_jerk_limited_duration_must_be_a_number_at_least_zero(duration):
+    # nan and -1 were silently ignored.
+    with pytest.raises(InvalidReference, match="duration must be a finite number >= 0"):
+        JerkLimited([0.0], [1.0], 1.0, 1.0, 1.0, duration=duration)
+
+
+def test_a_jerk_limited_reference_needs_two_points(scara):
+    with pytest.raises(InvalidReference, match="needs at least two points"):
+        jerk_limited_reference([[0.0, 0.0]], 1.0, 1.0, 1.0, scara)

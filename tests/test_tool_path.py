@@ -154,3 +154,30 @@ def test_collinear_arc_points_are_an_error(scara):
 def test_a_joint_limit_on_the_way_names_the_joint(scara4):
     with pytest.raises(InvalidReference, match=r"joint joint3 = .* outside its limits"):
         ToolPath(scara4, (0.3, 1.2, 0.2, 0.0), [Pose((0.25, 0.32, 0.05))])  # z = 0.05 needs a 0.45 m quill
+
+
+@pytest.mark.parametrize(
+    ("start", "poses", "options", "match"),
+    [
+        (SCARA_START, [Pose("0.3,0.2")], {}, r"tool pose 1 position must be numbers, got '0.3,0.2'"),
+        (SCARA_START, [Pose(("a", "b"))], {}, r"tool pose 1 position must be numbers"),
+        (SCARA_START, [Pose((True, False))], {}, r"tool pose 1 position must be numbers, got \(True, False\)"),
+        (SCARA_START, [Pose((0.3, 0.2), "x")], {}, r"tool pose 1 yaw \[rad\] must be numbers"),
+        (SCARA_START, [Pose((0.3, 0.2), (0.0, True, 0.0))], {}, r"tool pose 1 orientation \[rad\] must be numbers"),
+        (SCARA_START, [Pose((0.35, 0.1), via="ab")], {}, r"tool pose 1 via must be numbers"),
+        (SCARA_START, [(0.3, 0.2)], {}, r"tool pose 1 must be a ToolWaypoint\(position"),
+        (SCARA_START, "0.3,0.2", {}, r"waypoints must be a list of ToolWaypoint"),
+        ("ab", [Pose((0.3, 0.2))], {}, r"the start \(joint coordinates \[rad or m\]\) must be numbers"),
+        ((0.3,), [Pose((0.3, 0.2))], {}, r"the start must be 2 finite joint coordinates"),
+        (SCARA_START, [Pose((0.3, 0.2))], {"tool_speed": True}, r"tool_speed must be a number .* got True"),
+        (SCARA_START, [Pose((0.3, 0.2))], {"tool_acceleration": "1"}, r"tool_acceleration must be a number"),
+        (SCARA_START, [Pose((0.3, 0.2))], {"frame": 999}, r"frame must be a frame index in \[0, \d+\]"),
+        (SCARA_START, [Pose((0.3, 0.2))], {"frame": True}, r"frame must be a frame index"),
+        (SCARA_START, [Pose((0.3, 0.2))], {"sample_period": 0.0}, r"sample_period must be a finite number > 0"),
+        (SCARA_START, [Pose((0.3, 0.2))], {"effort_share": 1.5}, r"effort_share must be a number in \(0, 1\]"),
+    ],
+)
+def test_malformed_tool_path_inputs_are_named(scara, start, poses, options, match):
+    # Each was a raw ValueError, AttributeError or IndexError, or accepted (a bool as 1 m/s, as [1, 0] m).
+    with pytest.raises(InvalidReference, match=match):
+        tool_path_reference(scara, start, poses, "lspb", **options)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -200,3 +202,25 @@ def test_time_must_be_a_finite_number(t):
 def test_numpy_time_types_are_accepted():
     lspb = LSPB([0.0], [1.0], 1.0, 1.0)
     np.testing.assert_array_equal(lspb.sample(np.float32(0.5)).q, lspb.sample(0.5).q)
+
+
+@pytest.mark.parametrize("kind", [LSPB, Quintic])
+@pytest.mark.parametrize("duration", [None, 2.0])
+def test_a_zero_length_move_is_a_hold_of_the_given_duration(kind, duration):
+    # Defined, not refused (a hold is how a regulation run is given): it lasted 1e-12 s before.
+    hold = kind([0.3, -0.2], [0.3, -0.2], 1.0, 1.0, duration=duration)
+    assert hold.duration == (0.0 if duration is None else duration)
+    times = np.array([-1.0, 0.0, 1.0, 3.0])
+    ref = hold.sample_many(times)
+    np.testing.assert_array_equal(ref.q, np.tile([0.3, -0.2], (4, 1)))
+    assert not ref.v.any() and not ref.a.any()
+    for t in times:
+        one = hold.sample(t)
+        np.testing.assert_array_equal(one.q, [0.3, -0.2])
+        assert not one.v.any() and not one.a.any()
+
+
+@pytest.mark.parametrize("duration", [math.nan, "5", True])
+def test_a_duration_that_is_not_a_number_is_refused(duration):
+    with pytest.raises(InvalidReference, match="duration must be a finite number"):
+        LSPB([0.0], [1.0], 1.0, 1.0, duration=duration)

@@ -146,7 +146,8 @@ class PointToPoint(Trajectory):
     """A rest-to-rest move whose joints share one normalised path ``s(t)`` from 0 to 1.
 
     The duration is the shortest that keeps every joint within ``max_velocity`` and
-    ``acceleration`` (the slowest joint's), or a longer ``duration`` if given.
+    ``acceleration`` (the slowest joint's), or a longer ``duration`` if given. A goal equal to the
+    start is a hold, not a move: it rests on the start for ``duration`` (0 s if not given).
 
     Args:
         start: start joint coordinates, size n [rad or m].
@@ -165,13 +166,17 @@ class PointToPoint(Trajectory):
         self.acceleration = _per_joint("acceleration", acceleration, self.nv, positive=True)
         self._distance = np.abs(self.goal - self.start)
         self.minimum_duration = float(self._joint_durations(self._distance).max())
+        if duration is not None and not (is_real_number(duration) and math.isfinite(duration)):
+            raise InvalidReference(f"duration must be a finite number [s] or None, got {duration!r}")
         if duration is None:
             duration = self.minimum_duration
-        elif not (math.isfinite(duration) and duration >= self.minimum_duration * (1 - 1e-12)):
+        elif not duration >= self.minimum_duration * (1 - 1e-12):
             raise InvalidReference(
                 f"duration {duration} s is shorter than the {self.minimum_duration:.6g} s these limits allow"
             )
-        self._duration = max(float(duration), 1e-12)
+        # A move of zero length (goal = start) is a hold: it lasts the duration given, else 0 s.
+        self._hold = not np.any(self._distance > 0)
+        self._duration = float(duration) if self._hold else max(float(duration), 1e-12)
 
     @property
     def duration(self) -> float:
@@ -204,7 +209,7 @@ class PointToPoint(Trajectory):
             InvalidReference: ``t`` is not a finite number.
         """
         t = _time(t)
-        if t < 0.0 or t >= self.duration:
+        if self._hold or t < 0.0 or t >= self.duration:
             return Reference(self._start.copy() if t < 0.0 else self._goal.copy(), np.zeros(self.nv), np.zeros(self.nv))
         s, ds, dds = self._path_at(t)
         delta = self._delta
@@ -213,6 +218,9 @@ class PointToPoint(Trajectory):
     def sample_many(self, times) -> Reference:
         """The reference at each of ``times`` [s], as arrays of shape (len(times), n)."""
         times = _times(times)
+        if self._hold:
+            rest = np.zeros((times.size, self.nv))
+            return Reference(np.tile(self._start, (times.size, 1)), rest, rest.copy())
         tau = np.clip(times, 0.0, self.duration)
         s, ds, dds = self._path(tau)
         moving = ((times >= 0.0) & (times < self.duration))[:, None]

@@ -2,17 +2,54 @@
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import InvalidReference, MissingDependency
+from ..robot import is_real_number
 from .base import Reference, Trajectory, _per_joint, _time, _times
 
 if TYPE_CHECKING:
     from ..robot import Robot
 
 __all__ = ["JerkLimited"]
+
+
+_RUCKIG_RESULTS = {
+    -1: "ruckig failed",
+    -100: "ruckig refused the input (a limit too small or too large for its numerics)",
+    -101: (
+        "the move would last longer than ruckig can synchronise joints over (about 7e3 s): "
+        "the limits are too small for the distance"
+    ),
+    -102: "a position limit of ruckig's input is violated",
+    -104: "a limit is zero",
+    -110: "ruckig could not compute the duration of a joint (a limit too small or too large for its numerics)",
+    -111: "ruckig could not synchronise the joints",
+}
+"""What ruckig's error results mean (its ``Result`` enum; the Python binding names only some)."""
+
+
+def _result_code(error: ValueError) -> int:
+    """The code in ``ValueError('-101 is not a valid Result')``; re-raises anything else."""
+    head = str(error).split(" ", 1)[0]
+    try:
+        return int(head)
+    except ValueError:
+        raise error from None
+
+
+def _limits(move: JerkLimited) -> str:
+    return (
+        f"velocity {_listing(move.max_velocity)}, acceleration {_listing(move.acceleration)}, "
+        f"jerk {_listing(move.jerk)} over a distance of {_listing(np.abs(move.goal - move.start))}"
+    )
+
+
+def _listing(values: np.ndarray) -> str:
+    return "[" + ", ".join(f"{x:.3g}" for x in values) + "]"
 
 
 class JerkLimited(Trajectory):
@@ -60,11 +97,22 @@ class JerkLimited(Trajectory):
         inputs.max_jerk = self.jerk.tolist()
         inputs.synchronization = ruckig.Synchronization.Phase
         if duration is not None:
+            if not (is_real_number(duration) and math.isfinite(duration) and duration >= 0):
+                raise InvalidReference(f"duration must be a finite number >= 0 [s] or None, got {duration!r}")
             inputs.minimum_duration = float(duration)
         self._profile = ruckig.Trajectory(self.nv)
-        outcome = ruckig.Ruckig(self.nv).calculate(inputs, self._profile)
-        if outcome != ruckig.Result.Working:
-            raise InvalidReference(f"ruckig found no jerk-limited move for these limits ({outcome.name})")
+        try:
+            outcome = ruckig.Ruckig(self.nv).calculate(inputs, self._profile)
+            code = int(outcome)
+        except ruckig.RuckigError:  # ruckig's own input check: limits its numerics cannot take
+            raise InvalidReference(
+                f"ruckig cannot time this move: {_limits(self)} are outside what its numerics take"
+            ) from None
+        except ValueError as error:  # a result code the binding has no name for (ruckig 0.19: -101)
+            code = _result_code(error)
+        if code not in (int(ruckig.Result.Working), int(ruckig.Result.Finished)):
+            reason = _RUCKIG_RESULTS.get(code, f"ruckig result {code}")
+            raise InvalidReference(f"no jerk-limited move for {_limits(self)}: {reason}")
         self._duration = float(self._profile.duration)
 
     @property

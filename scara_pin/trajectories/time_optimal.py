@@ -12,18 +12,20 @@ period and slows the law where the grid's collocation let a sample through above
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import InvalidReference, MissingDependency
+from ..robot import is_real_number
 from .base import Reference, Trajectory, _times
 from .path import JointPath
 
 if TYPE_CHECKING:
     from ..robot import Robot
 
-__all__ = ["GRID_POINTS", "TimeOptimalLaw", "time_optimal_law"]
+__all__ = ["GRID_POINTS", "TimeOptimalLaw", "check_share", "time_optimal_law"]
 
 GRID_POINTS = 400
 """Grid intervals of the TOPP-RA parameterisation along a path."""
@@ -72,15 +74,47 @@ class TimeOptimalLaw(Trajectory):
         return Reference(u[:, None], du[:, None], np.where(moving, acceleration, 0.0)[:, None])
 
 
+def check_share(name: str, value) -> float:
+    """``value`` as a float, or InvalidReference unless it is a share of a limit in (0, 1]."""
+    if not (is_real_number(value) and math.isfinite(value) and 0 < value <= 1):
+        raise InvalidReference(f"{name} must be a number in (0, 1] (a share of the URDF's limit), got {value!r}")
+    return float(value)
+
+
 def time_optimal_law(
     robot: Robot, path: JointPath, effort_share: float, velocity_share: float, grid_points: int = GRID_POINTS
 ) -> TimeOptimalLaw:
     """The fastest rest-to-rest law along ``path`` within the shares of the URDF's limits.
 
+    Args:
+        robot: the arm; every joint needs a finite effort and velocity limit > 0.
+        path: the joint path; it must move (a path that ends where it starts has no time law).
+        effort_share: share of each joint's effort limit the torque may use, in (0, 1].
+        velocity_share: share of each joint's velocity limit the speed may use, in (0, 1].
+        grid_points: TOPP-RA grid intervals, a whole number >= 2.
+
     Raises:
-        InvalidReference: no law exists (gravity alone needs more than the share somewhere).
+        InvalidReference: a share outside (0, 1], a path that does not move or of the wrong
+            size, a joint without usable limits, or no law exists (gravity alone needs more than
+            the share somewhere).
         MissingDependency: toppra is not installed.
     """
+    effort_share = check_share("effort_share", effort_share)
+    velocity_share = check_share("velocity_share", velocity_share)
+    if isinstance(grid_points, bool) or not isinstance(grid_points, (int, np.integer)) or grid_points < 2:
+        raise InvalidReference(f"grid_points must be a whole number >= 2, got {grid_points!r}")
+    if path.nv != robot.nv:
+        raise InvalidReference(f"{robot.name} has {robot.nv} joints; the path has {path.nv}")
+    if not np.any(np.abs(path.q - path.q[0]) > 0):
+        raise InvalidReference("a time-optimal move needs a path that moves; this one ends where it starts")
+    for label, limits in (("effort", robot.effort_limit), ("velocity", robot.velocity_limit)):
+        unusable = ~(np.isfinite(limits) & (np.asarray(limits) > 0))
+        if unusable.any():
+            i = int(np.flatnonzero(unusable)[0])
+            raise InvalidReference(
+                f"a time-optimal move needs every joint's {label} limit finite and > 0; "
+                f"joint {robot.joint_names[i]} has {limits[i]:g}"
+            )
     try:
         import toppra
         import toppra.algorithm

@@ -32,7 +32,7 @@ import pinocchio as pin
 
 from ..errors import InvalidReference
 from ..ik import ToolTarget, singular_direction, solve_ik, task_jacobian, tool_pose, tool_yaw
-from ..robot import Robot
+from ..robot import Robot, is_real_number
 from .path import JointPath
 
 __all__ = ["MIN_SINGULAR_VALUE", "ToolPath", "ToolSegment", "ToolWaypoint"]
@@ -95,11 +95,29 @@ class ToolPath:
     """
 
     def __init__(self, robot: Robot, start, waypoints: Sequence[ToolWaypoint], frame: int | None = None) -> None:
+        if isinstance(waypoints, (str, bytes)):
+            raise InvalidReference(f"a tool path's waypoints must be a list of ToolWaypoint, got {waypoints!r}")
         if not waypoints:
             raise InvalidReference("a tool path needs at least one waypoint; got an empty path")
+        for index, waypoint in enumerate(waypoints, start=1):
+            if not isinstance(waypoint, ToolWaypoint):
+                raise InvalidReference(
+                    f"tool pose {index} must be a ToolWaypoint(position, orientation=None, via=None), got {waypoint!r}"
+                )
         self.robot = robot
-        self.frame = robot.tool_frame() if frame is None else frame
-        start = np.asarray(start, dtype=float)
+        if frame is None:
+            frame = robot.tool_frame()
+        elif (
+            isinstance(frame, bool) or not isinstance(frame, (int, np.integer)) or not 0 <= frame < robot.model.nframes
+        ):
+            raise InvalidReference(
+                f"frame must be a frame index in [0, {robot.model.nframes - 1}] (Robot.frame_id gives one), "
+                f"got {frame!r}"
+            )
+        self.frame = int(frame)
+        start = _numbers(start, "the start (joint coordinates [rad or m])")
+        if start.shape != (robot.nv,) or not np.all(np.isfinite(start)):
+            raise InvalidReference(f"the start must be {robot.nv} finite joint coordinates, got {start}")
         _check_limits(robot, start, "the start")
         self.start = start
         self.start_pose = tool_pose(robot, start, self.frame)
@@ -200,8 +218,16 @@ def _check_limits(robot: Robot, coordinates: np.ndarray, where: str) -> None:
         )
 
 
+def _numbers(value, what: str) -> np.ndarray:
+    """``value`` as a float array of real numbers (no strings, no booleans), or InvalidReference."""
+    items = [value] if isinstance(value, (str, bytes)) else np.ravel(np.asarray(value, dtype=object))
+    if not all(is_real_number(item) for item in items):
+        raise InvalidReference(f"{what} must be numbers, got {value!r}")
+    return np.asarray(value, dtype=float)
+
+
 def _point(value, height: float, what: str) -> np.ndarray:
-    point = np.asarray(value, dtype=float)
+    point = _numbers(value, what)
     if point.shape == (2,):
         point = np.append(point, height)
     if point.shape != (3,) or not np.all(np.isfinite(point)):
@@ -221,11 +247,11 @@ def _segment_geometry(robot: Robot, pose: pin.SE3, waypoint: ToolWaypoint, heigh
         if robot.nv >= 6:
             rotation = r0
     elif np.ndim(orientation) == 0:
-        yaw = float(orientation)  # type: ignore[arg-type]
+        yaw = float(_numbers(orientation, f"tool pose {index} yaw [rad]"))
         if not math.isfinite(yaw):
             raise InvalidReference(f"tool pose {index} yaw must be finite [rad], got {orientation!r}")
     else:
-        angles = np.asarray(orientation, dtype=float)
+        angles = _numbers(orientation, f"tool pose {index} orientation [rad]")
         if angles.shape != (3,) or not np.all(np.isfinite(angles)):
             raise InvalidReference(
                 f"tool pose {index} orientation must be a yaw or [roll, pitch, yaw] [rad], got {orientation!r}"
