@@ -429,3 +429,142 @@ def test_a_joint_trajectory_topic_drives_the_arm_and_diagnostics_report(procs, t
     assert len(seen) >= 5 and all(d["safety"] == "ok" for d in seen)
     assert {"sigma", "saturated", "overruns", "states_lost", "dropped", "trip", "trajectories"} <= set(seen[-1])
     assert len(seen[-1]["sigma"]) == 2
+
+
+INTRUDER = textwrap.dedent(
+    """
+    import sys, time
+    import rclpy
+    from std_msgs.msg import Float64MultiArray
+    rclpy.init()
+    node = rclpy.create_node("intruder")
+    pub = node.create_publisher(Float64MultiArray, "/effort_controller/commands", 10)  # it publishes nothing
+    end = time.monotonic() + float(sys.argv[1])
+    while time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    """
+)
+
+
+def test_another_publisher_on_the_command_topic_is_reported_and_a_second_controller_refused(procs, tmp_path):
+    """Two controllers on one arm ran side by side without a word."""
+    from scara_pin.ros.dds import LOOPBACK_PROFILE
+
+    sim = procs.start("ros-sim", "--lockstep", name="sim")
+    first = procs.start("ros-controller", "--duration", "60", "--out", "a.npz", "--stale-periods", "5000", name="a")
+    procs.wait_for("a", "first joint state received")
+    script = tmp_path / "intruder.py"
+    script.write_text(INTRUDER)
+    intruder = subprocess.Popen(
+        [sys.executable, str(script), "20"], env=procs.env(FASTDDS_DEFAULT_PROFILES_FILE=LOOPBACK_PROFILE)
+    )
+    procs.started.append(intruder)
+    # The running controller and the arm both say so, within the second their graph is looked at.
+    procs.wait_for("a", "other publisher(s) appeared on /effort_controller/commands")
+    procs.wait_for("sim", "publishers command this arm")
+    intruder.kill()
+    intruder.wait()
+    # A second controller sees the first at start (after its first state and SETTLE) and refuses: one line,
+    # exit 2, nothing written. Discovery on a loaded host can take longer than SETTLE; then the second one
+    # runs and says so within a second of running (its graph watch), which is what this accepts too.
+    second = procs.start(
+        "ros-controller", "--out", "b.npz", "--wait-for-states", "20", "--start-tolerance", "10", name="b"
+    )
+    code = procs.finish(second)
+    said = procs.log("b")
+    assert "Traceback" not in said
+    if code == 2:
+        lines = [line for line in said.splitlines() if line.startswith("scara-pin: error:")]
+        assert len(lines) == 1 and "other publisher(s) already command /effort_controller/commands" in lines[0]
+        assert not (tmp_path / "b.npz").exists()
+    else:
+        assert code == 0 and "other publisher(s) appeared on /effort_controller/commands" in said, said
+    first.send_signal(signal.SIGINT)
+    assert procs.finish(first) == 0, procs.log("a")
+    sim.send_signal(signal.SIGINT)
+    assert procs.finish(sim) == 0
+    assert load_result(tmp_path / "a.npz").metadata["ros"]["other_command_publishers"]
+
+
+def test_states_at_half_the_control_rate_are_not_counted_as_lost(procs, tmp_path):
+    """A 1 kHz controller fed 500 Hz states reported one state lost per state; it is told the rate instead."""
+    sim = procs.start("ros-sim", "--rate", "500", name="sim")
+    controller = procs.start("ros-controller", "--out", "ctl.npz", "--stale-periods", "50", name="ctl")
+    assert procs.finish(controller) == 0, procs.log("ctl")
+    sim.send_signal(signal.SIGINT)
+    assert procs.finish(sim) == 0
+    assert "joint states come every 2 control periods (500 Hz) while the controller runs at 1000 Hz" in procs.log("ctl")
+    ros = load_result(tmp_path / "ctl.npz").metadata["ros"]
+    assert ros["state_rate_hz"] == 500.0
+    # Before: one "lost" per state read. Real losses stay possible on a busy host (a state superseded before the
+    # loop read it: 64 of 1044 measured at a load of 5 on 2 cores); the exact count is test_ros_messages'.
+    assert ros["ticks_lost"] <= 0.25 * ros["states_received"], ros
+
+
+def test_a_sim_without_a_controller_ends_at_its_duration(procs, tmp_path):
+    """It ran until a signal; with --out it wrote an empty log `view` refused. Now: the end, and nothing to log."""
+    logged = procs.start("ros-sim", "--duration", "0.5", "--out", "sim.npz", name="logged")
+    assert procs.finish(logged, timeout=60) == 2, procs.log("logged")
+    lines = [line for line in procs.log("logged").splitlines() if line.startswith("scara-pin: error:")]
+    assert len(lines) == 1 and "no command came on /effort_controller/commands in the 0.5 s run" in lines[0]
+    assert "sim.npz not written" in lines[0] and "Traceback" not in procs.log("logged")
+    assert not (tmp_path / "sim.npz").exists() and not list(tmp_path.glob(".*sim*"))
+    quiet = procs.start("ros-sim", "--duration", "0.5", name="quiet")
+    assert procs.finish(quiet, timeout=60) == 0, procs.log("quiet")
+    assert "scara_pin_sim: 0 periods, 0 commands" in procs.log("quiet")
+
+
+BAD_TRAJECTORIES = textwrap.dedent(
+    """
+    import sys, time
+    import rclpy
+    from builtin_interfaces.msg import Duration
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+    rclpy.init()
+    node = rclpy.create_node("bad_trajectories")
+    pub = node.create_publisher(JointTrajectory, "/scara_pin_controller/joint_trajectory", 10)
+    end = time.monotonic() + 50
+    while pub.get_subscription_count() == 0 and time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    time.sleep(0.5)  # the subscription's side of the match
+    def point(positions, t):
+        return JointTrajectoryPoint(positions=positions, time_from_start=Duration(sec=t))
+    for names, points in (
+        (["joint1"], [point([0.1], 1)]),                                  # a joint missing
+        (["joint1", "joint2"], []),                                       # no points
+        (["joint1", "joint2"], [point([0.1], 1)]),                        # one position for two joints
+        (["joint1", "joint2"], [point([0.0, 9.0], 1)]),                   # outside the limits
+    ):
+        pub.publish(JointTrajectory(joint_names=names, points=points))
+        time.sleep(0.2)
+    """
+)
+
+
+def test_each_bad_trajectory_is_logged_with_its_own_reason_and_kalman_estimates(procs, tmp_path):
+    """Four bad trajectories gave one log line with a wrong reason; and `--estimator kalman` could not be given."""
+    from scara_pin.ros.dds import LOOPBACK_PROFILE
+
+    sim = procs.start("ros-sim", "--lockstep", name="sim")
+    controller = procs.start(
+        "ros-controller", "--trajectory-topic", "~/joint_trajectory", "--out", "ctl.npz", "--stale-periods", "5000",
+        "--estimator", "kalman:jerk_density=1e4:position_noise=5e-6", name="ctl",
+    )  # fmt: skip
+    script = tmp_path / "bad.py"
+    script.write_text(BAD_TRAJECTORIES)
+    client = subprocess.run(
+        [sys.executable, str(script)], env=procs.env(FASTDDS_DEFAULT_PROFILES_FILE=LOOPBACK_PROFILE), timeout=60
+    )
+    assert client.returncode == 0
+    controller.send_signal(signal.SIGINT)
+    assert procs.finish(controller) == 0, procs.log("ctl")
+    sim.send_signal(signal.SIGINT)
+    assert procs.finish(sim) == 0
+    said = [line for line in procs.log("ctl").splitlines() if "rejecting a trajectory:" in line]
+    reasons = ("missing ['joint2']", "a trajectory with no points", "1 positions for 2 joints", "joint2=9 not in")
+    assert len(said) == 4 and all(any(reason in line for line in said) for reason in reasons), said
+    log = load_result(tmp_path / "ctl.npz")
+    ros = log.metadata["ros"]
+    assert ros["trajectories"] == {"accepted": 0, "rejected": 4}
+    assert sorted(ros["trajectory_rejections"].values()) == [1, 1, 1, 1]
+    assert np.abs(log.position - log.position[0]).max() < 1e-3  # held where it was, on Kalman's velocities

@@ -374,3 +374,74 @@ def _rclpy_initialised() -> bool:
     import rclpy
 
     return rclpy.ok()
+
+
+@pytest.mark.parametrize(
+    ("ticks", "stride", "lost"),
+    [
+        (range(0, 40, 2), 2, 0),  # 500 Hz states on a 1 kHz loop: every other tick, nothing lost
+        ([0, 2, 4, 8, 10, 12, 14], 2, 1),  # one 500 Hz state missing
+        ([0, 1, 2, 3, 6, 7, 8], 1, 2),  # at the control rate, two missing
+        ([0, 3, 6, 9, 15, 18], 3, 1),  # 333 Hz
+        ([0, 1, 1, 2], 1, 0),  # the same tick again is no gap
+    ],
+)
+def test_states_lost_are_counted_against_the_streams_own_rate(ticks, stride, lost):
+    from scara_pin.ros.messages import StateGaps
+
+    gaps = StateGaps()
+    for tick in ticks:
+        gaps.add(tick)
+    assert (gaps.stride, gaps.lost) == (stride, lost)
+
+
+@pytest.mark.parametrize(
+    ("spec", "expected"),
+    [
+        (
+            "kalman:jerk_density=1e4:position_noise=5e-6,1e-5",
+            ("kalman", {"jerk_density": 1e4, "position_noise": [5e-6, 1e-5]}),
+        ),
+        ("levant:order=2:lipschitz=50", ("levant", {"order": 2, "lipschitz": 50})),
+        ("difference", ("difference", {})),
+    ],
+)
+def test_an_estimator_is_given_with_its_parameters_on_the_command(spec, expected):
+    from scara_pin.ros.controller import estimator_spec
+
+    assert estimator_spec(spec) == expected
+
+
+@pytest.mark.parametrize(
+    ("argv", "match"),
+    [
+        (
+            ["ros-controller", "--state-topic", "1bad"],
+            r"--state-topic '1bad' is not a valid ROS 2 topic name: .*number",
+        ),
+        (["ros-controller", "--command-topic", "a//b"], r"--command-topic 'a//b' is not a valid ROS 2 topic name"),
+        (["ros-controller", "--trajectory-topic", "1bad"], r"--trajectory-topic '1bad' is not a valid ROS 2 topic"),
+        (["ros-sim", "--state-topic", "x/"], r"--state-topic 'x/' .* must not end with a forward slash"),
+        (["ros-sim", "--command-topic", "{bad}"], r"--command-topic '\{bad\}' .* unknown substitution"),
+        (["ros-controller", "--delay-ticks", "-1"], r"--delay-ticks must be a whole number >= 0, got -1"),
+        (["ros-controller", "--controller", "sta", "--delay-ticks", "-1"], r"--delay-ticks must be a whole number"),
+        (["ros-controller", "--delay-ticks", "5"], r"--delay-ticks 5: vs does not predict over a delay .* vs-implicit"),
+        (["ros-controller", "--controller", "pid", "--delay-ticks", "1"], r"pid does not predict over a delay"),
+        (["ros-controller", "--estimator", "kalman"], r"needs jerk_density .* --estimator kalman:jerk_density="),
+        (["ros-controller", "--estimator", "kalman:jerk_density"], r"must be KEY=VALUE, got 'jerk_density'"),
+        (["ros-controller", "--estimator", "kalman:jerk_density=x"], r"jerk_density must be numbers, got 'x'"),
+        (["ros-controller", "--estimator", "kalman:a=1:a=2"], r"a is given twice"),
+        (["ros-controller", "--estimator", "kalman:jerk_density=-1:position_noise=1e-5"], r"jerk_density must be"),
+    ],
+)
+def test_bad_topic_names_delays_and_estimators_are_one_line_before_any_node(argv, match, capsys):
+    # Topic names ended in rclpy tracebacks (--trajectory-topic only once the arm connected); -1 and ignored
+    # delays were accepted; `--estimator kalman` asked for a TOML table the command cannot take.
+    pytest.importorskip("rclpy", reason="the commands check rclpy first")
+    from scara_pin.cli import main
+
+    assert main([*argv, "--wait-for-states", "1"] if argv[0] == "ros-controller" else argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and err.startswith("scara-pin: error:")
+    assert re.search(match, err), err
+    assert "rclpy" not in sys.modules or not _rclpy_initialised()

@@ -54,7 +54,8 @@ class ConstantAccelerationKalman(VelocityEstimator):
             raise InvalidArgument(
                 "the Kalman filter needs jerk_density (of the joints' jerk [rad^2/s^5]) and position_noise "
                 '(of the positions it reads [rad]), e.g. velocity_estimator = {name = "kalman", '
-                "jerk_density = 1e4, position_noise = 5e-6} in a scenario's [plant]"
+                "jerk_density = 1e4, position_noise = 5e-6} in a scenario's [plant], or "
+                "--estimator kalman:jerk_density=1e4:position_noise=5e-6 on ros-controller"
             )
         self.jerk_density = per_joint("the Kalman filter's jerk_density", jerk_density, self.nv)
         self.position_noise = per_joint("the Kalman filter's position_noise", position_noise, self.nv)

@@ -22,6 +22,7 @@ joint state exits 130 / 143 with nothing written.
 
 from __future__ import annotations
 
+import collections
 import json
 import math
 import time
@@ -31,9 +32,9 @@ import numpy as np
 
 from ..errors import InvalidArgument, InvalidReference
 from ..trajectories import Reference, TimedPoints, Trajectory
-from .messages import NANOSECONDS, CommandPacker, Drop, DropCounter, stamp_nanoseconds
+from .messages import NANOSECONDS, CommandPacker, stamp_nanoseconds
 
-__all__ = ["ControllerOptions", "FollowedTrajectory", "run_controller", "trajectory_from_message"]
+__all__ = ["ControllerOptions", "FollowedTrajectory", "estimator_spec", "run_controller", "trajectory_from_message"]
 
 
 class ControllerOptions(NamedTuple):
@@ -59,12 +60,23 @@ class ControllerOptions(NamedTuple):
 
 def run_controller(scenario, options: ControllerOptions, log=None) -> int:
     """Run the node until the move ends, or a signal; 0 when it stopped as asked (the log written)."""
+    from .driver import check_topic_name
     from .session import Session
 
+    # Names first (rclpy's own validation): a bad one is one line before the model is even loaded.
+    topics = {
+        "--state-topic": options.state_topic,
+        "--command-topic": options.command_topic,
+        "--trajectory-topic": options.trajectory_topic,
+    }
+    for option, topic in topics.items():
+        if topic is not None:
+            check_topic_name(option, topic, NODE_NAME)
     robot = scenario.load_robot()
     robot.check_complete(scenario.requirements())
     plan = scenario.plan_reference(robot)
     move = plan.trajectory
+    _check_delay_ticks(scenario.controller, options.delay_ticks)
     controller = scenario.build_controller(robot, move, options.delay_ticks)
     period = scenario.control_period
     if options.diagnostics_rate <= 0 or not math.isfinite(options.diagnostics_rate):
@@ -89,9 +101,7 @@ def run_controller(scenario, options: ControllerOptions, log=None) -> int:
         duration = options.duration if options.duration is not None else move.duration + scenario.hold
     else:
         duration = options.duration
-    with Session(
-        "scara_pin_controller", allow_network=options.allow_network, executor=options.executor, log=log
-    ) as session:
+    with Session(NODE_NAME, allow_network=options.allow_network, executor=options.executor, log=log) as session:
         say = session.say
         from .driver import RosDriver
 
@@ -115,6 +125,7 @@ def run_controller(scenario, options: ControllerOptions, log=None) -> int:
         first = _first_state(session, driver, options, say)
         if first is None:
             return 128 + session.signal if session.signal is not None else _no_states(options)
+        _refuse_a_second_controller(session, options.command_topic)
         if options.trajectory_topic is None:
             reference: Trajectory = move
             _check_start(robot, first.position, move.start, options.start_tolerance)
@@ -152,6 +163,8 @@ def run_controller(scenario, options: ControllerOptions, log=None) -> int:
         "executor": options.executor,
         "transport": session.transport.description,
         "trajectories": extras.trajectories,
+        "trajectory_rejections": dict(extras.rejections),
+        "other_command_publishers": extras.other_publishers,
         "last_command": driver.last_command,
     }
     if options.out:
@@ -163,6 +176,50 @@ def run_controller(scenario, options: ControllerOptions, log=None) -> int:
         + (f"; log {options.out}" if options.out else "")
     )
     return 0
+
+
+NODE_NAME = "scara_pin_controller"
+
+SETTLE = 0.5
+"""[s] After the first state, how long discovery is given to show another publisher on the command topic
+(one that shows later is reported by the run's graph watch, once a second)."""
+
+
+def _check_delay_ticks(law: str, delay_ticks) -> None:
+    """Refuse a delay that is not a whole number >= 0, or one the law would ignore.
+
+    Raises:
+        InvalidArgument: names the laws that predict over a delay.
+    """
+    import inspect
+
+    from ..controllers import CONTROLLERS
+
+    if isinstance(delay_ticks, bool) or not isinstance(delay_ticks, int) or delay_ticks < 0:
+        raise InvalidArgument(f"--delay-ticks must be a whole number >= 0, got {delay_ticks!r}")
+    users = [name for name, cls in CONTROLLERS.items() if "delay_ticks" in inspect.signature(cls).parameters]
+    if delay_ticks and law not in users:
+        raise InvalidArgument(
+            f"--delay-ticks {delay_ticks}: {law} does not predict over a delay and would ignore it; "
+            f"the laws that do: {', '.join(users)}"
+        )
+
+
+def _refuse_a_second_controller(session, topic: str) -> None:
+    """Refuse to command an arm another publisher already commands (two laws fighting over one arm).
+
+    Raises:
+        InvalidArgument: names the other publishers' nodes.
+    """
+    from .driver import publishers_on
+
+    session.spin_for(SETTLE)  # the first state came: the graph is settling, give it a moment
+    publishers = publishers_on(session.node, topic)
+    if len(publishers) > 1:
+        raise InvalidArgument(
+            f"{len(publishers) - 1} other publisher(s) already command {topic} (nodes {publishers}, this one "
+            "included): two controllers on one arm fight each other; stop the other, or give another --command-topic"
+        )
 
 
 def _write(options: ControllerOptions, result, driver) -> None:
@@ -233,15 +290,40 @@ def _check_start(robot, position: np.ndarray, start: np.ndarray, tolerance: floa
         )
 
 
-def _estimator(name: str | None, robot, period: float):
-    """The velocity estimator ``name`` for ``robot`` (:func:`scara_pin.estimation.estimator_for`), or None."""
-    if name is None:
+def _estimator(spec: str | None, robot, period: float):
+    """The velocity estimator ``NAME[:KEY=VALUE...]`` for ``robot``, or None (see :func:`estimator_spec`)."""
+    if spec is None:
         return None
-    try:
-        from ..estimation import estimator_for  # type: ignore[attr-defined]
-    except ImportError:
-        raise InvalidArgument("velocity estimators are not available in this version of scara_pin") from None
-    return estimator_for(robot, name)
+    from ..estimation import estimator_for
+
+    name, parameters = estimator_spec(spec)
+    return estimator_for(robot, name, **parameters)
+
+
+def estimator_spec(spec: str) -> tuple[str, dict[str, Any]]:
+    """``--estimator``'s ``NAME[:KEY=VALUE...]`` as the name and its parameters.
+
+    A value is an integer, a number, or numbers comma-separated (one per joint), e.g.
+    ``kalman:jerk_density=1e4:position_noise=5e-6,1e-5`` or ``levant:order=2:lipschitz=50``.
+
+    Raises:
+        InvalidArgument: a part that is not ``KEY=VALUE`` with a number, or a key given twice.
+    """
+    name, *parts = spec.split(":")
+    parameters: dict[str, Any] = {}
+    for part in parts:
+        key, equals, text = part.partition("=")
+        key = key.strip()
+        if not equals or not key.isidentifier() or not text.strip():
+            raise InvalidArgument(f"--estimator {spec!r}: each option after the name must be KEY=VALUE, got {part!r}")
+        if key in parameters:
+            raise InvalidArgument(f"--estimator {spec!r}: {key} is given twice")
+        try:
+            values = [int(x) if x.strip().lstrip("+-").isdigit() else float(x) for x in text.split(",")]
+        except ValueError:
+            raise InvalidArgument(f"--estimator {spec!r}: {key} must be numbers, got {text!r}") from None
+        parameters[key] = values[0] if len(values) == 1 else values
+    return name.strip(), parameters
 
 
 class FollowedTrajectory(Trajectory):
@@ -348,6 +430,10 @@ def trajectory_from_message(message, robot, start_of) -> tuple[float, TimedPoint
     return start, TimedPoints(times, positions, velocities, accelerations, robot=robot)
 
 
+MAX_REASONS = 20
+"""Distinct trajectory rejection reasons said and kept; further ones are counted as ``other``."""
+
+
 class _Topics:
     """The node's other topics: trajectories in, diagnostics out, reset in."""
 
@@ -357,7 +443,10 @@ class _Topics:
         self.node, self.loop, self.driver, self.reference = node, loop, driver, reference
         self.every = max(1, round(1.0 / (options.diagnostics_rate * period)))
         self.trajectories = {"accepted": 0, "rejected": 0}
-        self._rejects = DropCounter(node.get_logger().warning, "trajectory")
+        self.rejections: collections.Counter[str] = collections.Counter()  # why, per reason
+        self.other_publishers: list[str] = []  # the command topic's publishers, when there were several
+        self._command_topic = options.command_topic
+        self._graph_every = max(1, round(1.0 / period))  # the graph is looked at once a second
         self._message = String()
         self._count = 0
         self._saturated_ticks = 0
@@ -370,6 +459,18 @@ class _Topics:
             from trajectory_msgs.msg import JointTrajectory
 
             node.create_subscription(JointTrajectory, options.trajectory_topic, self._on_trajectory, 10)
+
+    def _look_for_other_publishers(self) -> None:
+        from .driver import publishers_on
+
+        publishers = publishers_on(self.node, self._command_topic)
+        if len(publishers) > 1 and not self.other_publishers:  # said once, at once; the run goes on
+            self._say(
+                f"scara_pin_controller: warning: {len(publishers) - 1} other publisher(s) appeared on "
+                f"{self._command_topic} (nodes {publishers}, this one included): two controllers command this arm"
+            )
+        if len(publishers) > max(1, len(self.other_publishers)):  # the most seen at once (a name may be unknown)
+            self.other_publishers = publishers
 
     def _on_reset(self, message) -> None:
         trip = self.loop.trip
@@ -387,7 +488,12 @@ class _Topics:
             start, trajectory = trajectory_from_message(message, robot, start_of)
         except (InvalidReference, InvalidArgument) as exc:
             self.trajectories["rejected"] += 1
-            self._rejects(Drop.WRONG_LENGTH, str(exc))
+            reason = str(exc)
+            if reason not in self.rejections and len(self.rejections) >= MAX_REASONS:
+                reason = "other"
+            if reason not in self.rejections and reason != "other":  # each reason said once, as it comes
+                self.node.get_logger().warning(f"rejecting a trajectory: {reason} (the count is in the log)")
+            self.rejections[reason] += 1
             return
         self.reference.follow(start, trajectory)
         self.trajectories["accepted"] += 1
@@ -405,6 +511,8 @@ class _Topics:
         self._count += 1
         if np.any(np.abs(torque) >= self._limit):
             self._saturated_ticks += 1
+        if self._count % self._graph_every == 0:
+            self._look_for_other_publishers()
         if self._count % self.every:
             return
         controller, loop = self.loop.controller, self.loop

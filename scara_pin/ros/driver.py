@@ -25,11 +25,22 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ScaraPinError
+from ..errors import InvalidArgument, ScaraPinError
 from ..robot import Robot
-from .messages import CommandPacker, DropCounter, JointState, JointStateReader, StampClock
+from .messages import CommandPacker, DropCounter, JointState, JointStateReader, StampClock, StateGaps
 
-__all__ = ["NoJointStates", "RosDriver", "command_qos", "make_executor", "state_qos"]
+__all__ = [
+    "NoJointStates",
+    "RosDriver",
+    "check_topic_name",
+    "command_qos",
+    "make_executor",
+    "publishers_on",
+    "state_qos",
+]
+
+RATE_CHECK_GAPS = 20
+"""States read before the driver says whether they come at the control period (a stream's rate settles)."""
 
 
 class NoJointStates(ScaraPinError, TimeoutError):
@@ -76,6 +87,33 @@ def make_executor(kind: str, context=None):
     return SingleThreadedExecutor(context=context)
 
 
+def check_topic_name(option: str, name: str, node_name: str) -> str:
+    """``name`` expanded for the node ``node_name`` (``~`` and substitutions), or InvalidArgument naming the option.
+
+    rclpy's own validation, before any node exists: a bad name is one line at start-up, not a
+    traceback from ``create_subscription`` (or, for a topic subscribed later, mid-run).
+    """
+    from rclpy.exceptions import NameValidationException
+    from rclpy.expand_topic_name import expand_topic_name
+    from rclpy.validate_full_topic_name import validate_full_topic_name
+    from rclpy.validate_topic_name import validate_topic_name
+
+    try:
+        validate_topic_name(name)
+        full = expand_topic_name(name, node_name, "/")
+        validate_full_topic_name(full)
+    except (NameValidationException, ValueError) as exc:
+        reason = str(exc).splitlines()[0].removeprefix("Invalid topic name: ").rstrip(":")
+        reason = reason.split(", at /")[0]  # rcl's source location
+        raise InvalidArgument(f"{option} {name!r} is not a valid ROS 2 topic name: {reason}") from None
+    return full
+
+
+def publishers_on(node, topic: str) -> list[str]:
+    """The nodes (``namespace/name``) of every publisher on ``topic`` the graph knows, this node's included."""
+    return [f"{info.node_namespace.rstrip('/')}/{info.node_name}" for info in node.get_publishers_info_by_topic(topic)]
+
+
 class RosDriver:
     """The control loop's driver over ROS topics.
 
@@ -89,7 +127,8 @@ class RosDriver:
             are then used); True drops them.
         command_joints: the effort controller's joints in its order (default: the model's).
         state_topic, command_topic: the topics.
-        report: where a dropped message's reason goes, once per reason.
+        report: where a dropped message's reason goes, once per reason, and the one warning that the
+            states come slower than the control period.
         clock: the monotonic clock [s] (for the read's timeout).
     """
 
@@ -124,11 +163,12 @@ class RosDriver:
         self._message = Float64MultiArray()
         self.received = 0  # usable states that arrived
         self.superseded = 0  # usable states a newer one replaced before the loop read them
-        self.lost = 0  # ticks the stamps skipped
+        self.gaps = StateGaps()  # the ticks between states read: the stream's rate and what it lost
+        self._rate_checked = False
+        self._report = report
         self.written = 0
         self.last_command: list[float] | None = None
         self.first_state: JointState | None = None
-        self._last_tick: int | None = None
         self.arrival: list[float] = []  # monotonic time each state read arrived (for latency figures)
         self.write_times: list[float] = []  # monotonic time of each write
         self.stamps_read: list[int] = []  # the stamp [ns] of each state read
@@ -180,10 +220,10 @@ class RosDriver:
                 return None
         state, self._newest = self._newest, None
         assert state is not None  # the loop above waited for one
-        tick = self.stamps.tick(state.stamp)
-        if self._last_tick is not None and tick > self._last_tick + 1:
-            self.lost += tick - self._last_tick - 1
-        self._last_tick = tick
+        self.gaps.add(self.stamps.tick(state.stamp))
+        if not self._rate_checked and self.gaps.gaps >= RATE_CHECK_GAPS:
+            self._rate_checked = True
+            self._check_rate()
         self.last_stamp = state.stamp
         self.stamps_read.append(state.stamp)
         self.arrival.append(self._arrived_at)
@@ -191,6 +231,26 @@ class RosDriver:
         self._answering = len(self.stamps_read) - 1
         q = self.robot.configuration(state.position) if self.robot.has_continuous else state.position
         return Measurement(self.stamps.seconds(state.stamp), q, state.velocity)
+
+    @property
+    def lost(self) -> int:
+        """States lost: gaps longer than the stream's own period (:class:`~scara_pin.ros.messages.StateGaps`)."""
+        return self.gaps.lost
+
+    @property
+    def state_rate(self) -> float | None:
+        """The rate the states come at, from their stamps [Hz] (None before two states)."""
+        stride = self.gaps.stride
+        return None if stride is None else 1.0 / (stride * self._period)
+
+    def _check_rate(self) -> None:
+        stride = self.gaps.stride
+        if stride is not None and stride > 1 and self._report is not None:
+            self._report(
+                f"joint states come every {stride} control periods ({self.state_rate:g} Hz) while the controller "
+                f"runs at {1 / self._period:g} Hz: the law ticks at the states' rate, with gains for "
+                f"{self._period:g} s; give --control-period {stride * self._period:g} to match"
+            )
 
     def write(self, torque: np.ndarray) -> None:
         """Publish ``torque`` (the model's order) as the effort controller's command."""
@@ -221,6 +281,7 @@ class RosDriver:
             "states_received": self.received,
             "states_superseded": self.superseded,
             "ticks_lost": self.lost,
+            "state_rate_hz": self.state_rate,
             "commands_written": self.written,
             "overruns": self.overruns,
             "dropped": self.drops.as_dict(),

@@ -10,12 +10,14 @@ a test's stand-in.
 * :class:`CommandPacker` orders a torque (the model's joint order) as ``--command-joints`` asks,
   for the ``Float64MultiArray`` of a ``JointGroupEffortController``.
 * :class:`StampClock` turns stamps (integer nanoseconds) into seconds since the first one (on the
-  control-period grid, the simulation's own clock values) and into tick numbers (a state is lost
-  when the tick jumps by more than one).
+  control-period grid, the simulation's own clock values) and into tick numbers.
+* :class:`StateGaps` counts the states lost from the ticks of those read, against the stream's
+  own rate (a 500 Hz stream read by a 1 kHz loop skips every other tick and loses nothing).
 """
 
 from __future__ import annotations
 
+import collections
 import enum
 import math
 from collections.abc import Callable, Sequence
@@ -32,6 +34,7 @@ __all__ = [
     "JointState",
     "JointStateReader",
     "StampClock",
+    "StateGaps",
     "stamp_nanoseconds",
 ]
 
@@ -274,3 +277,44 @@ class StampClock:
         if self.epoch is None:
             raise InvalidArgument("the clock has no epoch yet: no stamp was seen")
         return self.epoch + round(seconds * NANOSECONDS)
+
+
+class StateGaps:
+    """The gaps between the ticks of the states read, and the states lost against the stream's own rate.
+
+    The stream's stride is its most common gap (the smallest of those if several tie): 1 when the
+    states come at the control period, 2 for 500 Hz states read by a 1 kHz loop. A gap of ``g``
+    ticks then lost ``round(g / stride) - 1`` states; a gap of 0 (the same tick again) or less is
+    not counted (the reader drops stamps that do not advance).
+    """
+
+    def __init__(self) -> None:
+        self.counts: collections.Counter[int] = collections.Counter()
+        self._last: int | None = None
+
+    def add(self, tick: int) -> None:
+        """One state read at ``tick``."""
+        if self._last is not None and tick > self._last:
+            self.counts[tick - self._last] += 1
+        self._last = tick
+
+    @property
+    def gaps(self) -> int:
+        """How many gaps were seen (states read minus one)."""
+        return sum(self.counts.values())
+
+    @property
+    def stride(self) -> int | None:
+        """The stream's period in ticks (None before two states)."""
+        if not self.counts:
+            return None
+        most = max(self.counts.values())
+        return min(gap for gap, count in self.counts.items() if count == most)
+
+    @property
+    def lost(self) -> int:
+        """States the stream's stride says should have come between those read, and did not."""
+        stride = self.stride
+        if stride is None:
+            return 0
+        return sum(count * max(0, round(gap / stride) - 1) for gap, count in self.counts.items())

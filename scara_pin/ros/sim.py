@@ -27,13 +27,19 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from ..errors import InvalidArgument
+from ..errors import InvalidArgument, ScaraPinError
 from .messages import NANOSECONDS, CommandPacker, Drop, DropCounter
 
-__all__ = ["SimOptions", "run_sim"]
+__all__ = ["NoCommands", "SimOptions", "run_sim"]
 
 REPUBLISH = 0.2
 """[s] In lockstep, the state is published again after this long without a command."""
+
+NODE_NAME = "scara_pin_sim"
+
+
+class NoCommands(ScaraPinError, TimeoutError):
+    """No command came during the run: the arm was held, and there is no log to write."""
 
 
 class SimOptions(NamedTuple):
@@ -41,7 +47,7 @@ class SimOptions(NamedTuple):
 
     rate: float | None = None  # [Hz]; None: 1 / the scenario's control period
     lockstep: bool = False
-    duration: float | None = None  # [s] of plant time; None: until SIGINT/SIGTERM
+    duration: float | None = None  # [s] of the arm's clock (held time included); None: until SIGINT/SIGTERM
     out: str | None = None
     state_topic: str = "/joint_states"
     command_topic: str = "/effort_controller/commands"
@@ -54,8 +60,11 @@ class SimOptions(NamedTuple):
 def run_sim(scenario, options: SimOptions, log=None) -> int:
     """Run the simulated arm until ``options.duration`` of plant time or a signal; 0 when stopped as asked."""
     from ..loop import SimulatedDriver
+    from .driver import check_topic_name
     from .session import Session
 
+    for option, topic in (("--state-topic", options.state_topic), ("--command-topic", options.command_topic)):
+        check_topic_name(option, topic, NODE_NAME)
     robot = scenario.load_robot()
     robot.check_complete(scenario.requirements())
     reference = scenario.plan_reference(robot).trajectory
@@ -72,7 +81,7 @@ def run_sim(scenario, options: SimOptions, log=None) -> int:
         plant, control_period=period, plant_substeps=scenario.plant_substeps, initial_position=reference.start
     )
     ticks = None if options.duration is None else round(options.duration / period)
-    with Session("scara_pin_sim", allow_network=options.allow_network, executor=options.executor, log=log) as session:
+    with Session(NODE_NAME, allow_network=options.allow_network, executor=options.executor, log=log) as session:
         arm = _Arm(session, packer, options)
         session.announce()
         session.say(
@@ -84,6 +93,12 @@ def run_sim(scenario, options: SimOptions, log=None) -> int:
         wall_start = time.perf_counter()
         applied = arm.run(driver, period, ticks)
         wall = time.perf_counter() - wall_start
+    if options.out and not applied:
+        raise NoCommands(
+            f"no command came on {options.command_topic} "
+            + ("before the signal" if session.signal is not None else f"in the {options.duration:g} s run")
+            + f": the arm was held still, there is no run to log; {options.out} not written"
+        )
     result = _true_log(driver, applied, robot, reference, scenario, spec, period, wall, arm.statistics())
     if options.out:
         from ..files import StagedOutputs
@@ -125,6 +140,8 @@ class _Arm:
         self._fresh = False
         self.received = 0
         self.misses = 0
+        self.command_publishers: list[str] = []  # the nodes seen commanding this arm when there were several
+        self._told_waiting = False
         self.publish_times: list[float] = []
         self.publish_stamps: list[int] = []
         self.command_times: list[float] = []
@@ -169,9 +186,9 @@ class _Arm:
         if self.options.lockstep:
             self._wait_for_subscriber()
         start = time.monotonic()
-        k = 0  # ticks of the wall clock (stamps); len(applied): periods the plant ran
+        k = 0  # ticks of the arm's clock (stamps); len(applied): periods the plant ran under a command
         braked = None
-        while session.signal is None and (ticks is None or len(applied) <= ticks):
+        while session.signal is None and (ticks is None or k <= ticks):
             measurement = driver.read(0.0) or braked  # None: the plant did not move since the last read
             stamp = epoch + round(k * period * NANOSECONDS)  # on StampClock's grid
             if self.options.lockstep:
@@ -183,6 +200,7 @@ class _Arm:
                 self._publish(measurement, stamp, robot)
                 braked = measurement
                 k += 1
+                self._watch_publishers(k, period)
                 self._sleep_until(start + k * period)
                 continue
             else:
@@ -192,13 +210,29 @@ class _Arm:
                 self._fresh = False
                 self._publish(measurement, stamp, robot)
             applied.append(np.array(torque, dtype=float))
-            if ticks is not None and len(applied) > ticks:
+            if ticks is not None and k >= ticks:
                 break  # the last state's command is logged, not applied: as a simulation's last row
             driver.write(torque)
             k += 1
+            self._watch_publishers(k, period)
             if not self.options.lockstep:
                 self._sleep_until(start + k * period)
         return applied
+
+    def _watch_publishers(self, tick: int, period: float) -> None:
+        """Once a second: warn (once) when more than one node publishes commands to this arm."""
+        if tick % max(1, round(1.0 / period)):
+            return
+        from .driver import publishers_on
+
+        publishers = publishers_on(self.node, self.options.command_topic)
+        if len(publishers) > 1 and not self.command_publishers:
+            self.session.say(
+                f"scara_pin_sim: warning: {len(publishers)} publishers command this arm on "
+                f"{self.options.command_topic} (nodes {publishers}): the newest command of either is applied"
+            )
+        if len(publishers) > max(1, len(self.command_publishers)):  # the most seen at once
+            self.command_publishers = publishers
 
     def _sleep_until(self, deadline: float) -> None:
         """Handle commands until the monotonic clock reaches ``deadline`` (or a signal)."""
@@ -209,17 +243,30 @@ class _Arm:
             self.session.executor.spin_once(timeout_sec=remaining)
 
     def _wait_for_subscriber(self) -> None:
+        since = time.monotonic()
         while self.session.signal is None and self.publisher.get_subscription_count() == 0:
             self.session.executor.spin_once(timeout_sec=0.05)
+            self._say_waiting(since)
+
+    def _say_waiting(self, since: float) -> None:
+        """In lockstep, say once (after a second) that the arm's clock waits for a controller."""
+        if not self._told_waiting and time.monotonic() - since > 1.0:
+            self._told_waiting = True
+            self.session.say(
+                f"scara_pin_sim: lockstep: waiting for a controller on {self.options.command_topic} "
+                "(the arm's clock stands still until its commands come; SIGINT ends)"
+            )
 
     def _wait_for_command(self, measurement, stamp: int, robot) -> bool:
         """Spin until a command comes (publishing the state again now and then); False on a signal."""
         executor = self.session.executor
-        last = time.monotonic()
+        last = since = time.monotonic()
         while not self._queue:
             if self.session.signal is not None:
                 return False
             executor.spin_once(timeout_sec=0.05)
+            if not self.received:
+                self._say_waiting(since)
             if not self._queue and time.monotonic() - last > REPUBLISH:
                 self._publish(measurement, stamp, robot)
                 last = time.monotonic()
@@ -232,6 +279,7 @@ class _Arm:
             "commands_dropped": self.drops.total,
             "states_published": len(self.publish_times),
             "lockstep": self.options.lockstep,
+            "command_publishers": list(self.command_publishers),
         }
 
 
