@@ -319,10 +319,12 @@ def test_joint_states_from_another_network_namespace_get_no_command(procs, tmp_p
     )
     procs.started.append(fake)
     fake.name = "fake"  # type: ignore[attr-defined]
-    # Both told the fake arm's address (ROS_STATIC_PEERS); only the one opened on purpose uses it.
+    # Both told the fake arm's address (ROS_STATIC_PEERS); only the one opened on purpose uses it. The closed one
+    # commands a topic of its own: on the arm's, the opened one would see a second controller and refuse to start.
     closed = procs.start(
-        "ros-controller", "--wait-for-states", "5", "--stale-periods", "200", name="closed", ROS_STATIC_PEERS=peer_ip
-    )
+        "ros-controller", "--wait-for-states", "5", "--stale-periods", "200", "--command-topic", "/closed/commands",
+        name="closed", ROS_STATIC_PEERS=peer_ip,
+    )  # fmt: skip
     opened = procs.start(
         "ros-controller", "--allow-network", "--wait-for-states", "8", "--stale-periods", "200", "--duration", "0.2",
         "--out", "open.npz", name="opened", ROS_STATIC_PEERS=peer_ip,
