@@ -1,0 +1,68 @@
+"""The ``scara-pin`` command: a thin layer over the library API.
+
+One module per command (``simulate``, ``compare``, ``montecarlo``, ``tune``, ``view``, ``robots``,
+``ros_controller``, ``ros_sim``), each with its ``register(sub)`` and ``run(args)``; the option
+groups they share are in :mod:`.options`, the files they write in :mod:`.outputs`. Library errors
+become one line on stderr and exit code 2; no traceback for bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import sys
+from collections.abc import Sequence
+
+from ..errors import ScaraPinError
+from . import compare, montecarlo, robots, ros_controller, ros_sim, simulate, tune, view
+from .signals import Stopped, stop_on_signals
+
+__all__ = ["build_parser", "main"]
+
+
+class _OneLineParser(argparse.ArgumentParser):
+    """Usage errors as one line on stderr and exit code 2."""
+
+    def error(self, message: str):  # type: ignore[override]
+        """Print ``message`` on one line and exit 2."""
+        self.exit(2, f"scara-pin: error: {message} (see `{self.prog} --help`)\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``scara-pin`` (all subcommands)."""
+    parser = _OneLineParser(
+        prog="scara-pin", description="Sliding-mode control of robot arms on Pinocchio (Mendes et al. 2002)."
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+    for command in (robots, simulate, compare, montecarlo, tune, ros_controller, ros_sim, view):
+        command.register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit code (2 for bad input)."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, or a usage error already printed on one line
+        return int(exc.code or 0)
+    try:
+        with stop_on_signals():
+            return int(args.func(args))
+    except (ScaraPinError, argparse.ArgumentTypeError) as exc:
+        print(f"scara-pin: error: {_one_line(exc)}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("scara-pin: interrupted; nothing was written", file=sys.stderr)
+        return 130
+    except Stopped as stop:
+        print(f"scara-pin: stopped by {signal.Signals(stop.signum).name}; nothing was written", file=sys.stderr)
+        return 128 + stop.signum
+    except BrokenPipeError:  # `scara-pin ... | head`: the reader left; not an error of ours
+        sys.stdout = open(os.devnull, "w")
+        return 0
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split())
