@@ -339,14 +339,26 @@ def test_only_a_massless_moving_subtree_blocks_the_dynamics(tmp_path):
         robot.check_complete([scara_pin.Requirement.DYNAMICS])
 
 
-def test_a_triangle_inequality_violation_is_a_warning(tmp_path):
+def test_a_small_triangle_inequality_breach_is_a_warning(tmp_path):
     path = tmp_path / "odd.urdf"
-    inertia = 'ixx="0.01" iyy="0.01" izz="0.1" ixy="0" ixz="0" iyz="0"'
+    inertia = 'ixx="0.045" iyy="0.045" izz="0.1" ixy="0" ixz="0" iyz="0"'  # 10 % short: as published files are
     path.write_text(
         urdf_text(inertial=f'<inertial><origin xyz="0.3 0 0"/><mass value="2"/><inertia {inertia}/></inertial>')
     )
     robot = scara_pin.load_robot(path)
     assert any("break the triangle inequality" in w and w.startswith("arm: ") for w in robot.warnings())
+
+
+@pytest.mark.parametrize("izz", ["0.1", "1e3"])
+def test_an_inertia_no_body_has_is_refused_at_load_naming_the_link(tmp_path, izz):
+    # It loaded and ran with a warning: I1 + I2 = 0.02 against I3 = 0.1 is 80 % short.
+    path = tmp_path / "odd.urdf"
+    inertia = f'ixx="0.01" iyy="0.01" izz="{izz}" ixy="0" ixz="0" iyz="0"'
+    path.write_text(
+        urdf_text(inertial=f'<inertial><origin xyz="0.3 0 0"/><mass value="2"/><inertia {inertia}/></inertial>')
+    )
+    with pytest.raises(scara_pin.InvalidURDF, match=r"link 'arm': principal moments .* break the triangle inequality"):
+        scara_pin.load_robot(path)
 
 
 @pytest.mark.parametrize(

@@ -1,7 +1,8 @@
 """What a robot model lacks for a simulation, a torque law or a default move: :meth:`Robot.completeness`.
 
 A finding (:class:`ModelProblem`) names the link or joint, says what is wrong and what it blocks
-(:class:`Requirement`). Only a negative mass or principal moment is refused at load
+(:class:`Requirement`). Only inertials no body has (a negative mass or principal moment, a
+triangle inequality broken by more than :data:`TRIANGLE_SHORTFALL`) are refused at load
 (:func:`refuse_impossible_inertials`); everything else is reported and left to the caller.
 """
 
@@ -145,13 +146,21 @@ def singular_joints(robot: Robot) -> list[ModelProblem]:
     ]
 
 
-def refuse_impossible_inertials(source: str, model: pin.Model, inertials: Mapping[str, LinkInertial]) -> None:
-    """Refuse a moving link whose mass is negative or whose rotational inertia has a negative principal moment.
+TRIANGLE_SHORTFALL = 0.2
+"""Largest share of ``I3`` by which ``I1 + I2`` may fall short of it before a link is refused at load.
 
-    Such a body has no physical meaning and can make ``H(q)`` indefinite (forward dynamics then
-    accelerates against the applied torque). A triangle-inequality violation is only warned about
-    (:meth:`Robot.completeness`): ``H`` stays positive definite, and published files need it
-    (pybullet's xArm 6 breaks it by up to 41 %).
+Every rigid body has ``I1 + I2 >= I3``. A small shortfall is warned about only: published files
+carry it (pybullet's xArm 6 falls 13.5 % short on link3; no arm of the catalog does) and ``H``
+stays positive definite. A larger one is not a body's inertia, whatever made it."""
+
+
+def refuse_impossible_inertials(source: str, model: pin.Model, inertials: Mapping[str, LinkInertial]) -> None:
+    """Refuse a moving link whose mass is negative, or whose rotational inertia no body has.
+
+    A negative mass or principal moment has no physical meaning and can make ``H(q)`` indefinite
+    (forward dynamics then accelerates against the applied torque); principal moments that break
+    the triangle inequality by more than :data:`TRIANGLE_SHORTFALL` are no rigid body's either.
+    A smaller breach is a warning (:meth:`Robot.completeness`).
     """
     moving = moving_links(model)
     for link, inertial in inertials.items():
@@ -166,6 +175,14 @@ def refuse_impossible_inertials(source: str, model: pin.Model, inertials: Mappin
             raise InvalidURDF(
                 f"{source}: link '{link}': rotational inertia is not positive (semi-)definite, principal moments "
                 f"{moments.round(12).tolist()} kg m^2; a body's moments are >= 0"
+            )
+        pair = moments[0] + moments[1]
+        if pair < (1 - TRIANGLE_SHORTFALL) * moments[2]:
+            raise InvalidURDF(
+                f"{source}: link '{link}': principal moments {moments.round(12).tolist()} kg m^2 break the triangle "
+                f"inequality: I1 + I2 = {pair:.4g} is {1 - pair / moments[2]:.0%} "
+                f"short of I3 = {moments[2]:.4g} (a body has I1 + I2 >= I3; at most {TRIANGLE_SHORTFALL:.0%} short is "
+                "accepted, with a warning)"
             )
 
 
