@@ -23,7 +23,7 @@ import numpy as np
 import pinocchio as pin
 
 from .errors import InvalidReference
-from .robot import Robot
+from .robot import Robot, is_real_number
 
 __all__ = [
     "IK_TOLERANCE",
@@ -127,6 +127,18 @@ def task_jacobian(robot: Robot, coordinates, target: ToolTarget, frame: int | No
     return jacobian[:3]
 
 
+def _check_target(target: ToolTarget) -> None:
+    position = np.asarray(target.position, dtype=float)
+    if position.shape != (3,) or not np.all(np.isfinite(position)):
+        raise InvalidReference(f"a tool target's position must be 3 finite coordinates [m], got {target.position!r}")
+    if target.rotation is not None:
+        rotation = np.asarray(target.rotation, dtype=float)
+        if rotation.shape != (3, 3) or not np.all(np.isfinite(rotation)):
+            raise InvalidReference(f"a tool target's rotation must be a finite 3 x 3 matrix, got {target.rotation!r}")
+    elif target.yaw is not None and not (is_real_number(target.yaw) and math.isfinite(target.yaw)):
+        raise InvalidReference(f"a tool target's yaw must be a finite number [rad], got {target.yaw!r}")
+
+
 def solve_ik(
     robot: Robot,
     target: ToolTarget,
@@ -142,9 +154,16 @@ def solve_ik(
     ``lambda^2 = 1e-6 + |e|^2 / 2``, clipped to :data:`_MAX_STEP` and halved until it reduces the
     error. An unreachable target ends at the nearest pose the arm reaches (not converged); the
     caller reports it.
+
+    Raises:
+        InvalidReference: a target that is not 3 finite coordinates (with a 3 x 3 rotation or a
+            finite yaw), or a seed that is not one finite coordinate per joint (nothing is broadcast).
     """
     frame = robot.tool_frame() if frame is None else frame
+    _check_target(target)
     coordinates = np.array(seed, dtype=float)
+    if coordinates.shape != (robot.nv,) or not np.all(np.isfinite(coordinates)):
+        raise InvalidReference(f"the IK seed must be {robot.nv} finite joint coordinates, got {seed!r}")
     jacobian = task_jacobian(robot, coordinates, target, frame)
     error = task_error(target, robot.data.oMf[frame])
     iterations = 0

@@ -8,6 +8,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from scara_pin.errors import InvalidReference
 from scara_pin.ik import ToolTarget, singular_direction, solve_ik, task_jacobian, tool_pose, tool_yaw
 
 LINK = 0.25  # PAPER.md Table A1: l1 = l2 = 0.25 m
@@ -91,3 +92,20 @@ def test_the_scara_elbow_singularity_loses_joint2(scara):
 def test_scara_task_jacobian_determinant_is_l1_l2_sin_q2(scara, q2):
     values = np.linalg.svd(task_jacobian(scara, [0.4, q2], ToolTarget(np.zeros(3))), compute_uv=False)
     assert np.prod(values) == pytest.approx(LINK * LINK * abs(math.sin(q2)), rel=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("target", "seed", "match"),
+    [
+        # [0.3] was broadcast to (0.3, 0.3, 0.3): a target nobody gave, reported 60 mm out of reach.
+        (ToolTarget(np.array([0.3])), (0.3, 1.2), r"position must be 3 finite coordinates"),
+        (ToolTarget(np.array([0.3, 0.2])), (0.3, 1.2), r"position must be 3 finite coordinates"),
+        (ToolTarget(np.array([0.3, 0.2, math.nan])), (0.3, 1.2), r"position must be 3 finite coordinates"),
+        (ToolTarget(np.array([0.3, 0.2, 0.3]), rotation=np.eye(2)), (0.3, 1.2), r"rotation must be a finite 3 x 3"),
+        (ToolTarget(np.array([0.3, 0.2, 0.3]), yaw=math.inf), (0.3, 1.2), r"yaw must be a finite number"),
+        (ToolTarget(np.array([0.3, 0.2, 0.3])), (0.3,), r"seed must be 2 finite joint coordinates"),
+    ],
+)
+def test_a_target_or_seed_of_the_wrong_size_is_refused_not_broadcast(scara, target, seed, match):
+    with pytest.raises(InvalidReference, match=match):
+        solve_ik(scara, target, seed)
