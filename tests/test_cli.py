@@ -370,7 +370,10 @@ def test_parquet_without_pyarrow_says_how_to_get_it(tmp_path, capsys, monkeypatc
         (["--armature", "1,2,3"], "plant armature must be a number or 2 numbers, got [1.0, 2.0, 3.0]"),
         (["--payload-mass=-2"], "[plant] payload.mass must be a finite number >= 0 [kg]"),
         (["--velocity-cutoff", "50"], "velocity_cutoff needs encoder_counts"),
-        (["--encoder-counts", "0"], "[plant] encoder_counts must be a number or a list of numbers > 0"),
+        (["--encoder-counts", "0"], "[plant] encoder_counts must be a number or a list of numbers >= 1"),
+        # A RuntimeWarning (2 pi / 1e-320 is inf) and "an estimator's starting position must be finite" before.
+        (["--plant", "realistic", "--encoder-counts", "1e-320"], "list of numbers >= 1 [counts per rev], each finite"),
+        (["--plant", "realistic", "--encoder-counts", "0.5"], "encoder_counts must be a number or a list of numbers"),
         (["--plant", "realistic", "--friction-coulomb", "20"], "must be >= coulomb"),
     ],
 )

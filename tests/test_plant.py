@@ -273,7 +273,7 @@ def test_plant_spec_builds_only_what_is_asked(scara):
         ({"payload": {"center": [0, 0, 0]}}, "payload must be a table with a mass"),
         ({"friction": {"coulomb": [-1.0, 0.0]}}, r"friction.coulomb must be .*>= 0 \[N m or N\], each finite"),
         ({"friction": {"kinetic": 1.0}}, r"unknown friction keys \['kinetic'\]"),
-        ({"encoder_counts": 0}, "encoder_counts must be a number or a list of numbers > 0"),
+        ({"encoder_counts": 0}, "encoder_counts must be a number or a list of numbers >= 1"),
         ({"payload": {"mass": -1.0}}, "payload.mass must be a finite number >= 0"),
         ({"armature": [1.0, -1.0]}, "armature must be .* >= 0"),
     ],
@@ -547,3 +547,10 @@ def test_a_stuck_joint_of_a_coupled_arm_creeps_by_the_documented_amount(load, h)
     assert v[0] == 0.0 and v[1] != 0.0  # stuck exactly, while the other joint moves
     assert abs(creep) > 1e-14  # the creep exists on a coupled arm ...
     assert q[0] - q0[0] == pytest.approx(creep, rel=1e-5)  # ... and is the documented one
+
+
+@pytest.mark.parametrize("counts", [1e-320, 0.5, [4096, 0.1]])
+def test_fewer_than_one_count_a_revolution_is_refused(scara, counts):
+    # 1e-320 gave a resolution of 2 pi / 1e-320 = inf and NaN positions (a RuntimeWarning, then a NaN message).
+    with pytest.raises(InvalidArgument, match=r"sensor counts must be >= 1 per revolution"):
+        Encoder(scara, counts=counts)

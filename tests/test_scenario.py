@@ -240,7 +240,7 @@ def test_a_plant_field_changes_the_preset_and_nothing_else(field):
         ({"payload": {"mass": "1"}}, r"\[plant\] payload.mass must be a finite number >= 0"),
         ({"payload": {"mass": 1.0, "inertia": [1.0, 1.0, -1.0]}}, r"payload.inertia must be 3 finite and >= 0"),
         ({"actuator_lag": float("nan")}, r"\[plant\] actuator_lag must be .* each finite"),
-        ({"encoder_counts": [4096, "x"]}, r"\[plant\] encoder_counts must be a number or a list of numbers > 0"),
+        ({"encoder_counts": [4096, "x"]}, r"\[plant\] encoder_counts must be a number or a list of numbers >= 1"),
         ({"seed": -1}, r"\[plant\] seed must be a whole number >= 0, got -1"),
         ({"delay_ticks": 1.5}, r"\[plant\] delay_ticks must be a whole number >= 0"),
         ({"velocity_cutoff": [100.0]}, r"\[plant\] velocity_cutoff must be a finite number > 0 \[Hz\]"),

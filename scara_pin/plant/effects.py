@@ -247,7 +247,7 @@ class Encoder:
 
     Args:
         robot: the plant (joint kinds choose rad or m).
-        counts: counts per revolution (revolute, continuous) or per metre (prismatic), > 0.
+        counts: counts per revolution (revolute, continuous) or per metre (prismatic), >= 1.
         noise: position noise standard deviation per joint [rad or m], >= 0.
         velocity_cutoff: [Hz], > 0, or None: the default estimator's low-pass.
         seed: seed of the noise generator.
@@ -270,6 +270,10 @@ class Encoder:
     ) -> None:
         nv = robot.nv
         counts = per_joint("sensor counts", counts, nv, positive=True)
+        if np.any(counts < 1.0):  # fewer than one count a revolution (metre) measures nothing: resolution 2 pi / 0
+            raise InvalidArgument(
+                f"sensor counts must be >= 1 per revolution (per metre for prismatic joints), got {counts.tolist()}"
+            )
         prismatic = np.array([kind.value == "prismatic" for kind in robot.joint_kinds])
         self.resolution = np.where(prismatic, 1.0 / counts, 2.0 * math.pi / counts)
         self.noise = per_joint("sensor noise", noise, nv, positive=False)

@@ -258,7 +258,8 @@ _FIELD_CHECKS = {
     "armature": lambda v: _check_numbers("armature", v, minimum=0.0, strict=False, unit="kg m^2 or kg"),
     "friction": _check_friction,
     "actuator_lag": lambda v: _check_numbers("actuator_lag", v, minimum=0.0, strict=False, unit="s"),
-    "encoder_counts": lambda v: _check_numbers("encoder_counts", v, minimum=0.0, strict=True),
+    # At least one count per revolution (per metre): fewer measure nothing (1e-320 made the resolution inf, q NaN).
+    "encoder_counts": lambda v: _check_numbers("encoder_counts", v, minimum=1.0, strict=False, unit="counts per rev"),
     "sensor_noise": lambda v: _check_numbers("sensor_noise", v, minimum=0.0, strict=False, unit="rad or m"),
     "velocity_cutoff": lambda v: _check_cutoff(v),
     "delay_ticks": lambda v: _check_whole("delay_ticks", v),
