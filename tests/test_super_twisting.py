@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from scara_pin.controllers import SuperTwistingController
+from scara_pin.errors import InvalidGain
 from scara_pin.metrics import tracking_metrics
 from scara_pin.plant import RigidBodyPlant
 from scara_pin.scenario import Scenario
@@ -138,3 +139,18 @@ def test_a_delay_that_is_not_a_whole_number_of_ticks_is_refused(scara, ticks):
         SuperTwistingController(scara, **gains, delay_ticks=ticks)
     with pytest.raises(ValueError):  # the matching built-in
         SuperTwistingController(scara, **gains, delay_ticks=ticks)
+
+
+@pytest.mark.parametrize("alpha", [1e300, [3.0, 1e200]])
+def test_an_alpha_whose_step_overflows_is_refused_at_construction(scara, alpha):
+    # alpha 1e300 was accepted and the first torque was NaN ("non-finite torque at t=0.0").
+    with pytest.raises(InvalidGain, match=r"alpha .* on joint joint\d is too large .* it must be below"):
+        SuperTwistingController(scara, k1=[20.0, 30.0], k2=[1.0, 1.5], alpha=alpha, beta=[5.0, 7.0])
+
+
+def test_the_largest_alpha_allowed_gives_a_finite_first_torque(scara):
+    k1, k2, period = np.array([20.0, 30.0]), np.array([1.0, 1.5]), 1e-3
+    largest = 1e150 * np.sqrt(k2) / ((k1 * period + k2) * period)  # (g alpha / sqrt(k2))^2 = 1e300
+    law = SuperTwistingController(scara, k1=k1, k2=k2, alpha=0.99 * largest, beta=[5.0, 7.0])
+    torque = law.compute(0.0, np.array([0.1, -0.1]), np.zeros(2), Reference(np.zeros(2), np.zeros(2), np.zeros(2)))
+    assert np.all(np.isfinite(torque))

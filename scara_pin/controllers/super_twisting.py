@@ -29,10 +29,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import InvalidArgument
+from ..errors import InvalidArgument, InvalidGain
 from ..robot import Robot
 from ..trajectories import Reference
 from .base import Controller, Gain, matrix_times
+
+_MAX_SQUARE = 1e300
+"""Largest ``(g alpha)^2`` the step takes: a double's range (1.8e308) with room for the ``4 |r|`` beside it."""
 
 __all__ = ["SuperTwistingController"]
 
@@ -99,6 +102,18 @@ class SuperTwistingController(Controller):
         self._g = self._c * self.control_period
         self._alpha = self.alpha / np.sqrt(self.k2)
         self._step = self.control_period * self.beta
+        # The step solves x^2 + g alpha x = |r| by (sqrt((g alpha)^2 + 4 |r|) - g alpha) / 2: past this
+        # (g alpha)^2 overflows and the first torque is NaN. Said here, not at t = 0.
+        with np.errstate(over="ignore"):
+            squared = (self._g * self._alpha) ** 2
+        if not np.all(squared < _MAX_SQUARE):
+            largest = np.sqrt(_MAX_SQUARE) * np.sqrt(self.k2) / self._g
+            i = int(np.argmax(~(squared < _MAX_SQUARE)))
+            raise InvalidGain(
+                f"alpha {self.alpha[i]:g} on joint {robot.joint_names[i]} is too large for this law's step at a "
+                f"{self.control_period:g} s period: it must be below {largest[i]:.3g} (the square of "
+                "(k1 T + k2) T alpha / sqrt(k2) overflows)"
+            )
         self.reset()
 
     def reset(self, batch: int | None = None) -> None:
