@@ -497,3 +497,25 @@ def test_payload_and_armature_survive_a_mass_scale_unscaled(scara):
 def test_with_inertials_refuses_bodies_that_are_not_physical(scara, bodies, error, match):
     with pytest.raises(error, match=match):
         scara.with_inertials(bodies)
+
+
+@pytest.mark.parametrize(("scale", "what"), [(1e300, "too large"), (1e7, "too large"), (1e-300, "too small")])
+def test_a_mass_scale_no_physical_mass_takes_is_named(scara, scale, what):
+    # 1e300 (an overflowing H) and 1e-300 were both reported as "nothing of mass or inertia moves with" the joints.
+    with pytest.raises(
+        scara_pin.InvalidArgument, match=re.escape(f"mass scale {scale:g} is {what} for a physical mass")
+    ):
+        scara.with_mass_scale(scale)
+
+
+def test_link_scales_no_physical_mass_takes_are_named(scara):
+    with pytest.raises(scara_pin.InvalidArgument, match=r"mass_scales .* must be in \[1e-06, 1e\+06\]"):
+        scara.with_link_scales(np.full(scara.body_count, 1e300))
+
+
+def test_the_cli_says_a_mass_scale_is_too_large_on_one_line(capsys):
+    from scara_pin.cli import main
+
+    assert main(["simulate", "--mass-scale", "1e300", "--duration", "0.05"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "mass scale 1e+300 is too large for a physical mass" in err, err

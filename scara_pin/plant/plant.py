@@ -23,6 +23,7 @@ import numpy as np
 from ..errors import InvalidArgument
 from ..estimation import ESTIMATORS, estimator_for
 from ..robot import Robot, is_real_number
+from ..robot.variants import checked_mass_scale
 from .effects import ActuatorLag, ComputationDelay, Encoder, JointFriction
 from .rigid_body import Integrator, RigidBodyPlant
 
@@ -248,6 +249,7 @@ def _check_cutoff(value) -> None:
 def _mass_scale(value) -> None:
     if not (is_real_number(value) and math.isfinite(value) and value > 0):
         raise InvalidArgument(f"mass_scale must be a finite number > 0, got {value!r}")
+    checked_mass_scale(value)  # and one a physical mass can be scaled by, said before the plant is built
 
 
 _FIELD_CHECKS = {

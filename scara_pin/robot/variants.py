@@ -122,20 +122,39 @@ def scaled_bodies(full_model: pin.Model, mass_scales: np.ndarray, inertia_scales
     return full
 
 
+MASS_SCALE_RANGE = (1e-6, 1e6)
+"""Scales of a body's mass and inertia a variant takes. A plant a million times lighter or heavier
+than its model is no model error a law is sized for, and past it the physics leaves what a double
+carries: at 1e300 the mass matrix overflows, at 1e-300 it is below the singularity test, and both
+were reported as "nothing of mass moves with" the joint."""
+
+
 def checked_mass_scale(scale) -> float:
-    """``scale`` as a float, or InvalidArgument if it is not a finite number > 0."""
+    """``scale`` as a float, or InvalidArgument unless it is a finite number in :data:`MASS_SCALE_RANGE`."""
+    low, high = MASS_SCALE_RANGE
     if not (is_real_number(scale) and math.isfinite(scale) and scale > 0):
         raise InvalidArgument(f"mass scale must be a finite number > 0, got {scale!r}")
+    if not low <= scale <= high:
+        raise InvalidArgument(
+            f"mass scale {scale:g} is {'too large' if scale > high else 'too small'} for a physical mass: "
+            f"it must be in [{low:g}, {high:g}] (times the URDF's masses and inertias)"
+        )
     return float(scale)
 
 
 def checked_link_scales(count: int, mass_scales, inertia_scales) -> tuple[np.ndarray, np.ndarray]:
-    """Per-body mass and inertia factors (``count`` each, finite, > 0); the inertia ones default to the mass ones."""
+    """Per-body mass and inertia factors (``count`` each, in :data:`MASS_SCALE_RANGE`); inertia defaults to mass."""
+    low, high = MASS_SCALE_RANGE
     masses = np.asarray(mass_scales, dtype=float)
     inertias = masses if inertia_scales is None else np.asarray(inertia_scales, dtype=float)
     for label, values in (("mass_scales", masses), ("inertia_scales", inertias)):
         if values.shape != (count,) or not np.all(np.isfinite(values)) or np.any(values <= 0):
             raise InvalidArgument(f"{label} must be {count} finite numbers > 0 (one per body), got {values.tolist()}")
+        if np.any((values < low) | (values > high)):
+            raise InvalidArgument(
+                f"{label} {values.tolist()} leave what a physical mass can be scaled by: each must be in "
+                f"[{low:g}, {high:g}]"
+            )
     return masses, inertias
 
 
