@@ -3,19 +3,43 @@
 :func:`atomic_write` writes one file. :class:`StagedOutputs` writes several as one step: each is
 written to a temporary file first, and only when every one succeeded are they renamed into
 place; on any failure (or an interrupt: Ctrl-C, SIGTERM in the CLI) the temporaries are removed
-and no output is written.
+and no output is written. Inside :func:`guarded_commits` every rename goes through the guard's
+section (the CLI's: refuse when a signal came, even one a library swallowed; hold one that comes
+while renaming).
 """
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import os
 import secrets
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import AbstractContextManager
 from pathlib import Path
 
 from .errors import InvalidArgument
 
-__all__ = ["StagedOutputs", "atomic_write", "check_writable"]
+__all__ = ["StagedOutputs", "atomic_write", "check_writable", "guarded_commits"]
+
+_COMMIT_SECTION: contextvars.ContextVar[Callable[[], AbstractContextManager[None]] | None] = contextvars.ContextVar(
+    "commit_section", default=None
+)
+
+
+@contextlib.contextmanager
+def guarded_commits(section: Callable[[], AbstractContextManager[None]]) -> Iterator[None]:
+    """While active, every output is renamed into place inside ``section()`` (which may raise to refuse)."""
+    token = _COMMIT_SECTION.set(section)
+    try:
+        yield
+    finally:
+        _COMMIT_SECTION.reset(token)
+
+
+def _committing() -> AbstractContextManager[None]:
+    section = _COMMIT_SECTION.get()
+    return contextlib.nullcontext() if section is None else section()
 
 
 def check_writable(path: str | Path, option: str = "output") -> Path:
@@ -66,7 +90,8 @@ def atomic_write(path: str | Path, write: Callable[[str], None]) -> Path:
             with open(tmp, "xb"):
                 pass
             write(str(tmp))
-            os.replace(tmp, path)
+            with _committing():
+                os.replace(tmp, path)
         except OSError as exc:
             raise InvalidArgument(f"cannot write '{path}': {exc.strerror or exc}") from None
     finally:
@@ -90,18 +115,22 @@ class StagedOutputs:
         path = Path(path)
         tmp = _temporary_name(path)
         self._staged.append((tmp, path))
+        token = _COMMIT_SECTION.set(None)  # a writer's own renames into the temporary file are not commits
         try:
             write(str(tmp))
         except OSError as exc:
             raise InvalidArgument(f"cannot write '{path}': {exc.strerror or exc}") from None
+        finally:
+            _COMMIT_SECTION.reset(token)
         if not tmp.exists():
             raise InvalidArgument(f"cannot write '{path}': nothing was written")
 
     def commit(self) -> None:
         """Rename every staged file into place."""
-        for tmp, path in self._staged:
-            os.replace(tmp, path)
-        self._staged.clear()
+        with _committing():
+            for tmp, path in self._staged:
+                os.replace(tmp, path)
+            self._staged.clear()
 
     def discard(self) -> None:
         """Remove every staged temporary file."""

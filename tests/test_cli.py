@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import json
+import os
 import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -245,6 +247,73 @@ def test_a_signal_during_a_run_is_one_line_and_writes_nothing(tmp_path, signum, 
     assert proc.returncode == code, err
     assert "Traceback" not in err and err.count("\n") == 1 and "nothing was written" in err
     assert files_in(tmp_path) == []
+
+
+@pytest.mark.parametrize("delay", [0.5, 0.8, 1.1, 1.4, 2.0])
+def test_ctrl_c_at_any_moment_is_one_line_exit_130_and_nothing_written(tmp_path, delay):
+    """Issue 25: a traceback in the first second (imports), and between ~1.2 and 1.5 s the run finished and wrote.
+
+    The second window was trimesh (imported by the robot loader through yourdfpy) catching BaseException
+    around its optional imports: the KeyboardInterrupt was swallowed. Now the signal is remembered and
+    every commit checks it. A 120 s simulation keeps the work going past the last delay. Before 0.5 s
+    on a loaded host the signal can still land in Python's own start-up (site, runpy), before any line of
+    ours runs: 40 ms idle, up to 150 ms measured at a load of 3 on 2 cores.
+    """
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "scara_pin.cli", "simulate", "--duration", "120", "--out", str(tmp_path / "run.npz")],
+        stderr=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])},
+    )
+    time.sleep(delay)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    lines = [line for line in err.splitlines() if not line.startswith("scara-pin: warning:")]
+    assert proc.returncode == 130, err
+    assert lines == ["scara-pin: interrupted; nothing was written"], err
+    assert files_in(tmp_path) == []
+
+
+def test_an_interrupt_a_library_swallowed_still_stops_the_command(tmp_path, capsys, monkeypatch):
+    import scara_pin.results as results
+
+    original = results.save_npz
+
+    def swallowing(result, path):
+        try:  # what trimesh does around its optional imports
+            signal.raise_signal(signal.SIGINT)
+        except BaseException:
+            pass
+        return original(result, path)
+
+    monkeypatch.setattr(results, "save_npz", swallowing)
+    assert main(["simulate", "--duration", "0.05", "--out", str(tmp_path / "run.npz")]) == 130
+    lines = capsys.readouterr().err.splitlines()
+    assert lines[-1] == "scara-pin: interrupted; nothing was written", lines
+    assert files_in(tmp_path) == []
+
+
+def test_a_signal_while_outputs_are_renamed_waits_and_is_said(tmp_path, capsys, monkeypatch):
+    # All outputs or none: a signal in the middle of the renames must not leave one file without the other.
+    import scara_pin.files as files
+
+    renames = []
+    original = os.replace
+
+    def replace(source, target):
+        if Path(target).name in ("run.npz", "run.csv"):  # the commit's renames, not a writer's own
+            renames.append(target)
+            if len(renames) == 1:
+                signal.raise_signal(signal.SIGTERM)
+        return original(source, target)
+
+    monkeypatch.setattr(files.os, "replace", replace)
+    argv = ["simulate", "--duration", "0.05", "--out", str(tmp_path / "run.npz"), "--csv", str(tmp_path / "run.csv")]
+    assert main(argv) == 128 + signal.SIGTERM
+    lines = capsys.readouterr().err.splitlines()
+    assert lines[-1] == "scara-pin: stopped by SIGTERM; its outputs had been written (they are complete)", lines
+    assert files_in(tmp_path) == ["run.csv", "run.npz"]
 
 
 @pytest.mark.parametrize(

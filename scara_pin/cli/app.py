@@ -10,15 +10,15 @@ from __future__ import annotations
 
 import argparse
 import os
-import signal
 import sys
 from collections.abc import Sequence
 
 from ..errors import ScaraPinError
+from ..files import guarded_commits
 from . import compare, montecarlo, robots, ros_controller, ros_sim, simulate, tune, view
-from .signals import Stopped, stop_on_signals
+from .signals import SignalGuard, Stopped
 
-__all__ = ["build_parser", "main"]
+__all__ = ["build_parser", "run"]
 
 
 class _OneLineParser(argparse.ArgumentParser):
@@ -40,25 +40,26 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line; returns the exit code (2 for bad input)."""
-    parser = build_parser()
+def run(argv: Sequence[str] | None, guard: SignalGuard) -> int:
+    """Run the command line under ``guard`` (:func:`scara_pin.cli.main` caught the signals before importing this).
+
+    Returns the exit code: 2 for bad input, 128 + the signal's number when stopped.
+    """
     try:
-        args = parser.parse_args(argv)
-    except SystemExit as exc:  # --help, or a usage error already printed on one line
-        return int(exc.code or 0)
-    try:
-        with stop_on_signals():
-            return int(args.func(args))
+        parser = build_parser()
+        try:
+            args = parser.parse_args(argv)
+        except SystemExit as exc:  # --help, or a usage error already printed on one line
+            return int(exc.code or 0)
+        with guarded_commits(guard.committing):
+            code = int(args.func(args))
+        guard.check()  # a signal a library swallowed: the run is not what was asked for
+        return code
     except (ScaraPinError, argparse.ArgumentTypeError) as exc:
         print(f"scara-pin: error: {_one_line(exc)}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("scara-pin: interrupted; nothing was written", file=sys.stderr)
-        return 130
-    except Stopped as stop:
-        print(f"scara-pin: stopped by {signal.Signals(stop.signum).name}; nothing was written", file=sys.stderr)
-        return 128 + stop.signum
+    except (KeyboardInterrupt, Stopped) as stop:
+        return guard.report(stop)
     except BrokenPipeError:  # `scara-pin ... | head`: the reader left; not an error of ours
         sys.stdout = open(os.devnull, "w")
         return 0

@@ -6,7 +6,7 @@ import argparse
 import os
 import sys
 
-from .signals import Stopped
+from .signals import Stopped, acknowledge
 
 OUTPUTS = (
     ("out", (".npz",)),
@@ -114,6 +114,7 @@ def live_view(args: argparse.Namespace, result, robot=None) -> None:
         while deadline is None or time.monotonic() < deadline:
             time.sleep(0.1)
     except (KeyboardInterrupt, Stopped):  # the way a live viewer is meant to end
+        acknowledge()  # not an interruption of the command
         print("meshcat: viewer stopped", file=sys.stderr)
     finally:
         scene.close()
