@@ -243,7 +243,12 @@ def add_ros_options(parser: argparse.ArgumentParser, *, controller: bool) -> Non
             metavar="N",
             help="the watchdog trips after N periods without a state [default: %(default)s]",
         )
-        group.add_argument("--estimator", metavar="NAME", help="estimate velocities from positions (drives without)")
+        group.add_argument(
+            "--estimator",
+            metavar="NAME[:KEY=VALUE...]",
+            help="estimate velocities from positions (drives without), e.g. "
+            "kalman:jerk_density=1e4:position_noise=5e-6",
+        )
         group.add_argument(
             "--start-tolerance",
             type=float,
@@ -258,13 +263,21 @@ def add_ros_options(parser: argparse.ArgumentParser, *, controller: bool) -> Non
             "--wait-for-states", type=float, metavar="S", help="give up after S s without a joint state [default: wait]"
         )
         group.add_argument(
-            "--delay-ticks", type=int, default=0, metavar="N", help="the delay vs-implicit predicts over [default: 0]"
+            "--delay-ticks",
+            type=int,
+            default=0,
+            metavar="N",
+            help="the loop's delay the law predicts over (vs-implicit, sta; refused for the others) [default: 0]",
         )
     else:
         group.add_argument("--rate", type=float, metavar="HZ", help="states per second [default: 1 / control period]")
         group.add_argument("--lockstep", action="store_true", help="wait for each tick's command (reproducible)")
         group.add_argument(
-            "--duration", type=float, metavar="S", help="end after S s of plant time [default: until SIGINT/SIGTERM]"
+            "--duration",
+            type=float,
+            metavar="S",
+            help="end after S s of the arm's clock, held time before the first command included "
+            "[default: until SIGINT/SIGTERM]",
         )
 
 
