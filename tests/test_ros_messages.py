@@ -445,3 +445,32 @@ def test_bad_topic_names_delays_and_estimators_are_one_line_before_any_node(argv
     assert err.count("\n") == 0 and err.startswith("scara-pin: error:")
     assert re.search(match, err), err
     assert "rclpy" not in sys.modules or not _rclpy_initialised()
+
+
+@pytest.mark.parametrize(
+    ("points", "match"),
+    [
+        # Accepted before: 2 rad in 1 us (the law answered with its full effort), and a malformed duration.
+        ([{"t": 1e-6, "positions": [2.0, 1.5]}], r"between points 0 and 1 joint joint1 would move at 2e\+06"),
+        (
+            [{"t": 1.0, "positions": [0.5, 0.0]}, {"t": 1.01, "positions": [0.5, 1.0]}],
+            r"joint joint2 would move at 100",
+        ),
+    ],
+)
+def test_a_trajectory_faster_than_the_velocity_limits_is_refused(scara, points, match):
+    from scara_pin.ros.controller import trajectory_from_message
+
+    here = Reference(np.zeros(2), np.zeros(2), np.zeros(2))
+    with pytest.raises(InvalidReference, match=match):
+        trajectory_from_message(trajectory_message(["joint1", "joint2"], points), scara, lambda stamp: (0.0, here))
+
+
+def test_a_time_from_start_with_nanoseconds_past_a_second_is_refused(scara):
+    from scara_pin.ros.controller import trajectory_from_message
+
+    message = trajectory_message(["joint1", "joint2"], [{"t": 1.0, "positions": [0.1, 0.0]}])
+    message.points[0].time_from_start.nanosec = 2_000_000_000
+    here = Reference(np.zeros(2), np.zeros(2), np.zeros(2))
+    with pytest.raises(InvalidReference, match=r"point 0: time_from_start nanoseconds 2000000000 outside"):
+        trajectory_from_message(message, scara, lambda stamp: (0.0, here))

@@ -403,7 +403,12 @@ def trajectory_from_message(message, robot, start_of) -> tuple[float, TimedPoint
     except InvalidArgument as exc:
         raise InvalidReference(str(exc)) from None
     start, joined_from = start_of(stamp)
-    times = [p.time_from_start.sec + p.time_from_start.nanosec / NANOSECONDS for p in points]
+    times = []
+    for k, point in enumerate(points):
+        sec, nanosec = point.time_from_start.sec, point.time_from_start.nanosec
+        if not 0 <= nanosec < NANOSECONDS:
+            raise InvalidReference(f"point {k}: time_from_start nanoseconds {nanosec} outside [0, 1e9)")
+        times.append(sec + nanosec / NANOSECONDS)
     columns: dict[str, list[np.ndarray | None]] = {"positions": [], "velocities": [], "accelerations": []}
     for field, rows in columns.items():
         for k, point in enumerate(points):
@@ -427,7 +432,28 @@ def trajectory_from_message(message, robot, start_of) -> tuple[float, TimedPoint
             velocities = np.vstack([joined_from.v, velocities])
         if accelerations is not None:
             accelerations = np.vstack([joined_from.a, accelerations])
-    return start, TimedPoints(times, positions, velocities, accelerations, robot=robot)
+    trajectory = TimedPoints(times, positions, velocities, accelerations, robot=robot)
+    _check_speeds(robot, trajectory.times, positions)
+    return start, trajectory
+
+
+def _check_speeds(robot, times: np.ndarray, positions: np.ndarray) -> None:
+    """Refuse points the arm cannot follow: between two of them a joint's mean speed above its velocity limit.
+
+    The mean is a lower bound of the peak whatever the interpolation, so this refuses only what is
+    certainly too fast (2 rad in 1 us was accepted, and the law answered with its full effort).
+    """
+    if positions.shape[0] < 2:
+        return
+    speed = np.abs(np.diff(positions, axis=0)) / np.diff(times)[:, None]
+    limit = np.asarray(robot.velocity_limit, dtype=float)
+    over = speed > limit
+    if over.any():
+        k, i = np.argwhere(over)[0]
+        raise InvalidReference(
+            f"between points {k} and {k + 1} joint {robot.joint_names[i]} would move at {speed[k, i]:.4g} on "
+            f"average, above its velocity limit {limit[i]:.4g}"
+        )
 
 
 MAX_REASONS = 20
