@@ -79,9 +79,14 @@ class IKSolver(abc.ABC):
             values.append(np.asarray(target.rotation, dtype=float))
         if target.yaw is not None:
             values.append(np.asarray([target.yaw], dtype=float))
-        if values[0].shape != (3,) or not all(np.all(np.isfinite(v)) for v in values):
+        if (
+            values[0].shape != (3,)
+            or (target.rotation is not None and values[1].shape != (3, 3))
+            or not all(np.all(np.isfinite(v)) for v in values)
+        ):
             raise InvalidArgument(
-                f"an IK target needs a finite position of 3 numbers [m] and a finite orientation, got {target!r}"
+                "an IK target needs a finite position of 3 numbers [m] and a finite orientation "
+                f"(a 3 x 3 rotation or a yaw [rad]), got {target!r}"
             )
         return _coordinates(self.robot, seed, "IK seed")
 
