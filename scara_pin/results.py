@@ -18,6 +18,7 @@ from .robot import wrap_angle
 from .trajectories import Reference
 
 __all__ = [
+    "JointBook",
     "LimitViolation",
     "SimulationResult",
     "ToolPath",
@@ -30,10 +31,12 @@ __all__ = [
     "save_npz",
 ]
 
-FORMAT_VERSION = 2
-"""Result files written now: version 2 adds the tool path (optional arrays ``tool_*``)."""
+FORMAT_VERSION = 3
+"""Result files written now: version 2 adds the tool path (optional arrays ``tool_*``), version 3
+the joints' position limits (``position_lower``, ``position_upper``), so a file read back finds its
+limit violations as the run did."""
 
-READABLE_VERSIONS = (1, 2)
+READABLE_VERSIONS = (1, 2, 3)
 """Result file versions :func:`load_result` reads; version 1 files have no tool path."""
 
 
@@ -153,6 +156,8 @@ class SimulationResult:
         joint_limit_violations: joints that left their URDF position limits (none: empty).
         tool: the tool frame's actual and desired path, where it was computed
             (:func:`scara_pin.metrics.with_tool_path`), else None.
+        position_limits: the joints' (lower, upper) position limits [rad or m] the violations were
+            found against; None in a file older than format 3.
     """
 
     robot: str
@@ -176,6 +181,7 @@ class SimulationResult:
     metadata: dict[str, Any]
     joint_limit_violations: tuple[LimitViolation, ...] = ()
     tool: ToolPath | None = None
+    position_limits: tuple[np.ndarray, np.ndarray] | None = None
 
     @property
     def position_error(self) -> np.ndarray:
@@ -197,6 +203,36 @@ class SimulationResult:
         return float(self.t[-1] - self.t[0])
 
 
+class JointBook(NamedTuple):
+    """What a result knows of the arm's joints: names, kinds and position limits.
+
+    :func:`build_result` reads these from the :class:`~scara_pin.robot.Robot` that ran, and
+    :func:`load_result` from the file (the limits since result format 3; ``None`` in older files,
+    whose limit violations were saved as found).
+
+    Attributes:
+        names: one per joint coordinate.
+        kinds: ``"revolute"``, ``"continuous"`` or ``"prismatic"`` per joint.
+        lower: the position limits [rad or m], (nv,), or None.
+        upper: the same, upper.
+    """
+
+    names: tuple[str, ...]
+    kinds: tuple[str, ...]
+    lower: np.ndarray | None
+    upper: np.ndarray | None
+
+    @classmethod
+    def of(cls, robot) -> JointBook:
+        """The joints of a :class:`~scara_pin.robot.Robot`."""
+        return cls(
+            tuple(robot.joint_names),
+            tuple(k.value for k in robot.joint_kinds),
+            np.array(robot.position_lower, dtype=float),
+            np.array(robot.position_upper, dtype=float),
+        )
+
+
 def build_result(
     plant,
     *,
@@ -214,16 +250,21 @@ def build_result(
     wall_time_s: float,
     parameters: dict[str, Any],
     metadata: dict[str, Any],
+    position: np.ndarray | None = None,
+    robot_name: str | None = None,
+    violations: tuple[LimitViolation, ...] | None = None,
+    tool: ToolPath | None = None,
 ) -> SimulationResult:
-    """A run's result from its logs: the one place a :class:`SimulationResult` is assembled from a run.
+    """A run's result from its logs: the one place a :class:`SimulationResult` is assembled.
 
-    The simulation, the control loop and ``ros-sim`` call it; :func:`load_result` gives back what
-    it assembled. From the logs it derives the joint coordinates (continuous joints unwrapped on
-    the reference's turn, :func:`logged_positions`), the ticks at the effort limit and the joints
-    that left their position limits (:func:`limit_violations`), all on ``plant``'s joints.
+    The simulation, the control loop, ``ros-sim`` and :func:`load_result` call it. From the logs
+    it derives the joint coordinates (continuous joints unwrapped on the reference's turn,
+    :func:`logged_positions`), the ticks at the effort limit and the joints that left their
+    position limits (:func:`limit_violations`), all on ``plant``'s joints.
 
     Args:
-        plant: the :class:`~scara_pin.robot.Robot` that ran (its name, joints and position limits).
+        plant: the :class:`~scara_pin.robot.Robot` that ran (its name, joints and position limits),
+            or, for a log read back from a file, its :class:`JointBook`.
         controller: the law's name.
         t: tick times [s], (N,).
         q: logged configurations, (N, nq).
@@ -238,14 +279,26 @@ def build_result(
         wall_time_s: wall time of the loop [s].
         parameters: the law's gains.
         metadata: whatever reproduces the run.
+        position: the joint coordinates, when they were derived already (a file's); default:
+            from ``q`` on ``plant`` (a Robot).
+        robot_name: the arm's name, with a :class:`JointBook` (default: ``plant.name``).
+        violations: the limit violations a file older than format 3 saved (its book has no
+            limits); default: found from ``position`` and the book's limits.
+        tool: the tool frame's path, when it was computed.
     """
-    # An empty log has no first reference sample to unwrap on.
-    position = logged_positions(plant, q, reference.q[0]) if len(t) else plant.coordinates(q)
+    book = plant if isinstance(plant, JointBook) else JointBook.of(plant)
+    if position is None:
+        # An empty log has no first reference sample to unwrap on.
+        position = logged_positions(plant, q, reference.q[0]) if len(t) else plant.coordinates(q)
+    if violations is None:
+        if book.lower is None or book.upper is None:
+            raise InvalidArgument("a result without position limits needs the violations found when it ran")
+        violations = limit_violations(book.names, position, t, book.lower, book.upper)
     return SimulationResult(
-        robot=plant.name,
+        robot=plant.name if robot_name is None else robot_name,
         controller=controller,
-        joint_names=plant.joint_names,
-        joint_kinds=tuple(k.value for k in plant.joint_kinds),
+        joint_names=book.names,
+        joint_kinds=book.kinds,
         t=t,
         q=q,
         position=position,
@@ -261,9 +314,9 @@ def build_result(
         wall_time_s=wall_time_s,
         parameters=parameters,
         metadata=metadata,
-        joint_limit_violations=limit_violations(
-            plant.joint_names, position, t, plant.position_lower, plant.position_upper
-        ),
+        joint_limit_violations=violations,
+        tool=tool,
+        position_limits=None if book.lower is None or book.upper is None else (book.lower, book.upper),
     )
 
 
@@ -301,6 +354,8 @@ def save_npz(result: SimulationResult, path: str | Path) -> Path:
         "effort_limit": result.effort_limit,
         "header": np.array(json.dumps(header)),
     }
+    if result.position_limits is not None:
+        arrays["position_lower"], arrays["position_upper"] = result.position_limits
     if result.sigma is not None:
         arrays["sigma"] = result.sigma
     if result.tool is not None:
@@ -407,18 +462,23 @@ def load_result(path: str | Path) -> SimulationResult:
         if isinstance(exc, InvalidArgument):
             raise
         raise _bad(path, str(exc)) from None
-    return SimulationResult(
-        robot=header["robot"],
+    limits = "position_lower" in arrays
+    book = JointBook(
+        tuple(header["joint_names"]),
+        tuple(header["joint_kinds"]),
+        arrays["position_lower"] if limits else None,
+        arrays["position_upper"] if limits else None,
+    )
+    return build_result(
+        book,
+        robot_name=header["robot"],
         controller=header["controller"],
-        joint_names=tuple(header["joint_names"]),
-        joint_kinds=tuple(header["joint_kinds"]),
         t=arrays["t"],
         q=arrays["q"],
         position=arrays["position"],
         v=arrays["v"],
         reference=Reference(arrays["reference_q"], arrays["reference_v"], arrays["reference_a"]),
         tau=arrays["tau"],
-        saturated=arrays["saturated"],
         sigma=arrays.get("sigma"),
         effort_limit=arrays["effort_limit"],
         control_period=float(header["control_period"]),
@@ -427,7 +487,7 @@ def load_result(path: str | Path) -> SimulationResult:
         wall_time_s=float(header["wall_time_s"]),
         parameters=header["parameters"],
         metadata=header["metadata"],
-        joint_limit_violations=_violations(path, header.get("joint_limit_violations", [])),
+        violations=None if limits else _violations(path, header.get("joint_limit_violations", [])),
         tool=_tool(header, arrays),
     )
 
@@ -458,6 +518,11 @@ def _check_shapes(path: Path, header: dict, members: dict) -> None:
     n = t_shape[0]
     expected: dict[str, tuple[int, ...]] = {name: (n, nv) for name in _ARRAYS if name not in ("t", "q", "effort_limit")}
     expected["effort_limit"] = (nv,)
+    limits = [name for name in ("position_lower", "position_upper") if name in members]
+    if len(limits) == 1:
+        raise _bad(path, "position_lower and position_upper come together")
+    for name in limits:
+        expected[name] = (nv,)
     if "sigma" in members:
         expected["sigma"] = (n, nv)
     tool = [f"tool_{name}" for name in _TOOL_ARRAYS]

@@ -26,7 +26,7 @@ def test_npz_round_trip_keeps_arrays_and_metadata(run, tmp_path):
         a, b = getattr(run, field.name), getattr(back, field.name)
         if isinstance(a, np.ndarray):
             np.testing.assert_array_equal(a, b)
-        elif field.name == "reference":
+        elif field.name in ("reference", "position_limits"):
             for x, y in zip(a, b, strict=True):
                 np.testing.assert_array_equal(x, y)
         elif field.name != "joint_names":
@@ -159,7 +159,7 @@ def test_tool_path_round_trips_through_npz(tool_run, tmp_path):
     for a, b in zip(tool_run.tool[1:], back.tool[1:], strict=True):
         np.testing.assert_array_equal(a, b)
     header = json.loads(str(saved_arrays(tmp_path / "run.npz")["header"]))
-    assert header["format_version"] == 2 and header["tool_frame"] == "link4"
+    assert header["format_version"] == 3 and header["tool_frame"] == "link4"
 
 
 def test_version_1_files_still_load_without_a_tool_path(run, tmp_path):
@@ -175,9 +175,9 @@ def test_version_1_files_still_load_without_a_tool_path(run, tmp_path):
 def test_unknown_format_versions_are_named(run, tmp_path):
     path = save_npz(run, tmp_path / "run.npz")
     header = json.loads(str(saved_arrays(path)["header"]))
-    header["format_version"] = 3
+    header["format_version"] = 4
     rewrite(path, header=np.array(json.dumps(header)))
-    with pytest.raises(InvalidArgument, match="has result format 3; this version reads 1, 2"):
+    with pytest.raises(InvalidArgument, match="has result format 4; this version reads 1, 2, 3"):
         load_result(path)
 
 
@@ -287,3 +287,37 @@ def test_build_result_names_each_joint_that_left_its_limits(load):
     assert violations[robot.joint_names[3]].first_time == pytest.approx(3e-3)
     assert violations[robot.joint_names[3]].largest_excursion == pytest.approx(0.05, abs=1e-12)
     assert violations[robot.joint_names[1]].largest_excursion == pytest.approx(0.01, abs=1e-12)
+
+
+def test_a_file_read_back_finds_its_limit_violations_as_the_run_did(load, tmp_path):
+    """The loader assembles through build_result: the violations come from the saved limits."""
+    robot = load("panda")
+    coordinates = np.tile(robot.neutral_coordinates(), (6, 1))
+    coordinates[3:5, 3] = robot.position_upper[3] + np.array([0.02, 0.05])
+    tau = np.zeros_like(coordinates)
+    tau[2, 0] = robot.effort_limit[0]
+    run = result_of(robot, coordinates, tau=tau)
+    path = save_npz(run, tmp_path / "panda.npz")
+    header = json.loads(str(saved_arrays(path)["header"]))
+    header["joint_limit_violations"] = []  # the file's own list is not what the loader trusts
+    rewrite(path, header=np.array(json.dumps(header)))
+    back = load_result(path)
+    assert back.joint_limit_violations == run.joint_limit_violations and len(back.joint_limit_violations) == 1
+    np.testing.assert_array_equal(back.saturated, run.saturated)
+    np.testing.assert_array_equal(back.position_limits[0], robot.position_lower)
+    np.testing.assert_array_equal(back.position_limits[1], robot.position_upper)
+
+
+def test_a_version_2_file_keeps_the_violations_it_saved(load, tmp_path):
+    robot = load("panda")
+    coordinates = np.tile(robot.neutral_coordinates(), (4, 1))
+    coordinates[2, 1] = robot.position_lower[1] - 0.01
+    path = save_npz(result_of(robot, coordinates), tmp_path / "old.npz")
+    arrays = saved_arrays(path)
+    header = json.loads(str(arrays["header"]))
+    header["format_version"] = 2
+    kept = {k: v for k, v in arrays.items() if k not in ("position_lower", "position_upper", "header")}
+    np.savez(path, header=np.array(json.dumps(header)), **kept)
+    back = load_result(path)
+    assert back.position_limits is None
+    assert [v.joint for v in back.joint_limit_violations] == [robot.joint_names[1]]
