@@ -612,21 +612,33 @@ class FrictionLimit(NamedTuple):
     error: np.ndarray
 
 
-def friction_limit(controller: str, robot: Robot, reference: Trajectory, parameters: dict, control_period: float):
+def friction_limit(
+    controller: str, robot: Robot, reference: Trajectory, parameters: dict, control_period: float, friction=None
+):
     """The error friction holds a sliding-mode law's joints at inside the layer, or None (no layer).
 
     Inside the boundary layer the law is a spring of :func:`layer_stiffness`; a joint whose friction
-    (what ``--plant realistic`` puts in, :func:`friction_allowance`) exceeds the spring's force lags
-    until the error reaches ``friction / stiffness``. Where the loop's lag limits the stiffness
-    (:func:`loop_design`) and the joint is light against its effort limit, that is large; on the
-    catalog and held-out arms it gives the realistic run's error on such joints within a factor 2
-    (``scripts/arm_table.py --light``).
+    exceeds the spring's force lags until the error reaches ``friction / stiffness``. Where the loop's
+    lag limits the stiffness (:func:`loop_design`) and the joint is light against its effort limit,
+    that is large; on the catalog and held-out arms it gives the realistic run's error on such joints
+    within a factor 2 (``scripts/arm_table.py --light``).
+
+    Args:
+        controller: a sliding-mode law's name.
+        robot: the controller's model.
+        reference: the move.
+        parameters: the law's gains (:meth:`~scara_pin.controllers.Controller.parameters`).
+        control_period: ``T`` [s].
+        friction: the plant's breakaway plus viscous drag at the reference's peak speed per joint
+            [N m or N]; None: what ``--plant realistic`` puts in (:func:`friction_allowance`).
     """
     envelope = dynamics_envelope(robot, reference)
     stiffness = layer_stiffness(controller, parameters, envelope.mobility, control_period)
     if stiffness is None:
         return None
-    friction = friction_allowance(robot.working_limits().effort, envelope.peak_velocity)
+    if friction is None:
+        friction = friction_allowance(robot.working_limits().effort, envelope.peak_velocity)
+    friction = np.asarray(friction, dtype=float) * np.ones(robot.nv)
     return FrictionLimit(stiffness, friction, friction / stiffness)
 
 
@@ -637,9 +649,10 @@ def friction_findings(
     parameters: dict,
     control_period: float,
     threshold: float = 0.05,
+    friction=None,
 ) -> list[str]:
     """One line per joint that friction holds more than ``threshold`` off [rad or m] (:func:`friction_limit`)."""
-    limit = friction_limit(controller, robot, reference, parameters, control_period)
+    limit = friction_limit(controller, robot, reference, parameters, control_period, friction)
     if limit is None:
         return []
     return [

@@ -391,3 +391,32 @@ def layer_bound_of(simulation):
 
     c = simulation.controller
     return layer_bound("vs-implicit", c.robot, simulation.reference, c.parameters(), 1e-3)
+
+
+def test_the_scenarios_warning_gives_the_error_friction_holds_a_light_joint_at():
+    simulation = Scenario(robot="so101", controller="vs-implicit", plant={"preset": "realistic"}).build()
+    findings = [w for w in simulation.warnings if "expect it up to" in w]
+    assert [w.split(":")[0] for w in findings] == ["joint wrist_flex", "joint wrist_roll"]
+    error = tracking_metrics(simulation.run()).max_abs_position_error
+    for finding, joint in zip(findings, (3, 4), strict=True):
+        expected = float(finding.split("expect it up to ")[1].split()[0])
+        assert 0.5 < error[joint] / expected < 2.0, (finding, error[joint])
+    ideal = Scenario(robot="so101", controller="vs-implicit").build()
+    assert not [w for w in ideal.warnings if "expect it up to" in w]  # no friction on it, nothing to beat
+
+
+def test_the_scenario_sizes_the_gains_for_the_loop_its_plant_is(load):
+    robot = load("ur5")
+    reference = Scenario(robot="ur5").trajectory(robot)
+    for plant, loop in [({}, (0, 0.0, None)), ({"preset": "realistic"}, (1, 1e-3, 100.0))]:
+        scenario = Scenario(robot="ur5", controller="vs-implicit", plant=plant)
+        built = scenario.build().controller.parameters()
+        told = default_gains(
+            "vs-implicit", robot, reference, 1e-3, delay_ticks=loop[0], actuator_lag=loop[1], velocity_cutoff=loop[2]
+        )
+        np.testing.assert_allclose(built["k1"], told["k1"])
+        np.testing.assert_allclose(built["boundary_layer"], told["boundary_layer"])
+    lagged = Scenario(robot="ur5", controller="vs-implicit", plant={"actuator_lag": [0, 0, 0, 0, 0, 2e-3]})
+    stiffer = Scenario(robot="ur5", controller="vs-implicit", plant={"actuator_lag": 1e-3})
+    # The largest lag of any joint sizes them all: 2 ms gives a softer layer than 1 ms.
+    assert lagged.build().controller.parameters()["k1"][0] < stiffer.build().controller.parameters()["k1"][0]

@@ -16,7 +16,7 @@ from ..loop import ControlLoop, SimulatedDriver, switching_gain_findings
 from ..robot import Robot
 from ..simulation import BatchSimulation, Simulation
 from ..trajectories import Trajectory
-from ..tuning import TOLERANCE_SHARE, default_gains, switching_coverage, tracking_tolerance
+from ..tuning import TOLERANCE_SHARE, default_gains, friction_findings, switching_coverage, tracking_tolerance
 
 if TYPE_CHECKING:
     from .model import Scenario
@@ -26,7 +26,19 @@ __all__ = ["build_batch"]
 
 def build_controller(scenario: Scenario, robot: Robot, reference: Trajectory, delay_ticks: int = 0) -> Controller:
     """See :meth:`Scenario.build_controller`."""
-    gains = default_gains(scenario.controller, robot, reference, scenario.control_period, scenario.model_error)
+    # The gains are sized for the loop the scenario's plant is (its delay, torque lag and velocity filter).
+    spec = scenario.plant_spec(robot)
+    lag = 0.0 if spec.actuator_lag is None else float(np.max(spec.actuator_lag))
+    gains = default_gains(
+        scenario.controller,
+        robot,
+        reference,
+        scenario.control_period,
+        scenario.model_error,
+        delay_ticks=delay_ticks,
+        actuator_lag=lag,
+        velocity_cutoff=spec.velocity_cutoff,
+    )
     gains.update(scenario.gains)
     cls = CONTROLLERS[scenario.controller]
     parameters = inspect.signature(cls).parameters
@@ -98,6 +110,11 @@ def build_simulation(scenario: Scenario, robot: Robot | None = None) -> Simulati
     tolerance, loose = scenario.tolerance(controller, reference)
     coverage = scenario.coverage_findings(controller, reference, plant.friction)
     warnings = [*robot.warnings(), *plan.findings, *coverage, *loose, *switching_gain_findings(controller)]
+    if plant.friction is not None:  # the friction a light joint's layer cannot beat, and the error it expects
+        drag = plant.friction.static + plant.friction.viscous * peak_speed(reference)
+        warnings += friction_findings(
+            scenario.controller, robot, reference, controller.parameters(), scenario.control_period, friction=drag
+        )
     options = simulation_options(scenario, reference)
     if spec.delay_ticks * scenario.control_period >= options["duration"]:
         warnings.append(
