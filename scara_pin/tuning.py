@@ -107,6 +107,8 @@ __all__ = [
     "DEFAULT_BANDWIDTH",
     "DYNAMICS_SAMPLES",
     "FRICTION_BREAKAWAY_SHARE",
+    "FRICTION_BUILD_TIME",
+    "FRICTION_DEADBAND",
     "FRICTION_VISCOUS_SHARE",
     "LOOP_MARGIN",
     "MODEL_ERROR",
@@ -461,6 +463,13 @@ def rule_gains(
             # rho of the one-tick correction it applies is c T h u0 / (eps + c T h u0).
             c = k1 * control_period + k2
             eps = c * control_period * envelope.mobility * u0 * (1.0 / design.loop_gain - 1.0)
+            gains = {
+                "k1": k1.tolist(),
+                "k2": k2.tolist(),
+                "switching_gain": u0.tolist(),
+                "boundary_layer": eps.tolist(),
+            }
+            return {**gains, **_friction_integral(gains, envelope, effort, control_period)}
         else:
             velocity_gain = 1.0 / envelope.mobility  # the layer's K, scaled over the coupled sampled loop
             velocity_gain *= design.loop_gain / sampled_loop_gain(envelope, velocity_gain, control_period)
@@ -471,6 +480,32 @@ def rule_gains(
     if controller == "sta":
         return _super_twisting_rule(robot, reference, control_period, model_error)
     raise InvalidArgument(f"no gain rule for controller '{controller}'; known: {', '.join(CONTROLLERS)}")
+
+
+FRICTION_BUILD_TIME = 0.05
+"""``vs-implicit``'s friction integral ramps a joint's breakaway-plus-drag allowance in this long [s]."""
+
+FRICTION_DEADBAND = 0.005
+"""Position error below which ``vs-implicit``'s friction integral holds [rad or m]: half the
+:data:`TOLERANCE_FLOOR`, what sensing and delay move the error by; a joint without friction stays inside it."""
+
+
+def _friction_integral(gains: dict, envelope: DynamicsEnvelope, effort, control_period: float) -> dict:
+    """``vs-implicit``'s friction integral: on the joints whose layer alone friction holds off (module doc).
+
+    A joint whose own friction allowance ``F`` (:func:`friction_allowance`) over the layer's stiffness
+    ``S`` (:func:`layer_stiffness`) exceeds :data:`TOLERANCE_FLOOR` gets ``R = F / FRICTION_BUILD_TIME``
+    and ``B = F``, with the deadband :data:`FRICTION_DEADBAND`; the others none (on stiff joints the
+    relay integral only adds a limit cycle: Kinova Gen3 x1.2's joint 1 hunted 0.21 rad off).
+    """
+    friction = friction_allowance(effort, envelope.peak_velocity)
+    stiffness = layer_stiffness("vs-implicit", gains, envelope.mobility, control_period)
+    held = friction / stiffness > TOLERANCE_FLOOR
+    return {
+        "integral_rate": np.where(held, friction / FRICTION_BUILD_TIME, 0.0).tolist(),
+        "integral_bound": np.where(held, friction, 0.0).tolist(),
+        "integral_deadband": np.where(held, FRICTION_DEADBAND, 0.0).tolist(),
+    }
 
 
 STA_RATE_WINDOW = 0.02
@@ -603,8 +638,9 @@ class FrictionLimit(NamedTuple):
         stiffness: the layer's position stiffness the loop allows [N m/rad or N/m].
         friction: the friction the joint must beat, breakaway plus viscous at the reference's peak
             speed (:func:`friction_allowance`) [N m or N].
-        error: ``friction / stiffness``, the position error at which the layer's torque beats it
-            [rad or m].
+        error: ``friction / stiffness``, the position error at which the layer's torque beats it;
+            with ``vs-implicit``'s friction integral of rate ``R``, at most ``a (friction / R)^2 / 2``,
+            the reference's peak acceleration ``a`` held for as long as the integral takes [rad or m].
     """
 
     stiffness: np.ndarray
@@ -639,7 +675,19 @@ def friction_limit(
     if friction is None:
         friction = friction_allowance(robot.working_limits().effort, envelope.peak_velocity)
     friction = np.asarray(friction, dtype=float) * np.ones(robot.nv)
-    return FrictionLimit(stiffness, friction, friction / stiffness)
+    error = friction / stiffness
+    rate = np.asarray(parameters.get("integral_rate", 0.0), dtype=float) * np.ones(robot.nv)
+    if np.any(rate > 0):
+        # A friction integral ramps the torque at R once the error passes its deadband: the joint sticks
+        # while the reference leaves rest at its peak acceleration a, for F / R, and lags by the deadband
+        # and a (F / R)^2 / 2 (at most the spring's F / S).
+        samples = reference.sample_many(np.linspace(0.0, reference.duration, 201))
+        acceleration = np.abs(samples.a).max(axis=0)
+        with np.errstate(divide="ignore"):
+            stuck = np.where(rate > 0, friction / np.where(rate > 0, rate, 1.0), np.inf)
+        deadband = np.asarray(parameters.get("integral_deadband", 0.0), dtype=float) * np.ones(robot.nv)
+        error = np.minimum(error, deadband + 0.5 * acceleration * stuck**2)
+    return FrictionLimit(stiffness, friction, error)
 
 
 def friction_findings(

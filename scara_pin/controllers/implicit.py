@@ -21,6 +21,23 @@ model over one tick (Brogliato and Polyakov, Int. J. Robust Nonlinear Control 20
   ``w_i = -u0_i sat(sigma_free_i / (eps_i + c_i T (H^-1)_ii u0_i))``; coupled, it is solved by an
   active-set method (exact, a few small solves), :func:`solve_box_qp`.
 
+Friction on light joints (``integral_rate``, ``integral_bound``): inside the layer the law is a spring
+whose stiffness the sampled loop caps (:func:`scara_pin.tuning.loop_design`), and a joint whose friction
+exceeds the spring's force lags until the error makes up the difference (SO-101's wrist roll: 0.6 rad
+on the realistic plant). Friction is a bounded disturbance, piecewise constant in sign, so the law
+adds a conditional integral torque ``I`` that estimates it (Seshagiri and Khalil 2005, sliding mode
+with integral action, in the super-twisting's relay form): each tick
+``I <- clip(I - T R sgn(sigma_measured), -B, B)``, integrated only while the joint's switched torque
+is inside its box (``|w| < u0``: no windup while saturated) and its measured error is beyond the
+deadband ``delta`` (below it the integral holds: on a joint without friction the relay would only
+dither it), bounded by ``B`` (the friction it is there to cancel), and driven by the sign of sigma as
+measured, not as predicted: the model knows no
+friction, so its prediction has the joint moving under a torque that friction holds. The torque is
+``G + w + I``; the delay prediction keeps to the model's view (``G + w``), as if ``I`` cancels the
+friction it estimates. The relay integral ramps the torque at ``R`` [N m/s] whatever the error's
+size: a small error builds the breakaway in ``B / R``, where a linear integral would need the error
+first; at rest its limit cycle is ``R`` times the loop's delay, far below the breakaway.
+
 With ``eps = 0`` the law reaches ``sigma+ = 0`` whenever ``u0`` can, and otherwise saturates: the
 relay's sliding without its chattering. ``coupled=False`` uses the per-joint closed form with the
 diagonal of ``H^-1`` (an approximation, kept to measure what the coupling is worth).
@@ -51,12 +68,33 @@ class ImplicitSlidingMode(SlidingModeController):
         delay_ticks: the loop's own computation delay in ticks: the state is first predicted with
             the model through the torques still in flight, so the prediction starts when this
             tick's torque acts.
+        integral_rate: ``R``, the rate of the friction integral per joint, >= 0 (0: none) [N m/s or N/s].
+        integral_bound: ``B``, its bound per joint, >= 0 [N m or N] (module doc).
+        integral_deadband: ``delta``, the position error below which it holds, >= 0 [rad or m].
     """
 
     name = "vs-implicit"
     gains = (
         *SlidingModeController.gains,
         Gain("coupled", "coupled", "vs-implicit: solve the projection through H (not per joint)", flag=True),
+        Gain(
+            "integral_rate",
+            "integral-rate",
+            "vs-implicit: rate of the friction integral, >= 0 (0 = none) [N m/s or N/s]",
+            allow_zero=True,
+        ),
+        Gain(
+            "integral_bound",
+            "integral-bound",
+            "vs-implicit: bound of the friction integral, >= 0 [N m or N]",
+            allow_zero=True,
+        ),
+        Gain(
+            "integral_deadband",
+            "integral-deadband",
+            "vs-implicit: error below which the friction integral holds, >= 0 [rad or m]",
+            allow_zero=True,
+        ),
     )
 
     def __init__(
@@ -71,6 +109,9 @@ class ImplicitSlidingMode(SlidingModeController):
         control_period: float = 1e-3,
         coupled: bool = True,
         delay_ticks: int = 0,
+        integral_rate=0.0,
+        integral_bound=0.0,
+        integral_deadband=0.0,
     ) -> None:
         super().__init__(
             robot,
@@ -85,6 +126,10 @@ class ImplicitSlidingMode(SlidingModeController):
         self.control_period = self._period(control_period)
         self.coupled = self._flag("coupled", coupled)
         self.delay_ticks = int(delay_ticks)
+        self.integral_rate = self._gain("integral_rate", integral_rate)
+        self.integral_bound = self._gain("integral_bound", integral_bound)
+        self.integral_deadband = self._gain("integral_deadband", integral_deadband)
+        self._integral = self._zeros()
         self._pending: list[np.ndarray] = []
         self._parts: tuple | None = None
         period = self.control_period
@@ -92,14 +137,21 @@ class ImplicitSlidingMode(SlidingModeController):
         self._damping_matrix = np.diag(self.boundary_layer / (self.switching_gain * self._c))
 
     def reset(self, batch: int | None = None) -> None:
-        """Forget sigma, the last torque, and the torques still in the delay line (``batch``: see base)."""
+        """Forget sigma, the last torque, the friction integral and the torques in flight (``batch``: see base)."""
         super().reset(batch)
         self._pending = []
         self._parts = None
+        self._integral = self._zeros()
+
+    @property
+    def integral(self) -> np.ndarray:
+        """The friction integral ``I`` [N m or N] (a copy)."""
+        return self._integral.copy()
 
     def _control(self, t, q, v, ref: Reference):
         robot, dynamics = self.robot, self._dynamics
         period = self.control_period
+        measured = self._measured(q, v, ref)
         if self.delay_ticks:
             q, v = self._predict_through_delay(q, v, self._pending, period)
             shift = self.delay_ticks * period
@@ -123,9 +175,23 @@ class ImplicitSlidingMode(SlidingModeController):
         # sigma and the predicted sigma+ are kept as their parts; the properties assemble them.
         self._parts = (error, v - ref.v, sigma_free, inverse, switched)
         torque = switched + gravity if self.gravity_compensation else switched
-        if self.delay_ticks:  # what the plant will feel: the torque as compute() will clamp it
+        if self.delay_ticks:  # what the model will feel: the torque as compute() will clamp it, I cancelling friction
             self._pending = [*self._pending, np.clip(torque, -self._limit, self._limit)][-self.delay_ticks :]
-        return torque
+        if measured is None:
+            return torque
+        measured_error, measured_sigma = measured
+        # No windup where the box saturates; nothing to hold below the deadband.
+        active = (np.abs(switched) < u0) & (np.abs(measured_error) > self.integral_deadband)
+        step = np.where(active, period * self.integral_rate * np.sign(measured_sigma), 0.0)
+        self._integral = np.clip(self._integral - step, -self.integral_bound, self.integral_bound)
+        return torque + self._integral
+
+    def _measured(self, q, v, ref: Reference) -> tuple[np.ndarray, np.ndarray] | None:
+        """The error and sigma at the state as measured, or None for a law without a friction integral."""
+        if not np.any(self.integral_rate):
+            return None
+        error = q - ref.q if self._plain_error else self.robot.position_error(q, ref.q)
+        return error, self.k1 * error + self.k2 * (v - ref.v)
 
     @property
     def sigma(self) -> np.ndarray:
