@@ -9,7 +9,10 @@ realistic plant (``--plant realistic``) against the tolerance its gains state (l
 
 ``--light URDF_OR_NAME,...`` prints instead, per arm, ``vs-implicit`` on the realistic plant at
 nominal and 1.2x mass: the worst joint's max |e|, what :func:`scara_pin.tuning.friction_limit`
-predicts there (friction against the stiffness the loop allows) and TV(u).
+predicts there (friction against the stiffness the loop allows, or the friction integral's lag),
+TV(u), and the largest torque sweep on the law's own model (full effort ranges a second,
+:func:`scara_pin.loop.preflight.chatter_rate`: above 2 the loop's HardwareWarning names it).
+``--layer-only`` runs the same without the friction integral (``integral_rate = 0``).
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from scara_pin import known_robot_names
+from scara_pin.loop.preflight import chatter_rate
 from scara_pin.metrics import tracking_metrics
 from scara_pin.scenario import Scenario
 from scara_pin.tuning import friction_limit
@@ -53,10 +57,12 @@ def row(spec: str, label: str) -> str:
     )
 
 
-def light_row(spec: str, controller: str = "vs-implicit") -> str:
+def light_row(spec: str, controller: str = "vs-implicit", gains: dict | None = None) -> str:
     cells = []
     for mass in (1.0, 1.2):
-        simulation = Scenario(robot=spec, controller=controller, mass_scale=mass, plant={"preset": "realistic"}).build()
+        realistic = {"preset": "realistic"}
+        scenario = Scenario(robot=spec, controller=controller, mass_scale=mass, plant=realistic, gains=gains or {})
+        simulation = scenario.build()
         result = simulation.run()
         metrics = tracking_metrics(result)
         error = metrics.max_abs_position_error
@@ -65,7 +71,10 @@ def light_row(spec: str, controller: str = "vs-implicit") -> str:
         limit = friction_limit(controller, model, simulation.reference, simulation.controller.parameters(), 1e-3)
         predicted = float("nan") if limit is None else limit.error[worst]
         variation = metrics.torque_total_variation.sum()
-        cells.append(f"{model.joint_names[worst]} | {error[worst]:.3g} | {predicted:.3g} | {variation:.3g}")
+        sweep = chatter_rate(simulation.controller, simulation.reference, simulation.control_period).max()
+        cells.append(
+            f"{model.joint_names[worst]} | {error[worst]:.3g} | {predicted:.3g} | {variation:.3g} | {sweep:.2g}"
+        )
     return f"| {Path(spec).stem} | " + " | ".join(cells) + " |"
 
 
@@ -73,15 +82,17 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--arms", help="comma-separated catalog names or tests/urdf file stems (default: all)")
     parser.add_argument("--light", help="comma-separated URDF paths or names: vs-implicit, realistic plant (see above)")
+    parser.add_argument("--layer-only", action="store_true", help="--light without the friction integral")
     args = parser.parse_args()
     if args.light:
         print(
-            "| arm | worst joint | max abs e [rad] | friction limit [rad] | TV(u) [N m] "
-            "| x1.2: worst joint | max abs e | friction limit | TV(u) |"
+            "| arm | worst joint | max abs e [rad] | friction limit [rad] | TV(u) [N m] | sweep [1/s] "
+            "| x1.2: worst joint | max abs e | friction limit | TV(u) | sweep |"
         )
-        print("|---|---|---|---|---|---|---|---|---|")
+        print("|---|---|---|---|---|---|---|---|---|---|---|")
+        gains = {"integral_rate": 0.0} if args.layer_only else None
         for spec in args.light.split(","):
-            print(light_row(spec), flush=True)
+            print(light_row(spec, gains=gains), flush=True)
         return
     arms = [(name, name) for name in known_robot_names() if name != "scara"]
     arms += [(str(path), f"{path.stem} (tests/urdf)") for path in sorted(EXTERNAL.glob("*.urdf"))]

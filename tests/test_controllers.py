@@ -50,6 +50,9 @@ SAMPLE = {
     "kd": [1.0, 2.0],
     "alpha": [30.0, 11.0],
     "beta": [900.0, 300.0],
+    "integral_rate": [40.0, 15.0],
+    "integral_bound": [3.0, 1.5],
+    "integral_deadband": [4e-3, 2e-3],
 }
 
 
@@ -259,7 +262,7 @@ def test_reset_forgets_everything_a_run_left(scara, name):
     np.testing.assert_array_equal(used.saturated, fresh.saturated)
     if fresh.sigma is not None:
         np.testing.assert_array_equal(used.sigma, fresh.sigma)
-    if name == "pid":
+    if name in ("pid", "vs-implicit"):
         np.testing.assert_array_equal(used.integral, 0.0)
     q, v, ref = np.array([0.02, 0.01]), np.array([0.1, 0.0]), reference([0.0, 0.0])
     for k in range(3):

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -164,3 +166,56 @@ def test_per_joint_closed_form_is_exact_where_h_is_diagonal(tmp_path, rng):
         c = 9.0 * 2e-3 + 0.7
         sigma_free = 9.0 * (q - ref.q) + c * (v - ref.v - 2e-3 * ref.a)
         np.testing.assert_allclose(tau, -4.0 * np.clip(sigma_free / (0.05 + c * 2e-3 * 4.0 / 0.5), -1, 1), rtol=1e-10)
+
+
+RATE, BOUND, DEADBAND = np.array([40.0, 15.0]), np.array([3.0, 1.5]), np.array([4e-3, 2e-3])
+
+
+def with_integral(scara, **overrides):
+    gains = {"integral_rate": RATE, "integral_bound": BOUND, "integral_deadband": DEADBAND, **overrides}
+    return ImplicitSlidingMode(
+        scara, k1=K1, k2=K2, switching_gain=U0, boundary_layer=EPS, control_period=2e-3, delay_ticks=1, **gains
+    )
+
+
+def test_the_friction_integral_ramps_against_the_measured_sigma_inside_the_layer_beyond_the_deadband(scara):
+    """By hand: each tick I <- clip(I - T R sgn(sigma), -B, B) where |w| < u0 and |e| > deadband; tau = law + I."""
+    plain = ImplicitSlidingMode(
+        scara, k1=K1, k2=K2, switching_gain=U0, boundary_layer=EPS, control_period=2e-3, delay_ticks=1
+    )
+    controller = with_integral(scara)
+    q = np.array([0.31, -0.42])
+    # Joint 1 lags (e < 0, sigma < 0) beyond its deadband; joint 2 is 1 mrad off, inside its 2 mrad deadband.
+    ref = Reference(q + np.array([0.01, -1e-3]), np.zeros(2), np.zeros(2))
+    v = np.zeros(2)
+    expected = np.zeros(2)
+    for tick in range(60):
+        tau = controller.compute(tick * 2e-3, q, v, ref)
+        law = plain.compute(tick * 2e-3, q, v, ref)
+        switched = law - scara.gravity(q)
+        assert np.all(np.abs(switched) < U0)  # inside the box: the integral is live where the error allows
+        expected[0] = min(expected[0] + 2e-3 * RATE[0], BOUND[0])  # sigma < 0: the torque ramps up
+        np.testing.assert_allclose(controller.integral, expected, atol=1e-12)
+        np.testing.assert_allclose(tau, law + expected, atol=1e-9)
+    assert controller.integral[0] == BOUND[0] and controller.integral[1] == 0.0  # clamped; held in the deadband
+
+
+def test_the_friction_integral_holds_where_the_box_saturates(scara):
+    controller = with_integral(scara)
+    q = np.array([0.31, -0.42])
+    ref = Reference(q + np.array([0.5, 0.5]), np.zeros(2), np.zeros(2))  # far off: both joints at +-u0
+    for tick in range(5):
+        tau = controller.compute(tick * 2e-3, q, np.zeros(2), ref)
+    np.testing.assert_allclose(np.abs(tau - scara.gravity(q)), U0)
+    np.testing.assert_array_equal(controller.integral, 0.0)
+
+
+def test_the_friction_integral_lets_a_light_wrist_track_on_the_realistic_plant():
+    """SO-101's wrist roll (4e-5 kg m^2, 10 N m): the layer alone lags 0.6 rad behind its friction."""
+    scenario = Scenario(robot="so101", controller="vs-implicit", plant={"preset": "realistic"})
+    gains = scenario.build().controller.parameters()
+    assert gains["integral_rate"][4] > 0 and gains["integral_rate"][0] == 0.0  # the wrist, not the shoulder
+    default = tracking_metrics(scenario.build().run()).max_abs_position_error
+    layer_only = tracking_metrics(dataclasses.replace(scenario, gains={"integral_rate": 0.0}).build().run())
+    assert np.all(default < 0.05), default
+    assert layer_only.max_abs_position_error[4] > 0.3

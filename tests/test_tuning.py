@@ -21,6 +21,7 @@ from scara_pin.tuning import (
     boundary_layer_contraction,
     default_gains,
     dynamics_envelope,
+    friction_allowance,
     friction_findings,
     friction_limit,
     layer_stiffness,
@@ -370,7 +371,9 @@ def test_vs_implicit_stiffness_is_the_design_times_inertia_over_period_squared(l
 
 
 def test_friction_limit_is_what_a_realistic_run_of_a_light_arm_shows():
-    simulation = Scenario(robot="so101", controller="vs-implicit", plant={"preset": "realistic"}).build()
+    # The layer alone (no friction integral): the spring the loop allows against the friction.
+    layer = {"integral_rate": 0.0}
+    simulation = Scenario(robot="so101", controller="vs-implicit", plant={"preset": "realistic"}, gains=layer).build()
     result = simulation.run()
     error = tracking_metrics(result).max_abs_position_error
     robot, reference = simulation.controller.robot, simulation.reference
@@ -393,16 +396,38 @@ def layer_bound_of(simulation):
     return layer_bound("vs-implicit", c.robot, simulation.reference, c.parameters(), 1e-3)
 
 
-def test_the_scenarios_warning_gives_the_error_friction_holds_a_light_joint_at():
-    simulation = Scenario(robot="so101", controller="vs-implicit", plant={"preset": "realistic"}).build()
+@pytest.mark.parametrize("controller, gains", [("vs-implicit", {"integral_rate": 0.0}), ("vs", {})])
+def test_the_scenarios_warning_gives_the_error_friction_holds_a_light_joint_at(controller, gains):
+    realistic = {"preset": "realistic"}
+    simulation = Scenario(robot="so101", controller=controller, plant=realistic, gains=gains).build()
     findings = [w for w in simulation.warnings if "expect it up to" in w]
     assert [w.split(":")[0] for w in findings] == ["joint wrist_flex", "joint wrist_roll"]
     error = tracking_metrics(simulation.run()).max_abs_position_error
     for finding, joint in zip(findings, (3, 4), strict=True):
         expected = float(finding.split("expect it up to ")[1].split()[0])
         assert 0.5 < error[joint] / expected < 2.0, (finding, error[joint])
-    ideal = Scenario(robot="so101", controller="vs-implicit").build()
+    ideal = Scenario(robot="so101", controller=controller, gains=gains).build()
     assert not [w for w in ideal.warnings if "expect it up to" in w]  # no friction on it, nothing to beat
+
+
+def test_with_its_friction_integral_vs_implicit_expects_and_shows_a_light_wrist_on_track():
+    simulation = Scenario(robot="so101", controller="vs-implicit", plant={"preset": "realistic"}).build()
+    assert not [w for w in simulation.warnings if "expect it up to" in w]
+    robot, reference, parameters = simulation.controller.robot, simulation.reference, simulation.controller.parameters()
+    limit = friction_limit("vs-implicit", robot, reference, parameters, 1e-3)
+    envelope = dynamics_envelope(robot, reference)
+    friction = friction_allowance(robot.working_limits().effort, envelope.peak_velocity)
+    rate = np.array(parameters["integral_rate"])
+    # The rule: R = F / 50 ms and B = F on the joints the layer alone leaves more than 0.01 rad off, else none.
+    held = friction / layer_stiffness("vs-implicit", parameters, envelope.mobility, 1e-3) > 0.01
+    assert held.tolist() == [False, False, True, True, True]  # elbow flex and the wrists
+    np.testing.assert_allclose(rate, np.where(held, friction / 0.05, 0.0))
+    np.testing.assert_allclose(parameters["integral_bound"], np.where(held, friction, 0.0))
+    # Its lag by hand: the 5 mrad deadband plus the reference's peak acceleration held for F / R (5 rad/s^2).
+    np.testing.assert_allclose(limit.error[held], 0.005 + 0.5 * 5.0 * 0.05**2, rtol=1e-6)
+    error = tracking_metrics(simulation.run()).max_abs_position_error
+    # The runs lag 1-3x the estimate on these joints (stick-slip: the joint sticks, slips past, sticks again).
+    assert np.all(error < 0.05) and np.all(error[held] < 4 * limit.error[held]), (error, limit.error)
 
 
 def test_the_scenario_sizes_the_gains_for_the_loop_its_plant_is(load):
