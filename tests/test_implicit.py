@@ -178,7 +178,7 @@ def with_integral(scara, **overrides):
     )
 
 
-def test_the_friction_integral_ramps_against_the_measured_sigma_inside_the_layer_beyond_the_deadband(scara):
+def test_the_friction_integral_ramps_against_sigma_inside_the_layer_beyond_the_deadband(scara):
     """By hand: each tick I <- clip(I - T R sgn(sigma), -B, B) where |w| < u0 and |e| > deadband; tau = law + I."""
     plain = ImplicitSlidingMode(
         scara, k1=K1, k2=K2, switching_gain=U0, boundary_layer=EPS, control_period=2e-3, delay_ticks=1

@@ -27,16 +27,18 @@ exceeds the spring's force lags until the error makes up the difference (SO-101'
 on the realistic plant). Friction is a bounded disturbance, piecewise constant in sign, so the law
 adds a conditional integral torque ``I`` that estimates it (Seshagiri and Khalil 2005, sliding mode
 with integral action, in the super-twisting's relay form): each tick
-``I <- clip(I - T R sgn(sigma_measured), -B, B)``, integrated only while the joint's switched torque
-is inside its box (``|w| < u0``: no windup while saturated) and its measured error is beyond the
-deadband ``delta`` (below it the integral holds: on a joint without friction the relay would only
-dither it), bounded by ``B`` (the friction it is there to cancel), and driven by the sign of sigma as
-measured, not as predicted: the model knows no
-friction, so its prediction has the joint moving under a torque that friction holds. The torque is
-``G + w + I``; the delay prediction keeps to the model's view (``G + w``), as if ``I`` cancels the
-friction it estimates. The relay integral ramps the torque at ``R`` [N m/s] whatever the error's
-size: a small error builds the breakaway in ``B / R``, where a linear integral would need the error
-first; at rest its limit cycle is ``R`` times the loop's delay, far below the breakaway.
+``I <- clip(I - T R sgn(sigma), -B, B)``, integrated only while the joint's switched torque is inside
+its box (``|w| < u0``: no windup while saturated) and its error is beyond the deadband ``delta``
+(below it the integral holds: on a joint without friction the relay would only dither it, and
+through the coupling shake the joints that carry it: Alicia-D's base swept 8.7 effort ranges a
+second on its own model without the deadband, 1.7 with it), bounded by ``B`` (the friction it is
+there to cancel). Sigma and the error are the ones the law acts on, predicted through the delay. The
+torque is ``G + w + I``; the delay prediction keeps to the model's view (``G + w``), as if ``I``
+cancels the friction it estimates (with ``I`` in it, the model, which knows no friction, has the
+joint moving under a torque that friction holds, and the integral stalls: SO-101's wrist roll
+0.12 rad off). The relay integral ramps the torque at ``R`` [N m/s] whatever the error's size: a
+small error builds the breakaway in ``B / R``, where a linear integral of the same loop would need
+the error first (a linear one at the stiffest stable rate left that wrist 0.22 rad off).
 
 With ``eps = 0`` the law reaches ``sigma+ = 0`` whenever ``u0`` can, and otherwise saturates: the
 relay's sliding without its chattering. ``coupled=False`` uses the per-joint closed form with the
@@ -151,7 +153,6 @@ class ImplicitSlidingMode(SlidingModeController):
     def _control(self, t, q, v, ref: Reference):
         robot, dynamics = self.robot, self._dynamics
         period = self.control_period
-        measured = self._measured(q, v, ref)
         if self.delay_ticks:
             q, v = self._predict_through_delay(q, v, self._pending, period)
             shift = self.delay_ticks * period
@@ -175,23 +176,16 @@ class ImplicitSlidingMode(SlidingModeController):
         # sigma and the predicted sigma+ are kept as their parts; the properties assemble them.
         self._parts = (error, v - ref.v, sigma_free, inverse, switched)
         torque = switched + gravity if self.gravity_compensation else switched
-        if self.delay_ticks:  # what the model will feel: the torque as compute() will clamp it, I cancelling friction
+        if self.delay_ticks:  # what the model will feel: the torque as compute() will clamp it, without I
             self._pending = [*self._pending, np.clip(torque, -self._limit, self._limit)][-self.delay_ticks :]
-        if measured is None:
+        if not np.any(self.integral_rate):
             return torque
-        measured_error, measured_sigma = measured
+        sigma = self.k1 * error + self.k2 * (v - ref.v)
         # No windup where the box saturates; nothing to hold below the deadband.
-        active = (np.abs(switched) < u0) & (np.abs(measured_error) > self.integral_deadband)
-        step = np.where(active, period * self.integral_rate * np.sign(measured_sigma), 0.0)
+        active = (np.abs(switched) < u0) & (np.abs(error) > self.integral_deadband)
+        step = np.where(active, period * self.integral_rate * np.sign(sigma), 0.0)
         self._integral = np.clip(self._integral - step, -self.integral_bound, self.integral_bound)
         return torque + self._integral
-
-    def _measured(self, q, v, ref: Reference) -> tuple[np.ndarray, np.ndarray] | None:
-        """The error and sigma at the state as measured, or None for a law without a friction integral."""
-        if not np.any(self.integral_rate):
-            return None
-        error = q - ref.q if self._plain_error else self.robot.position_error(q, ref.q)
-        return error, self.k1 * error + self.k2 * (v - ref.v)
 
     @property
     def sigma(self) -> np.ndarray:
