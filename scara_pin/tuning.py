@@ -50,17 +50,31 @@ velocity filter the rules are told (default: the realistic preset's, :data:`ASSU
 share ``rho`` of the stiffest layer stable for plant inertias within :data:`LOOP_MARGIN` of the
 model's lightest: on that loop ``k1 = 0.204 / T``, ``rho = 0.204``, a stiffness of ``0.035 H / T^2``
 (twice the sign-flip rule's ``0.017``; without the lag and the filter the same model allows
-``0.25 H / T^2``, without the delay too ``0.4``). Then ``eps = c T h u0 (1 / rho - 1)``. The explicit
-laws keep the sign-flip rule: on that loop it is not stable at the lightest configuration (radius
-1.035), their chattering, but the design that is (``lambda T = 0.17``, ``T K h = 0.15``) halves their
-stiffness through the coupling and softens them on the ideal plant, which the rules cannot tell
-from the realistic one until the loop is passed to them.
+``0.25 H / T^2``, without the delay too ``0.4``). Then ``eps = c T h u0 (1 / rho - 1)``. A scenario
+tells the rules the loop its plant is (:meth:`scara_pin.scenario.Scenario.build_controller`: the
+plant's delay, its largest torque lag, its velocity filter; the ideal plant: none of them). The
+explicit laws keep the sign-flip rule: on the realistic loop it is not stable at the lightest
+configuration (radius 1.035), their chattering, but the design that is (``lambda T = 0.17``,
+``T K h = 0.15``) halves their stiffness through the coupling. Told the loop (measured on UR5, Panda,
+Kinova, SO-101 and UR5e), it cut ``vs``'s realistic TV(u) 2.6-68x (UR5 7.0e4 to 1.5e3 N m) but not
+``vs-eq``'s everywhere (Kinova 7.8e3 to 1.6e4), doubled both laws' lag on light joints (SO-101 wrist
+roll 0.62 to 0.99 rad, UR5e wrist 3 0.21 to 0.40) and raised ``vs``'s ideal TV(u) 2-4x: they are
+left as they were.
+
+``vs-implicit``'s friction integral (:mod:`scara_pin.controllers.implicit`):
+no linear layer the loop allows beats the realistic preset's friction on a light joint, so on each
+joint whose own allowance ``F`` over the layer's stiffness ``S`` exceeds :data:`TOLERANCE_FLOOR` the
+law adds a relay integral of rate ``R = F /`` :data:`FRICTION_BUILD_TIME` bounded by ``B = F``, held
+inside :data:`FRICTION_DEADBAND`. The paper's SCARA keeps its gains (23) and no integral.
 
 Friction inside the layer (:func:`friction_limit`, :func:`friction_findings`): the layer is a spring
 of :func:`layer_stiffness`; a joint whose friction ``F`` (breakaway and viscous drag at the peak
 speed) exceeds the spring's force lags until ``e = F / S``. Where the loop limits ``S`` and the joint
 is light against its effort limit (bare wrists: 1e5 rad/s^2 and more) that is large; on the held-out
-arms it is the realistic run's error on such joints within a factor 2.
+arms it is the realistic run's error on such joints within a factor 2 (the layer alone). With the
+friction integral, the estimate is its breakaway lag, the deadband plus ``a (F / R)^2 / 2`` (the
+reference's peak acceleration ``a`` for as long as the integral takes); the runs then stick and slip
+by 1.3-5.4x that, all within 0.05 rad on the held-out arms (README, light joints).
 
 ``vs-eq`` (model-based equivalent control) needs only to reject model error and friction: its
 ``u0 = min(d (tau_ff + max|G|) + F + 0.05 effort, 0.9 effort - max|G|)``, with the same ``K`` (so
@@ -495,8 +509,11 @@ def _friction_integral(gains: dict, envelope: DynamicsEnvelope, effort, control_
 
     A joint whose own friction allowance ``F`` (:func:`friction_allowance`) over the layer's stiffness
     ``S`` (:func:`layer_stiffness`) exceeds :data:`TOLERANCE_FLOOR` gets ``R = F / FRICTION_BUILD_TIME``
-    and ``B = F``, with the deadband :data:`FRICTION_DEADBAND`; the others none (on stiff joints the
-    relay integral only adds a limit cycle: Kinova Gen3 x1.2's joint 1 hunted 0.21 rad off).
+    and ``B = F``, with the deadband :data:`FRICTION_DEADBAND`; the others none: the layer holds their
+    friction within 0.01 rad already, and an error from another cause (a fast move, the model's error)
+    is not theirs to wind up. The joint's own allowance, not its coupled share (what ``u0`` covers):
+    sized by the share, the integral hunted on the joint that carries the arm (Kinova Gen3 x1.2's
+    joint 1, 0.21 rad off).
     """
     friction = friction_allowance(effort, envelope.peak_velocity)
     stiffness = layer_stiffness("vs-implicit", gains, envelope.mobility, control_period)

@@ -13,6 +13,9 @@ predicts there (friction against the stiffness the loop allows, or the friction 
 TV(u), and the largest torque sweep on the law's own model (full effort ranges a second,
 :func:`scara_pin.loop.preflight.chatter_rate`: above 2 the loop's HardwareWarning names it).
 ``--layer-only`` runs the same without the friction integral (``integral_rate = 0``).
+
+``--tolerance`` prints instead, per arm, each sliding-mode law's largest ratio of the realistic
+run's max |e| to the tolerance its gains state, and the largest over all of them.
 """
 
 from __future__ import annotations
@@ -78,11 +81,25 @@ def light_row(spec: str, controller: str = "vs-implicit", gains: dict | None = N
     return f"| {Path(spec).stem} | " + " | ".join(cells) + " |"
 
 
+LAWS = ("vs", "vs-implicit", "vs-eq", "sta")
+
+
+def tolerance_row(spec: str, label: str) -> tuple[str, float, str]:
+    ratios = {}
+    for controller in LAWS:
+        simulation = Scenario(robot=spec, controller=controller, plant={"preset": "realistic"}).build()
+        error = tracking_metrics(simulation.run()).max_abs_position_error
+        ratios[controller] = float(np.max(error / np.array(simulation.metadata["tracking_tolerance"])))
+    worst = max(ratios, key=ratios.__getitem__)
+    return f"| {label} | " + " | ".join(f"{ratios[c]:.2f}" for c in LAWS) + " |", ratios[worst], worst
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--arms", help="comma-separated catalog names or tests/urdf file stems (default: all)")
     parser.add_argument("--light", help="comma-separated URDF paths or names: vs-implicit, realistic plant (see above)")
     parser.add_argument("--layer-only", action="store_true", help="--light without the friction integral")
+    parser.add_argument("--tolerance", action="store_true", help="realistic error / stated tolerance, four laws")
     args = parser.parse_args()
     if args.light:
         print(
@@ -99,6 +116,16 @@ def main() -> None:
     if args.arms:
         wanted = set(args.arms.split(","))
         arms = [(spec, label) for spec, label in arms if spec in wanted or Path(spec).stem in wanted]
+    if args.tolerance:
+        print("| arm | " + " | ".join(LAWS) + " |")
+        print("|---|" + "---|" * len(LAWS))
+        worst = (0.0, "", "")
+        for spec, label in arms:
+            line, ratio, law = tolerance_row(spec, label)
+            print(line, flush=True)
+            worst = max(worst, (ratio, law, label))
+        print(f"{len(arms) * len(LAWS)} runs; largest ratio {worst[0]:.2f} ({worst[1]} on {worst[2]})")
+        return
     print(
         "| arm | DOF | locked by default | move slowed | move [s] | vs: max abs e [rad] | vs: max abs u / limit "
         "| vs, plant mass x1.2 | vs-eq | vs-eq, plant mass x1.2 | vs, realistic plant | realistic e / tolerance |"
