@@ -445,3 +445,20 @@ def test_the_scenario_sizes_the_gains_for_the_loop_its_plant_is(load):
     stiffer = Scenario(robot="ur5", controller="vs-implicit", plant={"actuator_lag": 1e-3})
     # The largest lag of any joint sizes them all: 2 ms gives a softer layer than 1 ms.
     assert lagged.build().controller.parameters()["k1"][0] < stiffer.build().controller.parameters()["k1"][0]
+
+
+def test_a_controller_for_another_arm_than_the_scenarios_plant_keeps_the_loop_the_rules_assume(load):
+    """ros-controller and a loop on another driver: no simulated plant to size the gains for."""
+    from scara_pin.loop import SimulatedDriver
+
+    robot = load("ur5")
+    scenario = Scenario(robot="ur5", controller="vs-implicit")  # the ideal plant: an ideal loop in simulation
+    reference = scenario.trajectory(robot)
+    assumed = default_gains("vs-implicit", robot, reference, 1e-3)  # the realistic preset's loop
+    np.testing.assert_allclose(scenario.build_controller(robot, reference).parameters()["k1"], assumed["k1"])
+    simulated = scenario.build(robot)
+    start = simulated.plant.coordinates(simulated.initial_q)
+    driver = SimulatedDriver(simulated.effects, control_period=1e-3, initial_position=start)
+    on_driver = scenario.build_loop(driver=driver, robot=robot)
+    np.testing.assert_allclose(on_driver.controller.parameters()["k1"], assumed["k1"])
+    np.testing.assert_allclose(scenario.build_loop(robot=robot).controller.parameters()["k1"], 1.0 / 1e-3)

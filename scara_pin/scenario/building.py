@@ -13,6 +13,7 @@ from ..controllers import CONTROLLERS, Controller
 from ..errors import InvalidArgument
 from ..feasibility import effort_demand
 from ..loop import ControlLoop, SimulatedDriver, switching_gain_findings
+from ..plant import PlantSpec
 from ..robot import Robot
 from ..simulation import BatchSimulation, Simulation
 from ..trajectories import Trajectory
@@ -24,21 +25,20 @@ if TYPE_CHECKING:
 __all__ = ["build_batch"]
 
 
-def build_controller(scenario: Scenario, robot: Robot, reference: Trajectory, delay_ticks: int = 0) -> Controller:
-    """See :meth:`Scenario.build_controller`."""
-    # The gains are sized for the loop the scenario's plant is (its delay, torque lag and velocity filter).
-    spec = scenario.plant_spec(robot)
-    lag = 0.0 if spec.actuator_lag is None else float(np.max(spec.actuator_lag))
-    gains = default_gains(
-        scenario.controller,
-        robot,
-        reference,
-        scenario.control_period,
-        scenario.model_error,
-        delay_ticks=delay_ticks,
-        actuator_lag=lag,
-        velocity_cutoff=spec.velocity_cutoff,
-    )
+def build_controller(
+    scenario: Scenario, robot: Robot, reference: Trajectory, delay_ticks: int = 0, plant: PlantSpec | None = None
+) -> Controller:
+    """See :meth:`Scenario.build_controller`; ``plant``: the simulated plant whose loop the gains are sized for.
+
+    Without ``plant`` (a real arm: ``ros-controller``, a loop on another driver) the rules assume the
+    realistic preset's loop (:data:`scara_pin.tuning.ASSUMED_DELAY_TICKS` and the rest): sized for an
+    ideal loop, ``vs-implicit`` sweeps 140-360 effort ranges a second on a plant with a 1 ms torque lag.
+    """
+    loop: dict[str, Any] = {}
+    if plant is not None:  # the loop the plant is: its delay, its largest torque lag, its velocity filter
+        lag = 0.0 if plant.actuator_lag is None else float(np.max(plant.actuator_lag))
+        loop = {"delay_ticks": delay_ticks, "actuator_lag": lag, "velocity_cutoff": plant.velocity_cutoff}
+    gains = default_gains(scenario.controller, robot, reference, scenario.control_period, scenario.model_error, **loop)
     gains.update(scenario.gains)
     cls = CONTROLLERS[scenario.controller]
     parameters = inspect.signature(cls).parameters
@@ -105,7 +105,7 @@ def build_simulation(scenario: Scenario, robot: Robot | None = None) -> Simulati
     reference = plan.trajectory
     spec = scenario.plant_spec(robot)
     # Gains are derived from the move as planned: a faster run of it meets the same controller.
-    controller = scenario.build_controller(robot, plan.planned or reference, spec.delay_ticks)
+    controller = build_controller(scenario, robot, plan.planned or reference, spec.delay_ticks, spec)
     plant = spec.build(robot, integrator=scenario.integrator)
     tolerance, loose = scenario.tolerance(controller, reference)
     coverage = scenario.coverage_findings(controller, reference, plant.friction)
@@ -140,6 +140,13 @@ def build_loop(scenario: Scenario, driver=None, robot: Robot | None = None, **op
     """See :meth:`Scenario.build_loop`."""
     simulation = scenario.build(robot)
     realtime = options.pop("realtime", False)
+    controller = simulation.controller
+    if driver is not None:  # another arm than the scenario's plant: gains for the loop the rules assume
+        model = controller.robot
+        planned = scenario.plan_reference(model)
+        controller = build_controller(
+            scenario, model, planned.planned or planned.trajectory, int(getattr(controller, "delay_ticks", 0))
+        )
     if driver is None:
         driver = SimulatedDriver(
             simulation.effects,
@@ -154,7 +161,7 @@ def build_loop(scenario: Scenario, driver=None, robot: Robot | None = None, **op
     options.setdefault("control_period", scenario.control_period)
     options.setdefault("duration", simulation.duration)
     options.setdefault("tool_frame", scenario.tool_frame)
-    return ControlLoop(simulation.controller, simulation.reference, driver, metadata=simulation.metadata, **options)
+    return ControlLoop(controller, simulation.reference, driver, metadata=simulation.metadata, **options)
 
 
 def simulation_options(scenario: Scenario, reference: Trajectory) -> dict[str, Any]:
