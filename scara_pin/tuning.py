@@ -122,6 +122,7 @@ __all__ = [
     "DYNAMICS_SAMPLES",
     "FRICTION_BREAKAWAY_SHARE",
     "FRICTION_BUILD_TIME",
+    "FRICTION_COULOMB_SHARE",
     "FRICTION_DEADBAND",
     "FRICTION_VISCOUS_SHARE",
     "LOOP_MARGIN",
@@ -147,6 +148,7 @@ __all__ = [
     "loop_radius",
     "rule_gains",
     "sampled_loop_gain",
+    "stick_slip_lurch",
     "switching_coverage",
     "tracking_tolerance",
     "unpredicted_torque",
@@ -163,6 +165,10 @@ FRICTION_BREAKAWAY_SHARE = 0.045
 
 FRICTION_VISCOUS_SHARE = 0.02
 """Viscous friction the rules cover, as a share of the effort limit per rad/s (per m/s) of speed."""
+
+FRICTION_COULOMB_SHARE = 0.03
+"""Dry (sliding) friction of the realistic preset, as a share of the effort limit: below the breakaway,
+so a joint that breaks free lurches (:func:`stick_slip_lurch`)."""
 
 _LOOP_GAIN = 1.0
 _SURFACE_RATE_PER_SAMPLE = 0.05
@@ -483,7 +489,8 @@ def rule_gains(
                 "switching_gain": u0.tolist(),
                 "boundary_layer": eps.tolist(),
             }
-            return {**gains, **_friction_integral(gains, envelope, effort, control_period)}
+            limits = robot.working_limits()
+            return {**gains, **_friction_integral(gains, envelope, limits.effort, limits.velocity, control_period)}
         else:
             velocity_gain = 1.0 / envelope.mobility  # the layer's K, scaled over the coupled sampled loop
             velocity_gain *= design.loop_gain / sampled_loop_gain(envelope, velocity_gain, control_period)
@@ -504,7 +511,18 @@ FRICTION_DEADBAND = 0.005
 :data:`TOLERANCE_FLOOR`, what sensing and delay move the error by; a joint without friction stays inside it."""
 
 
-def _friction_integral(gains: dict, envelope: DynamicsEnvelope, effort, control_period: float) -> dict:
+def stick_slip_lurch() -> float:
+    """How much faster than its reference a joint moves when it breaks free [rad/s or m/s].
+
+    At breakaway the torque holds the breakaway friction; sliding, the friction falls to the dry
+    share plus the viscous drag, so the joint (light: it gets there within a tick) moves at
+    ``(breakaway - dry) / viscous`` share of its effort: 0.75 rad/s whatever the effort, under the
+    realistic preset's friction.
+    """
+    return (FRICTION_BREAKAWAY_SHARE - FRICTION_COULOMB_SHARE) / FRICTION_VISCOUS_SHARE
+
+
+def _friction_integral(gains: dict, envelope: DynamicsEnvelope, effort, velocity_limit, control_period: float) -> dict:
     """``vs-implicit``'s friction integral: on the joints whose layer alone friction holds off (module doc).
 
     A joint whose own friction allowance ``F`` (:func:`friction_allowance`) over the layer's stiffness
@@ -513,11 +531,14 @@ def _friction_integral(gains: dict, envelope: DynamicsEnvelope, effort, control_
     friction within 0.01 rad already, and an error from another cause (a fast move, the model's error)
     is not theirs to wind up. The joint's own allowance, not its coupled share (what ``u0`` covers):
     sized by the share, the integral hunted on the joint that carries the arm (Kinova Gen3 x1.2's
-    joint 1, 0.21 rad off).
+    joint 1, 0.21 rad off). Nor where breaking free (:func:`stick_slip_lurch`, above the reference's
+    peak speed) would pass the joint's velocity limit: Kinova's wrists (0.84 rad/s) tripped the loop's
+    velocity guard with it; without it they lag and the scenario's friction finding says by how much.
     """
     friction = friction_allowance(effort, envelope.peak_velocity)
     stiffness = layer_stiffness("vs-implicit", gains, envelope.mobility, control_period)
-    held = friction / stiffness > TOLERANCE_FLOOR
+    room = envelope.peak_velocity + stick_slip_lurch() < np.asarray(velocity_limit, dtype=float)
+    held = (friction / stiffness > TOLERANCE_FLOOR) & room
     return {
         "integral_rate": np.where(held, friction / FRICTION_BUILD_TIME, 0.0).tolist(),
         "integral_bound": np.where(held, friction, 0.0).tolist(),

@@ -462,3 +462,20 @@ def test_a_controller_for_another_arm_than_the_scenarios_plant_keeps_the_loop_th
     on_driver = scenario.build_loop(driver=driver, robot=robot)
     np.testing.assert_allclose(on_driver.controller.parameters()["k1"], assumed["k1"])
     np.testing.assert_allclose(scenario.build_loop(robot=robot).controller.parameters()["k1"], 1.0 / 1e-3)
+
+
+def test_no_friction_integral_where_breaking_free_would_pass_the_velocity_limit():
+    """Kinova's wrists (0.84 rad/s): breaking free lurches 0.75 rad/s past the move, a velocity trip."""
+    from scara_pin.plant import realistic_rule
+    from scara_pin.tuning import FRICTION_COULOMB_SHARE, stick_slip_lurch
+
+    scenario = Scenario(robot="kinova", controller="vs-implicit", plant={"preset": "realistic"})
+    loop = scenario.build_loop()
+    robot, gains = loop.controller.robot, loop.controller.parameters()
+    coulomb = np.asarray(realistic_rule(robot).friction["coulomb"]) / robot.working_limits().effort
+    np.testing.assert_allclose(coulomb, FRICTION_COULOMB_SHARE)  # the preset's dry friction
+    assert stick_slip_lurch() == pytest.approx((0.045 - 0.03) / 0.02)
+    envelope = dynamics_envelope(robot, loop.reference)
+    no_room = envelope.peak_velocity + stick_slip_lurch() >= robot.working_limits().velocity
+    assert no_room[[3, 5]].all() and np.all(np.array(gains["integral_rate"])[no_room] == 0.0)
+    assert not loop.run().trips  # held behind by friction instead (the scenario's warning says how far)
