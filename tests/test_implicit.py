@@ -219,3 +219,13 @@ def test_the_friction_integral_lets_a_light_wrist_track_on_the_realistic_plant()
     layer_only = tracking_metrics(dataclasses.replace(scenario, gains={"integral_rate": 0.0}).build().run())
     assert np.all(default < 0.05), default
     assert layer_only.max_abs_position_error[4] > 0.3
+
+
+def test_the_friction_integral_runs_a_batch_as_each_member_alone():
+    from scara_pin.scenario import build_batch
+
+    realistic = {"preset": "realistic"}
+    cells = [Scenario(robot="so101", controller="vs-implicit", plant=realistic, mass_scale=m) for m in (1.0, 1.2)]
+    assert any(cells[0].build().controller.parameters()["integral_rate"])
+    for cell, member in zip(cells, build_batch(cells).run(), strict=True):
+        np.testing.assert_array_equal(member.tau, cell.build().run().tau)
