@@ -193,6 +193,9 @@ def test_pink_ends_an_unreachable_target_at_the_nearest_reach(scara):
         (ToolTarget(np.array([math.nan, 0.0, 0.36])), (0.2, 0.5), "finite position of 3 numbers"),
         (ToolTarget(np.array([0.3, 0.0, 0.36]), yaw=math.inf), (0.2, 0.5), "finite orientation"),
         (ToolTarget(np.array([0.3, 0.0])), (0.2, 0.5), "position of 3 numbers"),
+        # [0.3] was once broadcast to (0.3, 0.3, 0.3): a target nobody gave, reported 60 mm out of reach.
+        (ToolTarget(np.array([0.3])), (0.2, 0.5), "position of 3 numbers"),
+        (ToolTarget(np.array([0.3, 0.0, 0.36]), rotation=np.eye(2)), (0.2, 0.5), "a 3 x 3 rotation"),
         (ToolTarget(np.array([0.3, 0.0, 0.36])), (0.2, math.nan), "IK seed must be 2 finite joint coordinates"),
         (ToolTarget(np.array([0.3, 0.0, 0.36])), (0.2, 0.5, 0.0), "IK seed must be 2 finite joint coordinates"),
     ],

@@ -339,14 +339,26 @@ def test_only_a_massless_moving_subtree_blocks_the_dynamics(tmp_path):
         robot.check_complete([scara_pin.Requirement.DYNAMICS])
 
 
-def test_a_triangle_inequality_violation_is_a_warning(tmp_path):
+def test_a_small_triangle_inequality_breach_is_a_warning(tmp_path):
     path = tmp_path / "odd.urdf"
-    inertia = 'ixx="0.01" iyy="0.01" izz="0.1" ixy="0" ixz="0" iyz="0"'
+    inertia = 'ixx="0.045" iyy="0.045" izz="0.1" ixy="0" ixz="0" iyz="0"'  # 10 % short: as published files are
     path.write_text(
         urdf_text(inertial=f'<inertial><origin xyz="0.3 0 0"/><mass value="2"/><inertia {inertia}/></inertial>')
     )
     robot = scara_pin.load_robot(path)
     assert any("break the triangle inequality" in w and w.startswith("arm: ") for w in robot.warnings())
+
+
+@pytest.mark.parametrize("izz", ["0.1", "1e3"])
+def test_an_inertia_no_body_has_is_refused_at_load_naming_the_link(tmp_path, izz):
+    # It loaded and ran with a warning: I1 + I2 = 0.02 against I3 = 0.1 is 80 % short.
+    path = tmp_path / "odd.urdf"
+    inertia = f'ixx="0.01" iyy="0.01" izz="{izz}" ixy="0" ixz="0" iyz="0"'
+    path.write_text(
+        urdf_text(inertial=f'<inertial><origin xyz="0.3 0 0"/><mass value="2"/><inertia {inertia}/></inertial>')
+    )
+    with pytest.raises(scara_pin.InvalidURDF, match=r"link 'arm': principal moments .* break the triangle inequality"):
+        scara_pin.load_robot(path)
 
 
 @pytest.mark.parametrize(
@@ -485,3 +497,25 @@ def test_payload_and_armature_survive_a_mass_scale_unscaled(scara):
 def test_with_inertials_refuses_bodies_that_are_not_physical(scara, bodies, error, match):
     with pytest.raises(error, match=match):
         scara.with_inertials(bodies)
+
+
+@pytest.mark.parametrize(("scale", "what"), [(1e300, "too large"), (1e7, "too large"), (1e-300, "too small")])
+def test_a_mass_scale_no_physical_mass_takes_is_named(scara, scale, what):
+    # 1e300 (an overflowing H) and 1e-300 were both reported as "nothing of mass or inertia moves with" the joints.
+    with pytest.raises(
+        scara_pin.InvalidArgument, match=re.escape(f"mass scale {scale:g} is {what} for a physical mass")
+    ):
+        scara.with_mass_scale(scale)
+
+
+def test_link_scales_no_physical_mass_takes_are_named(scara):
+    with pytest.raises(scara_pin.InvalidArgument, match=r"mass_scales .* must be in \[1e-06, 1e\+06\]"):
+        scara.with_link_scales(np.full(scara.body_count, 1e300))
+
+
+def test_the_cli_says_a_mass_scale_is_too_large_on_one_line(capsys):
+    from scara_pin.cli import main
+
+    assert main(["simulate", "--mass-scale", "1e300", "--duration", "0.05"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "mass scale 1e+300 is too large for a physical mass" in err, err

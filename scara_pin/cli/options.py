@@ -71,6 +71,15 @@ def add_scenario_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--hold", type=float, metavar="S", help="time the goal is held after the motion [default: 0.5]")
 
 
+def add_model_option(parser: argparse.ArgumentParser) -> None:
+    """``--model``: the controller's model from an identified model file (the plant stays the URDF's)."""
+    parser.add_argument(
+        "--model",
+        metavar="MODEL.toml",
+        help="control with this identified model (`scara-pin identify --out`); the plant stays the URDF's arm",
+    )
+
+
 def add_duration_option(parser: argparse.ArgumentParser) -> None:
     """``--duration`` of a simulation."""
     parser.add_argument("--duration", type=float, metavar="S", help="simulated time [s] [default: reference + hold]")
@@ -167,6 +176,7 @@ def add_visual_options(parser: argparse.ArgumentParser, *, live_flag: bool) -> N
 def add_study_scenario_options(parser: argparse.ArgumentParser) -> None:
     """The scenario of a study (compare, montecarlo, tune): a simulate scenario without a controller."""
     add_scenario_options(parser)
+    add_model_option(parser)
     add_duration_option(parser)
     parser.add_argument(
         "--controllers", type=parse_names, default=None, metavar="A,B,...", help="controllers [default: all registered]"
@@ -184,6 +194,7 @@ def add_ros_scenario_options(parser: argparse.ArgumentParser, *, plant: bool) ->
         add_plant_options(parser)
     else:
         add_controller_option(parser)
+        add_model_option(parser)
         add_gains_group(parser)
 
 
@@ -243,7 +254,12 @@ def add_ros_options(parser: argparse.ArgumentParser, *, controller: bool) -> Non
             metavar="N",
             help="the watchdog trips after N periods without a state [default: %(default)s]",
         )
-        group.add_argument("--estimator", metavar="NAME", help="estimate velocities from positions (drives without)")
+        group.add_argument(
+            "--estimator",
+            metavar="NAME[:KEY=VALUE...]",
+            help="estimate velocities from positions (drives without), e.g. "
+            "kalman:jerk_density=1e4:position_noise=5e-6",
+        )
         group.add_argument(
             "--start-tolerance",
             type=float,
@@ -258,13 +274,21 @@ def add_ros_options(parser: argparse.ArgumentParser, *, controller: bool) -> Non
             "--wait-for-states", type=float, metavar="S", help="give up after S s without a joint state [default: wait]"
         )
         group.add_argument(
-            "--delay-ticks", type=int, default=0, metavar="N", help="the delay vs-implicit predicts over [default: 0]"
+            "--delay-ticks",
+            type=int,
+            default=0,
+            metavar="N",
+            help="the loop's delay the law predicts over (vs-implicit, sta; refused for the others) [default: 0]",
         )
     else:
         group.add_argument("--rate", type=float, metavar="HZ", help="states per second [default: 1 / control period]")
         group.add_argument("--lockstep", action="store_true", help="wait for each tick's command (reproducible)")
         group.add_argument(
-            "--duration", type=float, metavar="S", help="end after S s of plant time [default: until SIGINT/SIGTERM]"
+            "--duration",
+            type=float,
+            metavar="S",
+            help="end after S s of the arm's clock, held time before the first command included "
+            "[default: until SIGINT/SIGTERM]",
         )
 
 
@@ -315,6 +339,7 @@ def scenario_from_args(args: argparse.Namespace):
         ("plant_substeps", "plant_substeps"),
         ("integrator", "integrator"),
         ("tool_frame", "tool_frame"),
+        ("model", "model"),
     ):
         value = getattr(args, option, None)
         if value is not None:

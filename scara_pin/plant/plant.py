@@ -23,6 +23,7 @@ import numpy as np
 from ..errors import InvalidArgument
 from ..estimation import ESTIMATORS, estimator_for
 from ..robot import Robot, is_real_number
+from ..robot.variants import checked_mass_scale
 from .effects import ActuatorLag, ComputationDelay, Encoder, JointFriction
 from .rigid_body import Integrator, RigidBodyPlant
 
@@ -248,6 +249,7 @@ def _check_cutoff(value) -> None:
 def _mass_scale(value) -> None:
     if not (is_real_number(value) and math.isfinite(value) and value > 0):
         raise InvalidArgument(f"mass_scale must be a finite number > 0, got {value!r}")
+    checked_mass_scale(value)  # and one a physical mass can be scaled by, said before the plant is built
 
 
 _FIELD_CHECKS = {
@@ -258,7 +260,8 @@ _FIELD_CHECKS = {
     "armature": lambda v: _check_numbers("armature", v, minimum=0.0, strict=False, unit="kg m^2 or kg"),
     "friction": _check_friction,
     "actuator_lag": lambda v: _check_numbers("actuator_lag", v, minimum=0.0, strict=False, unit="s"),
-    "encoder_counts": lambda v: _check_numbers("encoder_counts", v, minimum=0.0, strict=True),
+    # At least one count per revolution (per metre): fewer measure nothing (1e-320 made the resolution inf, q NaN).
+    "encoder_counts": lambda v: _check_numbers("encoder_counts", v, minimum=1.0, strict=False, unit="counts per rev"),
     "sensor_noise": lambda v: _check_numbers("sensor_noise", v, minimum=0.0, strict=False, unit="rad or m"),
     "velocity_cutoff": lambda v: _check_cutoff(v),
     "delay_ticks": lambda v: _check_whole("delay_ticks", v),

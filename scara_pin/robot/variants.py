@@ -1,10 +1,11 @@
-"""What a model variant changes: scaled URDF bodies, and edits of the reduced model (payload, armature, inertials).
+"""What a model variant changes: scaled URDF bodies, and edits of the reduced model (payload, armature, inertials ...).
 
 A :class:`Robot` is its URDF's bodies (Pinocchio's full model), the joints locked, then a list of
 edits applied in order to the reduced model the dynamics see. A mass or link scale scales the
 URDF's bodies and keeps the edits, so variants compose in any order: a payload is a load, not a
 link, and keeps its mass under a mass scale; armature is a rotor, not a link, and stays; a body
-set with :meth:`Robot.with_inertials` is scaled as the URDF body its joint moves.
+set with :meth:`Robot.with_inertials` is scaled as the URDF body its joint moves; the model's
+friction (:meth:`Robot.with_friction`) is a joint's, not a link's, and stays.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import InvalidArgument, UnknownJoint
+from .friction import Friction
 from .values import is_real_number
 
 __all__ = ["BodyInertial"]
@@ -49,7 +51,10 @@ class Edit(Protocol):
 
 @dataclass(frozen=True)
 class Payload:
-    """A load at the tool frame (:func:`tool_frame_index`): mass [kg], centre [m], principal moments [kg m^2]."""
+    """A load at the tool frame (:func:`tool_frame_index`): mass [kg], centre [m], inertia about it [kg m^2].
+
+    ``moments``: principal moments along the tool frame's axes (3,), or the full 3 x 3 inertia.
+    """
 
     mass: float
     center: np.ndarray
@@ -58,7 +63,8 @@ class Payload:
     def apply(self, model: pin.Model) -> None:
         """Add the load to the body of the tool frame's joint."""
         frame = model.frames[tool_frame_index(model)]
-        load = frame.placement.act(pin.Inertia(self.mass, self.center, np.diag(self.moments)))
+        inertia = np.diag(self.moments) if self.moments.ndim == 1 else self.moments
+        load = frame.placement.act(pin.Inertia(self.mass, self.center, inertia))
         model.inertias[frame.parentJoint] = model.inertias[frame.parentJoint] + load
 
     def scaled(self, mass_factors: Mapping[str, float], inertia_factors: Mapping[str, float]) -> Payload:
@@ -78,6 +84,20 @@ class Armature:
 
     def scaled(self, mass_factors: Mapping[str, float], inertia_factors: Mapping[str, float]) -> Armature:
         """The same armature: a rotor is not a link of the URDF."""
+        return self
+
+
+@dataclass(frozen=True)
+class FrictionEdit:
+    """The friction the model believes in (:class:`~scara_pin.robot.friction.Friction`); no Pinocchio field changes."""
+
+    friction: Friction
+
+    def apply(self, model: pin.Model) -> None:
+        """Nothing on the Pinocchio model: the friction is read from the edit (:attr:`Robot.friction`)."""
+
+    def scaled(self, mass_factors: Mapping[str, float], inertia_factors: Mapping[str, float]) -> FrictionEdit:
+        """The same friction: it is a joint's, not a link's."""
         return self
 
 
@@ -122,33 +142,84 @@ def scaled_bodies(full_model: pin.Model, mass_scales: np.ndarray, inertia_scales
     return full
 
 
+MASS_SCALE_RANGE = (1e-6, 1e6)
+"""Scales of a body's mass and inertia a variant takes. A plant a million times lighter or heavier
+than its model is no model error a law is sized for, and past it the physics leaves what a double
+carries: at 1e300 the mass matrix overflows, at 1e-300 it is below the singularity test, and both
+were reported as "nothing of mass moves with" the joint."""
+
+
 def checked_mass_scale(scale) -> float:
-    """``scale`` as a float, or InvalidArgument if it is not a finite number > 0."""
+    """``scale`` as a float, or InvalidArgument unless it is a finite number in :data:`MASS_SCALE_RANGE`."""
+    low, high = MASS_SCALE_RANGE
     if not (is_real_number(scale) and math.isfinite(scale) and scale > 0):
         raise InvalidArgument(f"mass scale must be a finite number > 0, got {scale!r}")
+    if not low <= scale <= high:
+        raise InvalidArgument(
+            f"mass scale {scale:g} is {'too large' if scale > high else 'too small'} for a physical mass: "
+            f"it must be in [{low:g}, {high:g}] (times the URDF's masses and inertias)"
+        )
     return float(scale)
 
 
 def checked_link_scales(count: int, mass_scales, inertia_scales) -> tuple[np.ndarray, np.ndarray]:
-    """Per-body mass and inertia factors (``count`` each, finite, > 0); the inertia ones default to the mass ones."""
+    """Per-body mass and inertia factors (``count`` each, in :data:`MASS_SCALE_RANGE`); inertia defaults to mass."""
+    low, high = MASS_SCALE_RANGE
     masses = np.asarray(mass_scales, dtype=float)
     inertias = masses if inertia_scales is None else np.asarray(inertia_scales, dtype=float)
     for label, values in (("mass_scales", masses), ("inertia_scales", inertias)):
         if values.shape != (count,) or not np.all(np.isfinite(values)) or np.any(values <= 0):
             raise InvalidArgument(f"{label} must be {count} finite numbers > 0 (one per body), got {values.tolist()}")
+        if np.any((values < low) | (values > high)):
+            raise InvalidArgument(
+                f"{label} {values.tolist()} leave what a physical mass can be scaled by: each must be in "
+                f"[{low:g}, {high:g}]"
+            )
     return masses, inertias
 
 
 def checked_payload(mass, center, inertia) -> Payload:
-    """A :class:`Payload`, or InvalidArgument naming what is wrong."""
-    center, moments = np.asarray(center, dtype=float), np.asarray(inertia, dtype=float)
+    """A :class:`Payload` (``inertia``: 3 principal moments or a 3 x 3 matrix), or InvalidArgument naming the fault."""
+    center, moments = np.array(center, dtype=float), np.array(inertia, dtype=float)
     if not (is_real_number(mass) and math.isfinite(mass) and mass >= 0):
         raise InvalidArgument(f"payload mass must be a finite number >= 0 [kg], got {mass!r}")
+    if moments.shape == (3, 3):
+        if not (np.all(np.isfinite(moments)) and np.allclose(moments, moments.T, rtol=0, atol=1e-12)):
+            raise InvalidArgument(f"payload inertia must be a finite symmetric 3 x 3 matrix, got {moments.tolist()}")
+        if np.linalg.eigvalsh(moments).min() < -1e-12 * max(float(np.abs(moments).max()), 1e-300):
+            raise InvalidArgument(f"payload inertia must be positive semi-definite, got {moments.tolist()}")
+        if center.shape != (3,) or not np.all(np.isfinite(center)):
+            raise InvalidArgument("payload center must be 3 finite numbers")
+        return Payload(float(mass), center, moments)
     if center.shape != (3,) or moments.shape != (3,) or not np.all(np.isfinite(np.r_[center, moments])):
         raise InvalidArgument("payload center and inertia must be 3 finite numbers each")
     if np.any(moments < 0):
         raise InvalidArgument(f"payload inertia must be >= 0, got {moments.tolist()}")
     return Payload(float(mass), center, moments)
+
+
+def checked_friction(friction, nv: int) -> FrictionEdit:
+    """A :class:`FrictionEdit` of ``nv`` joints from a :class:`Friction` or any (viscous, coulomb, offset).
+
+    Each term is a number (every joint) or ``nv`` numbers; viscous and Coulomb >= 0.
+    """
+    try:
+        viscous, coulomb, offset = friction
+    except (TypeError, ValueError):
+        raise InvalidArgument(f"friction must be (viscous, coulomb, offset), got {friction!r}") from None
+    values = []
+    for label, value in (("viscous", viscous), ("coulomb", coulomb), ("offset", offset)):
+        try:
+            array = np.array(value, dtype=float) * np.ones(nv)
+        except (TypeError, ValueError):
+            raise InvalidArgument(f"friction {label} must be numbers, got {value!r}") from None
+        if array.shape != (nv,) or not np.all(np.isfinite(array)):
+            raise InvalidArgument(f"friction {label} must be {nv} finite numbers, got {np.asarray(value).tolist()}")
+        if label != "offset" and np.any(array < 0):
+            raise InvalidArgument(f"friction {label} must be >= 0 on every joint, got {array.tolist()}")
+        array.flags.writeable = False
+        values.append(array)
+    return FrictionEdit(Friction(*values))
 
 
 def checked_armature(armature, nv: int) -> Armature:
