@@ -72,9 +72,8 @@ of :func:`layer_stiffness`; a joint whose friction ``F`` (breakaway and viscous 
 speed) exceeds the spring's force lags until ``e = F / S``. Where the loop limits ``S`` and the joint
 is light against its effort limit (bare wrists: 1e5 rad/s^2 and more) that is large; on the held-out
 arms it is the realistic run's error on such joints within a factor 2 (the layer alone). With the
-friction integral, the estimate is its breakaway lag, the deadband plus ``a (F / R)^2 / 2`` (the
-reference's peak acceleration ``a`` for as long as the integral takes); the runs then stick and slip
-by 1.3-5.4x that, all within 0.05 rad on the held-out arms (README, light joints).
+friction integral, the estimate is its stick-slip (:class:`FrictionLimit`): on the held-out arms'
+worst joints the runs show 0.47-1.8x it, all within 0.05 rad (README, light joints).
 
 ``vs-eq`` (model-based equivalent control) needs only to reject model error and friction: its
 ``u0 = min(d (tau_ff + max|G|) + F + 0.05 effort, 0.9 effort - max|G|)``, with the same ``K`` (so
@@ -682,8 +681,11 @@ class FrictionLimit(NamedTuple):
         friction: the friction the joint must beat, breakaway plus viscous at the reference's peak
             speed (:func:`friction_allowance`) [N m or N].
         error: ``friction / stiffness``, the position error at which the layer's torque beats it;
-            with ``vs-implicit``'s friction integral of rate ``R``, at most ``a (friction / R)^2 / 2``,
-            the reference's peak acceleration ``a`` held for as long as the integral takes [rad or m].
+            with ``vs-implicit``'s friction integral of rate ``R`` and deadband ``delta``, at most its
+            stick-slip, ``delta + a (friction / R)^2 / 2 + 2 v_s (F_s - F_c) / R``: the reference's peak
+            acceleration ``a`` for as long as the integral takes to break the joint free, then the lurch
+            :func:`stick_slip_lurch` ``v_s`` while it unwinds the drop from breakaway to dry friction,
+            out and back [rad or m].
     """
 
     stiffness: np.ndarray
@@ -722,14 +724,18 @@ def friction_limit(
     rate = np.asarray(parameters.get("integral_rate", 0.0), dtype=float) * np.ones(robot.nv)
     if np.any(rate > 0):
         # A friction integral ramps the torque at R once the error passes its deadband: the joint sticks
-        # while the reference leaves rest at its peak acceleration a, for F / R, and lags by the deadband
-        # and a (F / R)^2 / 2 (at most the spring's F / S).
+        # while the reference leaves rest at its peak acceleration a, for F / R (a lag of a (F / R)^2 / 2),
+        # then breaks free and slips at the lurch speed while the integral unwinds the drop from breakaway
+        # to dry friction at R, past the reference and back as much again (at most the spring's F / S).
         samples = reference.sample_many(np.linspace(0.0, reference.duration, 201))
         acceleration = np.abs(samples.a).max(axis=0)
+        drop = (FRICTION_BREAKAWAY_SHARE - FRICTION_COULOMB_SHARE) * robot.working_limits().effort
         with np.errstate(divide="ignore"):
-            stuck = np.where(rate > 0, friction / np.where(rate > 0, rate, 1.0), np.inf)
+            per_rate = np.where(rate > 0, 1.0 / np.where(rate > 0, rate, 1.0), np.inf)
         deadband = np.asarray(parameters.get("integral_deadband", 0.0), dtype=float) * np.ones(robot.nv)
-        error = np.minimum(error, deadband + 0.5 * acceleration * stuck**2)
+        breakaway = 0.5 * acceleration * (friction * per_rate) ** 2
+        slip = 2.0 * stick_slip_lurch() * drop * per_rate
+        error = np.minimum(error, deadband + breakaway + slip)
     return FrictionLimit(stiffness, friction, error)
 
 

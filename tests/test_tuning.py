@@ -419,15 +419,21 @@ def test_with_its_friction_integral_vs_implicit_expects_and_shows_a_light_wrist_
     friction = friction_allowance(robot.working_limits().effort, envelope.peak_velocity)
     rate = np.array(parameters["integral_rate"])
     # The rule: R = F / 50 ms and B = F on the joints the layer alone leaves more than 0.01 rad off, else none.
-    held = friction / layer_stiffness("vs-implicit", parameters, envelope.mobility, 1e-3) > 0.01
+    spring = friction / layer_stiffness("vs-implicit", parameters, envelope.mobility, 1e-3)  # the layer alone
+    held = spring > 0.01
     assert held.tolist() == [False, False, True, True, True]  # elbow flex and the wrists
     np.testing.assert_allclose(rate, np.where(held, friction / 0.05, 0.0))
     np.testing.assert_allclose(parameters["integral_bound"], np.where(held, friction, 0.0))
-    # Its lag by hand: the 5 mrad deadband plus the reference's peak acceleration held for F / R (5 rad/s^2).
-    np.testing.assert_allclose(limit.error[held], 0.005 + 0.5 * 5.0 * 0.05**2, rtol=1e-6)
+    # Its stick-slip by hand: the 5 mrad deadband, the reference's peak acceleration (5 rad/s^2) for the
+    # F / R = 50 ms the integral takes to break the joint free, then the 0.75 rad/s lurch while it unwinds
+    # the drop from breakaway (4.5 % of 10 N m) to dry friction (3 %), out and back.
+    slip = 2 * 0.75 * (0.015 * 10.0) / rate[held]
+    stick_slip = 0.005 + 0.5 * 5.0 * 0.05**2 + slip
+    np.testing.assert_allclose(limit.error[held], np.minimum(spring[held], stick_slip), rtol=1e-6)
+    assert spring[2] < stick_slip[0] and spring[4] > stick_slip[2]  # the elbow's spring is the lesser, the wrist's not
     error = tracking_metrics(simulation.run()).max_abs_position_error
-    # The runs lag 1-3x the estimate on these joints (stick-slip: the joint sticks, slips past, sticks again).
-    assert np.all(error < 0.05) and np.all(error[held] < 4 * limit.error[held]), (error, limit.error)
+    assert np.all(error < 0.05) and np.all(error[held] < 2 * limit.error[held]), (error, limit.error)
+    assert 0.5 < error[4] / limit.error[4] < 2.0  # the wrist roll, which the layer alone left 0.6 rad off
 
 
 def test_the_scenario_sizes_the_gains_for_the_loop_its_plant_is(load):
