@@ -30,8 +30,8 @@ with integral action, in the super-twisting's relay form): each tick
 ``I <- clip(I - T R sgn(sigma), -B, B)``, integrated only while the joint's switched torque is inside
 its box (``|w| < u0``: no windup while saturated) and its error is beyond the deadband ``delta``
 (below it the integral holds: on a joint without friction the relay would only dither it, and
-through the coupling shake the joints that carry it: Alicia-D's base swept 8.7 effort ranges a
-second on its own model without the deadband, 1.7 with it), bounded by ``B`` (the friction it is
+through the coupling shake the joints that carry it: Alicia-D's base swept 9.3 effort ranges a
+second on its own model without the deadband, 1.6 with it), bounded by ``B`` (the friction it is
 there to cancel). Sigma and the error are the ones the law acts on, predicted through the delay. The
 torque is ``G + w + I``; the delay prediction keeps to the model's view (``G + w``), as if ``I``
 cancels the friction it estimates (with ``I`` in it, the model, which knows no friction, has the
