@@ -50,17 +50,30 @@ velocity filter the rules are told (default: the realistic preset's, :data:`ASSU
 share ``rho`` of the stiffest layer stable for plant inertias within :data:`LOOP_MARGIN` of the
 model's lightest: on that loop ``k1 = 0.204 / T``, ``rho = 0.204``, a stiffness of ``0.035 H / T^2``
 (twice the sign-flip rule's ``0.017``; without the lag and the filter the same model allows
-``0.25 H / T^2``, without the delay too ``0.4``). Then ``eps = c T h u0 (1 / rho - 1)``. The explicit
-laws keep the sign-flip rule: on that loop it is not stable at the lightest configuration (radius
-1.035), their chattering, but the design that is (``lambda T = 0.17``, ``T K h = 0.15``) halves their
-stiffness through the coupling and softens them on the ideal plant, which the rules cannot tell
-from the realistic one until the loop is passed to them.
+``0.25 H / T^2``, without the delay too ``0.4``). Then ``eps = c T h u0 (1 / rho - 1)``. A scenario
+tells the rules the loop its plant is (:meth:`scara_pin.scenario.Scenario.build_controller`: the
+plant's delay, its largest torque lag, its velocity filter; the ideal plant: none of them). The
+explicit laws keep the sign-flip rule: on the realistic loop it is not stable at the lightest
+configuration (radius 1.035), their chattering, but the design that is (``lambda T = 0.17``,
+``T K h = 0.15``) halves their stiffness through the coupling. Told the loop (measured on UR5, Panda,
+Kinova, SO-101 and UR5e), it cut ``vs``'s realistic TV(u) 2.6-68x (UR5 7.0e4 to 1.5e3 N m) but not
+``vs-eq``'s everywhere (Kinova 7.8e3 to 1.6e4), doubled both laws' lag on light joints (SO-101 wrist
+roll 0.62 to 0.99 rad, UR5e wrist 3 0.21 to 0.40) and raised ``vs``'s ideal TV(u) 2-4x: they are
+left as they were.
+
+``vs-implicit``'s friction integral (:mod:`scara_pin.controllers.implicit`):
+no linear layer the loop allows beats the realistic preset's friction on a light joint, so on each
+joint whose own allowance ``F`` over the layer's stiffness ``S`` exceeds :data:`TOLERANCE_FLOOR` the
+law adds a relay integral of rate ``R = F /`` :data:`FRICTION_BUILD_TIME` bounded by ``B = F``, held
+inside :data:`FRICTION_DEADBAND`. The paper's SCARA keeps its gains (23) and no integral.
 
 Friction inside the layer (:func:`friction_limit`, :func:`friction_findings`): the layer is a spring
 of :func:`layer_stiffness`; a joint whose friction ``F`` (breakaway and viscous drag at the peak
 speed) exceeds the spring's force lags until ``e = F / S``. Where the loop limits ``S`` and the joint
 is light against its effort limit (bare wrists: 1e5 rad/s^2 and more) that is large; on the held-out
-arms it is the realistic run's error on such joints within a factor 2.
+arms it is the realistic run's error on such joints within a factor 2 (the layer alone). With the
+friction integral, the estimate is its stick-slip (:class:`FrictionLimit`): on the held-out arms'
+worst joints the runs show 0.47-1.8x it, all within 0.05 rad (README, light joints).
 
 ``vs-eq`` (model-based equivalent control) needs only to reject model error and friction: its
 ``u0 = min(d (tau_ff + max|G|) + F + 0.05 effort, 0.9 effort - max|G|)``, with the same ``K`` (so
@@ -107,6 +120,9 @@ __all__ = [
     "DEFAULT_BANDWIDTH",
     "DYNAMICS_SAMPLES",
     "FRICTION_BREAKAWAY_SHARE",
+    "FRICTION_BUILD_TIME",
+    "FRICTION_COULOMB_SHARE",
+    "FRICTION_DEADBAND",
     "FRICTION_VISCOUS_SHARE",
     "LOOP_MARGIN",
     "MODEL_ERROR",
@@ -131,6 +147,7 @@ __all__ = [
     "loop_radius",
     "rule_gains",
     "sampled_loop_gain",
+    "stick_slip_lurch",
     "switching_coverage",
     "tracking_tolerance",
     "unpredicted_torque",
@@ -147,6 +164,10 @@ FRICTION_BREAKAWAY_SHARE = 0.045
 
 FRICTION_VISCOUS_SHARE = 0.02
 """Viscous friction the rules cover, as a share of the effort limit per rad/s (per m/s) of speed."""
+
+FRICTION_COULOMB_SHARE = 0.03
+"""Dry (sliding) friction of the realistic preset, as a share of the effort limit: below the breakaway,
+so a joint that breaks free lurches (:func:`stick_slip_lurch`)."""
 
 _LOOP_GAIN = 1.0
 _SURFACE_RATE_PER_SAMPLE = 0.05
@@ -466,6 +487,14 @@ def rule_gains(
             # rho of the one-tick correction it applies is c T h u0 / (eps + c T h u0).
             c = k1 * control_period + k2
             eps = c * control_period * envelope.mobility * u0 * (1.0 / design.loop_gain - 1.0)
+            gains = {
+                "k1": k1.tolist(),
+                "k2": k2.tolist(),
+                "switching_gain": u0.tolist(),
+                "boundary_layer": eps.tolist(),
+            }
+            limits = robot.working_limits()
+            return {**gains, **_friction_integral(gains, envelope, limits.effort, limits.velocity, control_period)}
         else:
             velocity_gain = 1.0 / envelope.mobility  # the layer's K, scaled over the coupled sampled loop
             velocity_gain *= design.loop_gain / sampled_loop_gain(envelope, velocity_gain, control_period)
@@ -476,6 +505,49 @@ def rule_gains(
     if controller == "sta":
         return _super_twisting_rule(robot, reference, control_period, model_error)
     raise InvalidArgument(f"no gain rule for controller '{controller}'; known: {', '.join(CONTROLLERS)}")
+
+
+FRICTION_BUILD_TIME = 0.05
+"""``vs-implicit``'s friction integral ramps a joint's breakaway-plus-drag allowance in this long [s]."""
+
+FRICTION_DEADBAND = 0.005
+"""Position error below which ``vs-implicit``'s friction integral holds [rad or m]: half the
+:data:`TOLERANCE_FLOOR`, what sensing and delay move the error by; a joint without friction stays inside it."""
+
+
+def stick_slip_lurch() -> float:
+    """How much faster than its reference a joint moves when it breaks free [rad/s or m/s].
+
+    At breakaway the torque holds the breakaway friction; sliding, the friction falls to the dry
+    share plus the viscous drag, so the joint (light: it gets there within a tick) moves at
+    ``(breakaway - dry) / viscous`` share of its effort: 0.75 rad/s whatever the effort, under the
+    realistic preset's friction.
+    """
+    return (FRICTION_BREAKAWAY_SHARE - FRICTION_COULOMB_SHARE) / FRICTION_VISCOUS_SHARE
+
+
+def _friction_integral(gains: dict, envelope: DynamicsEnvelope, effort, velocity_limit, control_period: float) -> dict:
+    """``vs-implicit``'s friction integral: on the joints whose layer alone friction holds off (module doc).
+
+    A joint whose own friction allowance ``F`` (:func:`friction_allowance`) over the layer's stiffness
+    ``S`` (:func:`layer_stiffness`) exceeds :data:`TOLERANCE_FLOOR` gets ``R = F / FRICTION_BUILD_TIME``
+    and ``B = F``, with the deadband :data:`FRICTION_DEADBAND`; the others none: the layer holds their
+    friction within 0.01 rad already, and an error from another cause (a fast move, the model's error)
+    is not theirs to wind up. The joint's own allowance, not its coupled share (what ``u0`` covers):
+    sized by the share, the integral hunted on the joint that carries the arm (Kinova Gen3 x1.2's
+    joint 1, 0.21 rad off). Nor where breaking free (:func:`stick_slip_lurch`, above the reference's
+    peak speed) would pass the joint's velocity limit: Kinova's wrists (0.84 rad/s) tripped the loop's
+    velocity guard with it; without it they lag and the scenario's friction finding says by how much.
+    """
+    friction = friction_allowance(effort, envelope.peak_velocity)
+    stiffness = layer_stiffness("vs-implicit", gains, envelope.mobility, control_period)
+    room = envelope.peak_velocity + stick_slip_lurch() < np.asarray(velocity_limit, dtype=float)
+    held = (friction / stiffness > TOLERANCE_FLOOR) & room
+    return {
+        "integral_rate": np.where(held, friction / FRICTION_BUILD_TIME, 0.0).tolist(),
+        "integral_bound": np.where(held, friction, 0.0).tolist(),
+        "integral_deadband": np.where(held, FRICTION_DEADBAND, 0.0).tolist(),
+    }
 
 
 STA_RATE_WINDOW = 0.02
@@ -608,8 +680,12 @@ class FrictionLimit(NamedTuple):
         stiffness: the layer's position stiffness the loop allows [N m/rad or N/m].
         friction: the friction the joint must beat, breakaway plus viscous at the reference's peak
             speed (:func:`friction_allowance`) [N m or N].
-        error: ``friction / stiffness``, the position error at which the layer's torque beats it
-            [rad or m].
+        error: ``friction / stiffness``, the position error at which the layer's torque beats it;
+            with ``vs-implicit``'s friction integral of rate ``R`` and deadband ``delta``, at most its
+            stick-slip, ``delta + a (friction / R)^2 / 2 + 2 v_s (F_s - F_c) / R``: the reference's peak
+            acceleration ``a`` for as long as the integral takes to break the joint free, then the lurch
+            :func:`stick_slip_lurch` ``v_s`` while it unwinds the drop from breakaway to dry friction,
+            out and back [rad or m].
     """
 
     stiffness: np.ndarray
@@ -617,22 +693,50 @@ class FrictionLimit(NamedTuple):
     error: np.ndarray
 
 
-def friction_limit(controller: str, robot: Robot, reference: Trajectory, parameters: dict, control_period: float):
+def friction_limit(
+    controller: str, robot: Robot, reference: Trajectory, parameters: dict, control_period: float, friction=None
+):
     """The error friction holds a sliding-mode law's joints at inside the layer, or None (no layer).
 
     Inside the boundary layer the law is a spring of :func:`layer_stiffness`; a joint whose friction
-    (what ``--plant realistic`` puts in, :func:`friction_allowance`) exceeds the spring's force lags
-    until the error reaches ``friction / stiffness``. Where the loop's lag limits the stiffness
-    (:func:`loop_design`) and the joint is light against its effort limit, that is large; on the
-    catalog and held-out arms it gives the realistic run's error on such joints within a factor 2
-    (``scripts/arm_table.py --light``).
+    exceeds the spring's force lags until the error reaches ``friction / stiffness``. Where the loop's
+    lag limits the stiffness (:func:`loop_design`) and the joint is light against its effort limit,
+    that is large; on the catalog and held-out arms it gives the realistic run's error on such joints
+    within a factor 2 (``scripts/arm_table.py --light``).
+
+    Args:
+        controller: a sliding-mode law's name.
+        robot: the controller's model.
+        reference: the move.
+        parameters: the law's gains (:meth:`~scara_pin.controllers.Controller.parameters`).
+        control_period: ``T`` [s].
+        friction: the plant's breakaway plus viscous drag at the reference's peak speed per joint
+            [N m or N]; None: what ``--plant realistic`` puts in (:func:`friction_allowance`).
     """
     envelope = dynamics_envelope(robot, reference)
     stiffness = layer_stiffness(controller, parameters, envelope.mobility, control_period)
     if stiffness is None:
         return None
-    friction = friction_allowance(robot.working_limits().effort, envelope.peak_velocity)
-    return FrictionLimit(stiffness, friction, friction / stiffness)
+    if friction is None:
+        friction = friction_allowance(robot.working_limits().effort, envelope.peak_velocity)
+    friction = np.asarray(friction, dtype=float) * np.ones(robot.nv)
+    error = friction / stiffness
+    rate = np.asarray(parameters.get("integral_rate", 0.0), dtype=float) * np.ones(robot.nv)
+    if np.any(rate > 0):
+        # A friction integral ramps the torque at R once the error passes its deadband: the joint sticks
+        # while the reference leaves rest at its peak acceleration a, for F / R (a lag of a (F / R)^2 / 2),
+        # then breaks free and slips at the lurch speed while the integral unwinds the drop from breakaway
+        # to dry friction at R, past the reference and back as much again (at most the spring's F / S).
+        samples = reference.sample_many(np.linspace(0.0, reference.duration, 201))
+        acceleration = np.abs(samples.a).max(axis=0)
+        drop = (FRICTION_BREAKAWAY_SHARE - FRICTION_COULOMB_SHARE) * robot.working_limits().effort
+        with np.errstate(divide="ignore"):
+            per_rate = np.where(rate > 0, 1.0 / np.where(rate > 0, rate, 1.0), np.inf)
+        deadband = np.asarray(parameters.get("integral_deadband", 0.0), dtype=float) * np.ones(robot.nv)
+        breakaway = 0.5 * acceleration * (friction * per_rate) ** 2
+        slip = 2.0 * stick_slip_lurch() * drop * per_rate
+        error = np.minimum(error, deadband + breakaway + slip)
+    return FrictionLimit(stiffness, friction, error)
 
 
 def friction_findings(
@@ -642,9 +746,10 @@ def friction_findings(
     parameters: dict,
     control_period: float,
     threshold: float = 0.05,
+    friction=None,
 ) -> list[str]:
     """One line per joint that friction holds more than ``threshold`` off [rad or m] (:func:`friction_limit`)."""
-    limit = friction_limit(controller, robot, reference, parameters, control_period)
+    limit = friction_limit(controller, robot, reference, parameters, control_period, friction)
     if limit is None:
         return []
     return [

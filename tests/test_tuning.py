@@ -21,6 +21,7 @@ from scara_pin.tuning import (
     boundary_layer_contraction,
     default_gains,
     dynamics_envelope,
+    friction_allowance,
     friction_findings,
     friction_limit,
     layer_stiffness,
@@ -370,7 +371,9 @@ def test_vs_implicit_stiffness_is_the_design_times_inertia_over_period_squared(l
 
 
 def test_friction_limit_is_what_a_realistic_run_of_a_light_arm_shows():
-    simulation = Scenario(robot="so101", controller="vs-implicit", plant={"preset": "realistic"}).build()
+    # The layer alone (no friction integral): the spring the loop allows against the friction.
+    layer = {"integral_rate": 0.0}
+    simulation = Scenario(robot="so101", controller="vs-implicit", plant={"preset": "realistic"}, gains=layer).build()
     result = simulation.run()
     error = tracking_metrics(result).max_abs_position_error
     robot, reference = simulation.controller.robot, simulation.reference
@@ -391,3 +394,94 @@ def layer_bound_of(simulation):
 
     c = simulation.controller
     return layer_bound("vs-implicit", c.robot, simulation.reference, c.parameters(), 1e-3)
+
+
+@pytest.mark.parametrize("controller, gains", [("vs-implicit", {"integral_rate": 0.0}), ("vs", {})])
+def test_the_scenarios_warning_gives_the_error_friction_holds_a_light_joint_at(controller, gains):
+    realistic = {"preset": "realistic"}
+    simulation = Scenario(robot="so101", controller=controller, plant=realistic, gains=gains).build()
+    findings = [w for w in simulation.warnings if "expect it up to" in w]
+    assert [w.split(":")[0] for w in findings] == ["joint wrist_flex", "joint wrist_roll"]
+    error = tracking_metrics(simulation.run()).max_abs_position_error
+    for finding, joint in zip(findings, (3, 4), strict=True):
+        expected = float(finding.split("expect it up to ")[1].split()[0])
+        assert 0.5 < error[joint] / expected < 2.0, (finding, error[joint])
+    ideal = Scenario(robot="so101", controller=controller, gains=gains).build()
+    assert not [w for w in ideal.warnings if "expect it up to" in w]  # no friction on it, nothing to beat
+
+
+def test_with_its_friction_integral_vs_implicit_expects_and_shows_a_light_wrist_on_track():
+    simulation = Scenario(robot="so101", controller="vs-implicit", plant={"preset": "realistic"}).build()
+    assert not [w for w in simulation.warnings if "expect it up to" in w]
+    robot, reference, parameters = simulation.controller.robot, simulation.reference, simulation.controller.parameters()
+    limit = friction_limit("vs-implicit", robot, reference, parameters, 1e-3)
+    envelope = dynamics_envelope(robot, reference)
+    friction = friction_allowance(robot.working_limits().effort, envelope.peak_velocity)
+    rate = np.array(parameters["integral_rate"])
+    # The rule: R = F / 50 ms and B = F on the joints the layer alone leaves more than 0.01 rad off, else none.
+    spring = friction / layer_stiffness("vs-implicit", parameters, envelope.mobility, 1e-3)  # the layer alone
+    held = spring > 0.01
+    assert held.tolist() == [False, False, True, True, True]  # elbow flex and the wrists
+    np.testing.assert_allclose(rate, np.where(held, friction / 0.05, 0.0))
+    np.testing.assert_allclose(parameters["integral_bound"], np.where(held, friction, 0.0))
+    # Its stick-slip by hand: the 5 mrad deadband, the reference's peak acceleration (5 rad/s^2) for the
+    # F / R = 50 ms the integral takes to break the joint free, then the 0.75 rad/s lurch while it unwinds
+    # the drop from breakaway (4.5 % of 10 N m) to dry friction (3 %), out and back.
+    slip = 2 * 0.75 * (0.015 * 10.0) / rate[held]
+    stick_slip = 0.005 + 0.5 * 5.0 * 0.05**2 + slip
+    np.testing.assert_allclose(limit.error[held], np.minimum(spring[held], stick_slip), rtol=1e-6)
+    assert spring[2] < stick_slip[0] and spring[4] > stick_slip[2]  # the elbow's spring is the lesser, the wrist's not
+    error = tracking_metrics(simulation.run()).max_abs_position_error
+    assert np.all(error < 0.05) and np.all(error[held] < 2 * limit.error[held]), (error, limit.error)
+    assert 0.5 < error[4] / limit.error[4] < 2.0  # the wrist roll, which the layer alone left 0.6 rad off
+
+
+def test_the_scenario_sizes_the_gains_for_the_loop_its_plant_is(load):
+    robot = load("ur5")
+    reference = Scenario(robot="ur5").trajectory(robot)
+    for plant, loop in [({}, (0, 0.0, None)), ({"preset": "realistic"}, (1, 1e-3, 100.0))]:
+        scenario = Scenario(robot="ur5", controller="vs-implicit", plant=plant)
+        built = scenario.build().controller.parameters()
+        told = default_gains(
+            "vs-implicit", robot, reference, 1e-3, delay_ticks=loop[0], actuator_lag=loop[1], velocity_cutoff=loop[2]
+        )
+        np.testing.assert_allclose(built["k1"], told["k1"])
+        np.testing.assert_allclose(built["boundary_layer"], told["boundary_layer"])
+    lagged = Scenario(robot="ur5", controller="vs-implicit", plant={"actuator_lag": [0, 0, 0, 0, 0, 2e-3]})
+    stiffer = Scenario(robot="ur5", controller="vs-implicit", plant={"actuator_lag": 1e-3})
+    # The largest lag of any joint sizes them all: 2 ms gives a softer layer than 1 ms.
+    assert lagged.build().controller.parameters()["k1"][0] < stiffer.build().controller.parameters()["k1"][0]
+
+
+def test_a_controller_for_another_arm_than_the_scenarios_plant_keeps_the_loop_the_rules_assume(load):
+    """ros-controller and a loop on another driver: no simulated plant to size the gains for."""
+    from scara_pin.loop import SimulatedDriver
+
+    robot = load("ur5")
+    scenario = Scenario(robot="ur5", controller="vs-implicit")  # the ideal plant: an ideal loop in simulation
+    reference = scenario.trajectory(robot)
+    assumed = default_gains("vs-implicit", robot, reference, 1e-3)  # the realistic preset's loop
+    np.testing.assert_allclose(scenario.build_controller(robot, reference).parameters()["k1"], assumed["k1"])
+    simulated = scenario.build(robot)
+    start = simulated.plant.coordinates(simulated.initial_q)
+    driver = SimulatedDriver(simulated.effects, control_period=1e-3, initial_position=start)
+    on_driver = scenario.build_loop(driver=driver, robot=robot)
+    np.testing.assert_allclose(on_driver.controller.parameters()["k1"], assumed["k1"])
+    np.testing.assert_allclose(scenario.build_loop(robot=robot).controller.parameters()["k1"], 1.0 / 1e-3)
+
+
+def test_no_friction_integral_where_breaking_free_would_pass_the_velocity_limit():
+    """Kinova's wrists (0.84 rad/s): breaking free lurches 0.75 rad/s past the move, a velocity trip."""
+    from scara_pin.plant import realistic_rule
+    from scara_pin.tuning import FRICTION_COULOMB_SHARE, stick_slip_lurch
+
+    scenario = Scenario(robot="kinova", controller="vs-implicit", plant={"preset": "realistic"})
+    loop = scenario.build_loop()
+    robot, gains = loop.controller.robot, loop.controller.parameters()
+    coulomb = np.asarray(realistic_rule(robot).friction["coulomb"]) / robot.working_limits().effort
+    np.testing.assert_allclose(coulomb, FRICTION_COULOMB_SHARE)  # the preset's dry friction
+    assert stick_slip_lurch() == pytest.approx((0.045 - 0.03) / 0.02)
+    envelope = dynamics_envelope(robot, loop.reference)
+    no_room = envelope.peak_velocity + stick_slip_lurch() >= robot.working_limits().velocity
+    assert no_room[[3, 5]].all() and np.all(np.array(gains["integral_rate"])[no_room] == 0.0)
+    assert not loop.run().trips  # held behind by friction instead (the scenario's warning says how far)

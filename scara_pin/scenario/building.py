@@ -13,10 +13,11 @@ from ..controllers import CONTROLLERS, Controller
 from ..errors import InvalidArgument
 from ..feasibility import effort_demand
 from ..loop import ControlLoop, SimulatedDriver, switching_gain_findings
+from ..plant import PlantSpec
 from ..robot import Robot
 from ..simulation import BatchSimulation, Simulation
 from ..trajectories import Trajectory
-from ..tuning import TOLERANCE_SHARE, default_gains, switching_coverage, tracking_tolerance
+from ..tuning import TOLERANCE_SHARE, default_gains, friction_findings, switching_coverage, tracking_tolerance
 
 if TYPE_CHECKING:
     from .model import Scenario
@@ -24,9 +25,20 @@ if TYPE_CHECKING:
 __all__ = ["build_batch"]
 
 
-def build_controller(scenario: Scenario, robot: Robot, reference: Trajectory, delay_ticks: int = 0) -> Controller:
-    """See :meth:`Scenario.build_controller`."""
-    gains = default_gains(scenario.controller, robot, reference, scenario.control_period, scenario.model_error)
+def build_controller(
+    scenario: Scenario, robot: Robot, reference: Trajectory, delay_ticks: int = 0, plant: PlantSpec | None = None
+) -> Controller:
+    """See :meth:`Scenario.build_controller`; ``plant``: the simulated plant whose loop the gains are sized for.
+
+    Without ``plant`` (a real arm: ``ros-controller``, a loop on another driver) the rules assume the
+    realistic preset's loop (:data:`scara_pin.tuning.ASSUMED_DELAY_TICKS` and the rest): sized for an
+    ideal loop, ``vs-implicit`` sweeps 140-360 effort ranges a second on a plant with a 1 ms torque lag.
+    """
+    loop: dict[str, Any] = {}
+    if plant is not None:  # the loop the plant is: its delay, its largest torque lag, its velocity filter
+        lag = 0.0 if plant.actuator_lag is None else float(np.max(plant.actuator_lag))
+        loop = {"delay_ticks": delay_ticks, "actuator_lag": lag, "velocity_cutoff": plant.velocity_cutoff}
+    gains = default_gains(scenario.controller, robot, reference, scenario.control_period, scenario.model_error, **loop)
     gains.update(scenario.gains)
     cls = CONTROLLERS[scenario.controller]
     parameters = inspect.signature(cls).parameters
@@ -96,11 +108,16 @@ def build_simulation(scenario: Scenario, robot: Robot | None = None) -> Simulati
     reference = plan.trajectory
     spec = scenario.plant_spec(arm)
     # Gains are derived from the move as planned: a faster run of it meets the same controller.
-    controller = scenario.build_controller(robot, plan.planned or reference, spec.delay_ticks)
+    controller = build_controller(scenario, robot, plan.planned or reference, spec.delay_ticks, spec)
     plant = spec.build(arm, integrator=scenario.integrator)
     tolerance, loose = scenario.tolerance(controller, reference)
     coverage = scenario.coverage_findings(controller, reference, plant.friction)
     warnings = [*arm.warnings(), *plan.findings, *coverage, *loose, *switching_gain_findings(controller)]
+    if plant.friction is not None:  # the friction a light joint's layer cannot beat, and the error it expects
+        drag = plant.friction.static + plant.friction.viscous * peak_speed(reference)
+        warnings += friction_findings(
+            scenario.controller, robot, reference, controller.parameters(), scenario.control_period, friction=drag
+        )
     options = simulation_options(scenario, reference)
     if spec.delay_ticks * scenario.control_period >= options["duration"]:
         warnings.append(
@@ -126,6 +143,13 @@ def build_loop(scenario: Scenario, driver=None, robot: Robot | None = None, **op
     """See :meth:`Scenario.build_loop`."""
     simulation = scenario.build(robot)
     realtime = options.pop("realtime", False)
+    controller = simulation.controller
+    if driver is not None:  # another arm than the scenario's plant: gains for the loop the rules assume
+        model = controller.robot
+        planned = scenario.plan_reference(model)
+        controller = build_controller(
+            scenario, model, planned.planned or planned.trajectory, int(getattr(controller, "delay_ticks", 0))
+        )
     if driver is None:
         driver = SimulatedDriver(
             simulation.effects,
@@ -140,7 +164,7 @@ def build_loop(scenario: Scenario, driver=None, robot: Robot | None = None, **op
     options.setdefault("control_period", scenario.control_period)
     options.setdefault("duration", simulation.duration)
     options.setdefault("tool_frame", scenario.tool_frame)
-    return ControlLoop(simulation.controller, simulation.reference, driver, metadata=simulation.metadata, **options)
+    return ControlLoop(controller, simulation.reference, driver, metadata=simulation.metadata, **options)
 
 
 def simulation_options(scenario: Scenario, reference: Trajectory) -> dict[str, Any]:
