@@ -81,6 +81,9 @@ nav:
       - On the robot: guides/on-the-robot.md
       - On ROS 2: guides/ros2.md
       - Identification: guides/identification.md
+      - Seeing the tracking: guides/viewing.md
+      - The library in a loop: guides/library.md
+      - Speed: guides/performance.md
       - The command line: guides/cli.md
   - API reference:
       - reference/index.md

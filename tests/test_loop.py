@@ -319,17 +319,16 @@ def test_stop_from_another_thread_ends_the_run_with_its_log(scara):
     np.testing.assert_array_equal(driver.written[-1], np.zeros(2))
 
 
-def test_the_readme_integration_runs_as_written(tmp_path, monkeypatch, capsys):
-    """The README's "On the robot" example, exactly as printed there: no trip, the log saved and drawn."""
+def test_the_guides_integration_runs_as_written(tmp_path, monkeypatch, capsys):
+    """The "On the robot" guide's example, exactly as printed there: no trip, the log saved and drawn."""
     import re
     from pathlib import Path
 
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
-    section = readme[readme.index("## On the robot") : readme.index("\n## ", readme.index("## On the robot") + 3)]
-    (code,) = re.findall(r"```python\n(.*?)```", section, re.S)
+    guide = (Path(__file__).resolve().parents[1] / "docs" / "guides" / "on-the-robot.md").read_text(encoding="utf-8")
+    (code,) = re.findall(r"```python\n(.*?)```", guide, re.S)
     monkeypatch.chdir(tmp_path)
     namespace: dict = {}
-    exec(compile(code, "README.md: On the robot", "exec"), namespace)
+    exec(compile(code, "docs/guides/on-the-robot.md", "exec"), namespace)
     run = namespace["run"]
     assert not run.trips and run.result.metadata["loop"]["driver"] == "SimulatedDriver"
     assert np.abs(run.result.position_error).max() < 0.02  # realistic plant, velocity from positions
