@@ -17,7 +17,7 @@ Solvers: ``dls`` (ours), ``pink`` (limits in the QP), ``pink+posture`` (and a po
 tool's null space, toward the mid-range posture or the path's start) and ``pink+PostureTask``
 (pink's plain PostureTask, cost 1e-3, in the same cost as the tool: what it costs the tool).
 
-    python scripts/ik_benchmark.py            # the README's table (about a minute)
+    python scripts/ik_benchmark.py            # the tool-path guide's table (about a minute)
     python scripts/ik_benchmark.py --quick    # CI: a few poses, two paths
 """
 

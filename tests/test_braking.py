@@ -10,7 +10,7 @@ prediction (:meth:`~scara_pin.safety.Braking.stopping_distance` at the trip stat
 The default run tries a representative subset (each arm's gravity-loaded second joint and its
 lightest last joint, ideal and realistic plants); ``-m slow`` drives every limited joint of the
 five arms into both limits on both plants (112 runs, 25 s on this machine). ``python
-tests/test_braking.py`` prints the table of margins and travel ratios for the README.
+tests/test_braking.py`` prints the table of margins and travel ratios for the on-the-robot guide.
 """
 
 from __future__ import annotations
@@ -154,7 +154,7 @@ def test_every_limited_joint_stops_inside_both_limits_on_both_plants(request, na
 
 
 def main() -> None:
-    """Print each arm's worst margin and travel ratios (the README's table)."""
+    """Print each arm's worst margin and travel ratios (the on-the-robot guide's table)."""
     rows: dict[tuple[str, str], list] = {}
     for case in _cases(subset=False):
         out = adversarial_stop(*case)
