@@ -1,4 +1,4 @@
-"""The arm table of the arms guide (docs/guides/arms.md): every catalog arm and the external URDFs of tests/urdf, by default scenario.
+"""The arms guide's table (docs/guides/arms.md): each catalog arm and tests/urdf's URDFs, by default scenario.
 
 For each arm: DOF, joints locked by default (grippers), how much the default move was slowed to
 fit half the effort, the move's duration, and the maximum position error of ``vs`` and ``vs-eq``
