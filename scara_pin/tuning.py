@@ -368,6 +368,33 @@ def _design_for(
     return loop_design(controller == "vs-implicit", int(delay_ticks), lag_ticks, round(keep, 6))
 
 
+_SIGN_FLIP = LoopDesign(_SURFACE_RATE_PER_SAMPLE, _LOOP_GAIN, _SURFACE_RATE_PER_SAMPLE * _LOOP_GAIN)
+
+
+def _equivalent_control_design(
+    control_period: float, delay_ticks: int, actuator_lag: float, velocity_cutoff: float | None
+) -> LoopDesign:
+    """``vs-eq``'s layer: the sign-flip rule where the loop keeps it stable within the margin, else :func:`loop_design`.
+
+    With its model term cancelling the dynamics, the layer is the only feedback left, and on a loop with
+    a tick of delay or a torque lag the sign-flip rule's loop is unstable at the model's own inertia
+    (radius 1.14 on the realistic preset's loop): it sits in a torque limit cycle, which a plant heavier
+    than its model (the URDF's against a payload) damps and an accurate (identified) model does not.
+    """
+    keep = 0.0 if velocity_cutoff is None else math.exp(-2.0 * math.pi * velocity_cutoff * control_period)
+    lag_ticks, keep = round(actuator_lag / control_period, 6), round(keep, 6)
+    designed = loop_design(False, int(delay_ticks), lag_ticks, keep)  # first: it checks the loop's values
+    return _SIGN_FLIP if _sign_flip_stable(int(delay_ticks), lag_ticks, keep) else designed
+
+
+@functools.lru_cache(maxsize=64)
+def _sign_flip_stable(delay_ticks: int, lag_ticks: float, velocity_keep: float) -> bool:
+    """Whether the sign-flip rule's loop is stable for plant inertias within :data:`LOOP_MARGIN` of the model's."""
+    loop = (delay_ticks, lag_ticks, velocity_keep)
+    ratios = (1.0 / LOOP_MARGIN, 1.0, LOOP_MARGIN)
+    return all(loop_radius(False, _SIGN_FLIP.surface_rate, _SIGN_FLIP.loop_gain, *loop, r) < 1.0 for r in ratios)
+
+
 def is_paper_scara(robot: Robot) -> bool:
     """True for the paper's 2-DOF SCARA (catalog name ``scara``)."""
     return robot.name == "scara" and robot.joint_names == ("joint1", "joint2") and robot.source == "generated"
@@ -467,11 +494,12 @@ def rule_gains(
     if controller in ("vs", "vs-eq", "vs-implicit"):
         if controller == "vs-implicit":
             design = _design_for(controller, control_period, delay_ticks, actuator_lag, velocity_cutoff)
+        elif controller == "vs-eq":
+            design = _equivalent_control_design(control_period, delay_ticks, actuator_lag, velocity_cutoff)
         else:
-            # The explicit laws keep the sign-flip bound (T H^-1 K = 1, 5 % a tick): the loop design
-            # would halve their chattering on a realistic loop but soften them on an ideal one, and
-            # the loop a run meets is not told to the rules yet (module doc).
-            design = LoopDesign(_SURFACE_RATE_PER_SAMPLE, _LOOP_GAIN, _SURFACE_RATE_PER_SAMPLE * _LOOP_GAIN)
+            # vs keeps the sign-flip bound (T H^-1 K = 1, 5 % a tick) on every loop: the loop design
+            # halves its chattering on a realistic loop but doubles its lag on light joints (module doc).
+            design = _SIGN_FLIP
         k1 = np.full(robot.nv, design.surface_rate / control_period)
         k2 = np.ones(robot.nv)
         effort = robot.working_limits().effort
@@ -622,11 +650,12 @@ def layer_bound(
     * ``vs``, ``vs-eq``: ``eps / k1`` (``|sigma| <= eps`` on a run that starts on the reference).
     * ``vs-implicit``: its layer in the predicted sigma is ``eps + (k1 T + k2) T h u0`` wide
       (:mod:`scara_pin.controllers.implicit`, per joint), so ``(eps + (k1 T + k2) T h u0) / k1``.
-    * ``sta``: the ``vs-eq`` rule's ``eps / k1``: the same surface and sampled loop rejecting the
-      same unpredicted torque (a model-based law's), with no layer of its own.
+    * ``sta``: the ``vs-eq`` rule's ``eps / k1`` at the sign-flip bound: the same surface (``k1 = 0.05 / T``)
+      and sampled loop rejecting the same unpredicted torque (a model-based law's), with no layer of its own.
     """
-    if controller == "sta":
-        parameters = rule_gains("vs-eq", robot, reference, control_period, model_error)
+    if controller == "sta":  # the ideal loop: there the vs-eq rule is the sign-flip one, sta's surface
+        ideal = {"delay_ticks": 0, "actuator_lag": 0.0, "velocity_cutoff": None}
+        parameters = rule_gains("vs-eq", robot, reference, control_period, model_error, **ideal)
         controller = "vs-eq"
     if "boundary_layer" not in parameters:
         return None
