@@ -143,7 +143,9 @@ def test_sliding_mode_rule_by_hand(load, name, period, controller):
     # The loop the rules assume untold: one tick of delay, a 1 ms lag, a 100 Hz velocity filter.
     if controller == "vs-implicit":
         design = loop_design(True, 1, 1e-3 / period, math.exp(-2 * math.pi * 100 * period))
-    else:  # the explicit laws: 5 % a tick, T H^-1 K at the sign-flip bound
+    elif controller == "vs-eq":  # the sign-flip bound is unstable on that loop: the loop's own design
+        design = loop_design(False, 1, round(1e-3 / period, 6), round(math.exp(-2 * math.pi * 100 * period), 6))
+    else:  # vs: 5 % a tick, T H^-1 K at the sign-flip bound
         design = LoopDesign(0.05, 1.0, 0.05)
     np.testing.assert_allclose(gains["k1"], design.surface_rate / period, rtol=1e-12)
     np.testing.assert_allclose(gains["k2"], 1.0)
@@ -292,7 +294,8 @@ def test_the_stated_tolerance_is_the_laws_layer_bound_by_hand(load, controller):
     period = 2e-3
     reference = Scenario(robot="ur5").trajectory(robot)
     own = rule_gains(controller, robot, reference, period)
-    gains = rule_gains("vs-eq", robot, reference, period) if controller == "sta" else own
+    ideal = {"delay_ticks": 0, "actuator_lag": 0.0, "velocity_cutoff": None}  # sta: vs-eq's sign-flip layer
+    gains = rule_gains("vs-eq", robot, reference, period, **ideal) if controller == "sta" else own
     k1, k2 = np.array(gains["k1"]), np.array(gains["k2"])
     width = np.array(gains["boundary_layer"])
     if controller == "vs-implicit":
@@ -341,6 +344,29 @@ def test_loop_radius_is_the_growth_of_the_loop_stepped_by_hand(surface_rate, gai
     radius = loop_radius(False, surface_rate, gain, 1, 1.0, keep)
     assert radius > 1.0  # unstable: the growth is measurable
     assert stepped_growth(surface_rate, gain, 1.0, keep) == pytest.approx(radius, rel=5e-3)
+
+
+@pytest.mark.parametrize("period", [1e-3, 2e-3])
+def test_vs_eq_keeps_the_sign_flip_layer_only_where_the_loop_it_is_told_keeps_it_stable(load, period):
+    """Ideal loop: 5 % a tick and T H^-1 K = 1 (stable, radius 0.95); a tick of delay, a lag, a filter: unstable
+    there (the loop stepped by hand grows), so the stiffest layer stable within the margin."""
+    robot = load("ur5")
+    reference = Scenario(robot="ur5").trajectory(robot)
+    envelope = dynamics_envelope(robot, reference)
+    ideal = rule_gains("vs-eq", robot, reference, period, delay_ticks=0, actuator_lag=0.0, velocity_cutoff=None)
+    np.testing.assert_allclose(ideal["k1"], 0.05 / period, rtol=1e-12)
+    keep = math.exp(-2 * math.pi * 0.1)  # 100 Hz at 1 ms: the same pole in ticks at both periods
+    assert stepped_growth(0.05, 1.0, 1.0, keep) > 1.0  # the sign-flip layer on the realistic loop
+    loop = {"delay_ticks": 1, "actuator_lag": period, "velocity_cutoff": 0.1 / period}
+    told = {k: np.array(v) for k, v in rule_gains("vs-eq", robot, reference, period, **loop).items()}
+    design = loop_design(False, 1, 1.0, round(keep, 6))
+    assert design.loop_gain < 0.5 and stepped_growth(design.surface_rate, design.loop_gain, 1.0, keep) < 1.0
+    np.testing.assert_allclose(told["k1"], design.surface_rate / period, rtol=1e-12)
+    velocity_gain = told["switching_gain"] * told["k2"] / told["boundary_layer"]
+    assert sampled_loop_gain(envelope, velocity_gain, period) == pytest.approx(design.loop_gain, rel=1e-9)
+    np.testing.assert_allclose(told["switching_gain"], ideal["switching_gain"])  # u0: what the model mispredicts
+    vs = rule_gains("vs", robot, reference, period, **loop)
+    np.testing.assert_allclose(vs["k1"], 0.05 / period, rtol=1e-12)  # vs keeps the sign-flip rule on every loop
 
 
 def test_each_lag_the_loop_is_told_softens_the_layer_it_allows():
