@@ -348,3 +348,34 @@ def test_ur5_payload_mass_within_2_percent_and_center_within_5_mm(load, mass):
     assert estimate.not_identified == ()  # a 6-DOF arm feels every parameter of its load
     assert abs(estimate.load.mass - mass) <= 0.02 * mass
     assert np.linalg.norm(estimate.load.center - center) <= 5e-3
+
+
+def test_vs_eq_with_the_plants_own_model_tracks_a_realistic_payload_plant_closer_than_with_the_urdfs(tmp_path, scara):
+    """SCARA with a 2 kg payload, links 15-20 % off, armature, the realistic preset's loop, 0.4 s of the move.
+
+    The controller's model is the plant's own rigid body and friction of the identified form (its dry
+    friction; the Stribeck breakaway left out). With the dynamics cancelled the layer is the only feedback,
+    and the sign-flip layer's loop is unstable at the model's inertia with a tick of delay and a lag: it
+    chatters (TV(u) 7x) and tracks no closer than the URDF's model (0.8x); the loop's own design: 5.9x.
+    """
+    from scara_pin.metrics import tracking_metrics
+    from scara_pin.scenario import Scenario
+
+    payload = {"mass": 2.0, "center": [0.01, -0.02, 0.04], "inertia": [4e-3, 5e-3, 3e-3]}
+    plant_table = {
+        "preset": "realistic",
+        "link_mass_scales": (1.15, 0.8, 1.2, 0.85),
+        "payload": payload,
+        "armature": (0.85, 0.17),
+    }
+    base = Scenario(robot="scara", controller="vs-eq", plant=plant_table, duration=0.4)
+    plant = base.plant_spec(scara).build(scara)
+    friction = plant.friction
+    known = ArmModel.of_robot(plant.robot, Friction(friction.viscous, friction.coulomb, np.zeros(2)))
+    path = save_model(known, tmp_path / "known.toml")
+    runs = (base, base.with_controller("vs-eq", model=str(path)))
+    nominal, with_model = (tracking_metrics(scenario.build().run()) for scenario in runs)
+    ratio = nominal.max_abs_position_error.max() / with_model.max_abs_position_error.max()
+    assert ratio >= 1.5, ratio
+    # and no chattering bought for it: the torque's variation within twice the URDF model's run's
+    assert with_model.torque_total_variation.sum() < 2.0 * nominal.torque_total_variation.sum()
