@@ -58,8 +58,8 @@ configuration (radius 1.035), their chattering, but the design that is (``lambda
 ``T K h = 0.15``) halves their stiffness through the coupling. Told the loop (measured on UR5, Panda,
 Kinova, SO-101 and UR5e), it cut ``vs``'s realistic TV(u) 2.6-68x (UR5 7.0e4 to 1.5e3 N m) but not
 ``vs-eq``'s everywhere (Kinova 7.8e3 to 1.6e4), doubled both laws' lag on light joints (SO-101 wrist
-roll 0.62 to 0.99 rad, UR5e wrist 3 0.21 to 0.40) and raised ``vs``'s ideal TV(u) 2-4x: they are
-left as they were.
+roll 0.62 to 0.99 rad, UR5e wrist 3 0.21 to 0.40) and raised ``vs``'s ideal TV(u) 2-4x: ``vs`` is
+left as it was; ``vs-eq`` takes it where its own loop is unstable (below).
 
 ``vs-implicit``'s friction integral (:mod:`scara_pin.controllers.implicit`):
 no linear layer the loop allows beats the realistic preset's friction on a light joint, so on each
@@ -77,7 +77,15 @@ worst joints the runs show 0.47-1.8x it, all within 0.05 rad (README, light join
 
 ``vs-eq`` (model-based equivalent control) needs only to reject model error and friction: its
 ``u0 = min(d (tau_ff + max|G|) + F + 0.05 effort, 0.9 effort - max|G|)``, with the same ``K`` (so
-a thinner layer where ``u0`` is smaller).
+a thinner layer where ``u0`` is smaller) where the loop it is told keeps the sign-flip layer stable
+within :data:`LOOP_MARGIN` (the ideal loop: radius 0.95), else the loop's own design
+(:func:`loop_design`; the realistic loop: ``lambda T = 0.17``, ``T K h = 0.15``). Its model term
+cancels the dynamics, so the layer is the only feedback left: on the realistic loop the sign-flip
+layer is unstable at the model's own inertia (radius 1.14), a plant heavier than its model (the
+URDF's against a payload) damps it and an identified model does not. Measured
+(``scripts/identify_control.py``, SCARA 2 kg, UR5 3 kg, Panda 1 kg): with the identified model the
+largest error 2.1e-3 to 5.3e-4, 4.5e-3 to 7.2e-4, 6.8e-3 to 2.1e-3 rad, TV(u) 4-10x lower; with the
+URDF's model 1.9e-3 to 4.1e-3, 5.0e-3 to 9.7e-3, 4.5e-3 to 7.5e-3 rad.
 
 What the switching gain must cover (:func:`unpredicted_torque`): for ``vs``, whose model holds
 only ``G``, the whole motion torque of a plant up to ``1 + d`` times heavier and the gravity

@@ -46,12 +46,13 @@ from scara_pin.scenario import Scenario
 LAWS = ("ct", "vs-eq")
 
 
-def errors(scenario: Scenario) -> tuple[float, float, dict]:
-    """The largest joint position error of the run and the largest joint's RMS error [rad or m], and the gains."""
+def errors(scenario: Scenario) -> tuple[float, float, dict, float]:
+    """The largest joint position error, the largest joint's RMS error [rad or m], the gains, and TV(u) [N m]."""
     simulation = scenario.build()
     metrics = tracking_metrics(simulation.run())
     gains = {k: v for k, v in simulation.controller.parameters().items() if k != "name"}
-    return float(np.max(metrics.max_abs_position_error)), float(np.max(metrics.rms_position_error)), gains
+    variation = float(np.sum(metrics.torque_total_variation))  # summed over joints: the chattering measure
+    return float(np.max(metrics.max_abs_position_error)), float(np.max(metrics.rms_position_error)), gains, variation
 
 
 def run(name: str, evaluations: int, folder: Path) -> dict:
@@ -74,16 +75,16 @@ def run(name: str, evaluations: int, folder: Path) -> dict:
         print("  " + line)
     ratios = {}
     for law in LAWS:
-        nominal, nominal_rms, gains = errors(base.with_controller(law))
-        identified, identified_rms, _ = errors(base.with_controller(law, model=str(path)))
+        nominal, nominal_rms, gains, nominal_tv = errors(base.with_controller(law))
+        identified, identified_rms, _, identified_tv = errors(base.with_controller(law, model=str(path)))
         ratios[law] = nominal / identified
         print(
             f"{law:>6}: max position error nominal {nominal:.3e}, identified {identified:.3e}: "
             f"{ratios[law]:.1f}x closer (RMS {nominal_rms:.2e} -> {identified_rms:.2e}: "
-            f"{nominal_rms / identified_rms:.1f}x)"
+            f"{nominal_rms / identified_rms:.1f}x); TV(u) {nominal_tv:.3g} -> {identified_tv:.3g} N m"
         )
-        if law == "vs-eq":  # the default gains follow the model (a thinner layer): the URDF's gains kept instead
-            kept, kept_rms, _ = errors(dataclasses.replace(base, controller=law, model=str(path), gains=gains))
+        if law == "vs-eq":  # the default gains follow the model (its inertia sets the layer): the URDF's kept instead
+            kept, kept_rms, _, _ = errors(dataclasses.replace(base, controller=law, model=str(path), gains=gains))
             print(
                 f"        with the URDF model's gains kept: identified {kept:.3e}: {nominal / kept:.1f}x closer "
                 f"(RMS {nominal_rms / kept_rms:.1f}x)"
