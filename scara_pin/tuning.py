@@ -662,8 +662,16 @@ def layer_bound(
       and sampled loop rejecting the same unpredicted torque (a model-based law's), with no layer of its own.
     """
     if controller == "sta":  # the ideal loop: there the vs-eq rule is the sign-flip one, sta's surface
-        ideal = {"delay_ticks": 0, "actuator_lag": 0.0, "velocity_cutoff": None}
-        parameters = rule_gains("vs-eq", robot, reference, control_period, model_error, **ideal)
+        parameters = rule_gains(
+            "vs-eq",
+            robot,
+            reference,
+            control_period,
+            model_error,
+            delay_ticks=0,
+            actuator_lag=0.0,
+            velocity_cutoff=None,
+        )
         controller = "vs-eq"
     if "boundary_layer" not in parameters:
         return None
