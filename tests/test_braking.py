@@ -25,27 +25,55 @@ import scara_pin
 from scara_pin.controllers import Controller
 from scara_pin.loop import ControlLoop, SimulatedDriver
 from scara_pin.plant import plant_preset
+from scara_pin.robot import Friction
 from scara_pin.safety import Braking, FiniteGuard, PositionGuard, StaleStateGuard, VelocityGuard
 from scara_pin.trajectories import LSPB
 
 ARMS = ("scara", "ur5", "panda", "tests/urdf/kuka_iiwa.urdf", "tests/urdf/ur5e_drake.urdf")
-PRESETS = ("ideal", "realistic")
 RAMP = 0.25  # [s] the servo's speed ramp
 CRUISE = 0.12  # [s] at full speed before the joint is within braking distance
 SPEED_FRACTION = 0.98
 PERIOD = 1e-3
-REALISTIC_FLOOR = 0.75
-"""The lowest travel ratio on the realistic plant: unmodelled friction stops a joint early where
-it is large against the braking torque (light wrists; the Panda's joint 3, whose braking joint 5's
-12 N m limits through the coupling). Measured 0.80 at worst; never more than the prediction."""
+REALISTIC_SUBSTEPS = 10
+"""Plant steps per period on the realistic plant. At one, its implicit viscous step under-damps a
+light joint's deceleration: a tick takes ``v h b / (m + h b)`` off, not ``v (1 - exp(-h b / m))``
+(``m = 1 / (H^-1)_ii``; the iiwa's joint 5: ``h b / m = 0.88``, 0.47 of the speed against 0.59),
+and a stop that counts on the viscous friction it knows ran 10 % long for the plant's
+integration, not for its physics. At ten, 0.088 a step: within 4 % of the exponential."""
+UNKNOWN_FRICTION_FLOOR = 0.65
+"""The lowest travel ratio on the realistic plant when the controller's model has no friction:
+the plant's friction, which the braking does not count on, stops a joint early where it is large
+against the braking torque (light wrists; the Panda's joint 3, whose braking joint 5's 12 N m
+limits through the coupling; the iiwa's and the UR5e's last joints, whose friction at full speed
+is 3-7 times their braking torque). Shorter is safe; this floor only catches a safe state that
+stops dead. Measured 0.695 at worst (UR5e wrist 3); never more than 1.001 of the prediction."""
 
-_robots: dict[str, scara_pin.Robot] = {}
+KNOWN_FRICTION_FLOOR = 0.88
+"""The lowest travel ratio on the realistic plant with its friction known. Within 10 % everywhere
+but the lightest last joints, whose stop lasts one tick inside the drive's 1 ms torque lag: the
+lag spreads the step from the servo's friction-cancelling torque to the braking one over three
+ticks, where the braking model takes it as a delay (UR5e wrist 3: 0.891)."""
+
+_robots: dict[tuple[str, bool], scara_pin.Robot] = {}
 
 
-def _robot(name: str) -> scara_pin.Robot:
-    if name not in _robots:
-        _robots[name] = scara_pin.load_robot(name)
-    return _robots[name]
+def _robot(name: str, known_friction: bool = False) -> scara_pin.Robot:
+    """Arm ``name``; with ``known_friction`` its model believes in the realistic plant's friction.
+
+    That is the plant's viscous and Coulomb terms (``plant_preset("realistic", robot)``), which an
+    identified model (``--model``) estimates; not its breakaway level nor its Stribeck dip, which
+    the model's form does not have.
+    """
+    if (name, known_friction) not in _robots:
+        robot = scara_pin.load_robot(name)
+        if known_friction:
+            table = plant_preset("realistic", robot).friction
+            assert isinstance(table, dict)
+            viscous = np.broadcast_to(np.asarray(table["viscous"], dtype=float), robot.nv)
+            coulomb = np.broadcast_to(np.asarray(table["coulomb"], dtype=float), robot.nv)
+            robot = robot.with_friction(Friction(viscous.copy(), coulomb.copy(), np.zeros(robot.nv)))
+        _robots[name, known_friction] = robot
+    return _robots[name, known_friction]
 
 
 class DriveToLimit(Controller):
@@ -80,9 +108,13 @@ class DriveToLimit(Controller):
         return tau
 
 
-def adversarial_stop(name: str, joint: int, side: int, preset: str) -> dict:
-    """Drive ``joint`` of arm ``name`` into its upper (side +1) or lower (-1) limit; what happened."""
-    robot = _robot(name)
+def adversarial_stop(name: str, joint: int, side: int, preset: str, known_friction: bool = False) -> dict:
+    """Drive ``joint`` of arm ``name`` into its upper (side +1) or lower (-1) limit; what happened.
+
+    ``known_friction``: the controller's model (the servo's, the guard's, the safe state's)
+    believes in the realistic plant's friction (see :func:`_robot`); the plant is the same.
+    """
+    robot = _robot(name, known_friction)
     lower, upper = robot.position_lower, robot.position_upper
     span = np.where(np.isfinite(upper - lower), upper - lower, 0.0)
     hold = np.clip(robot.neutral_coordinates(), lower + 0.05 * span, upper - 0.05 * span)
@@ -94,8 +126,10 @@ def adversarial_stop(name: str, joint: int, side: int, preset: str) -> dict:
     limit = upper[joint] if side > 0 else lower[joint]
     start = hold.copy()
     start[joint] = limit - side * min(run_up, 0.95 * (upper[joint] - lower[joint]))
-    plant = robot if preset == "ideal" else plant_preset(preset, robot).build(robot)
-    driver = SimulatedDriver(plant, control_period=PERIOD, initial_position=start)
+    body = _robot(name)  # the plant is built from the URDF's model either way
+    plant = body if preset == "ideal" else plant_preset(preset, body).build(body)
+    substeps = 1 if preset == "ideal" else REALISTIC_SUBSTEPS
+    driver = SimulatedDriver(plant, control_period=PERIOD, initial_position=start, plant_substeps=substeps)
     braking = Braking(robot, control_period=PERIOD, latency=driver.latency)
     guards = [FiniteGuard(robot.joint_names), StaleStateGuard(3), PositionGuard(braking), VelocityGuard(robot)]
     law = DriveToLimit(robot, joint, side * speed, start)
@@ -116,41 +150,60 @@ def adversarial_stop(name: str, joint: int, side: int, preset: str) -> dict:
     return out
 
 
+SHORT_STOPPERS = {"panda": (2,), "tests/urdf/kuka_iiwa.urdf": (4,), "tests/urdf/ur5e_drake.urdf": (5,)}
+"""Joints the realistic plant's unmodelled friction stops early (0.70-0.80 of the prediction):
+the default run tries them with the friction unknown and known."""
+
+
 def _cases(subset: bool):
     for name in ARMS:
         robot = _robot(name)
         watched = np.flatnonzero(np.isfinite(robot.position_lower) & np.isfinite(robot.position_upper))
-        for preset in PRESETS:
+        for preset, known in (("ideal", False), ("realistic", False), ("realistic", True)):
             for joint in watched:
                 for side in (-1, 1):
-                    if subset and not (joint in (1, watched[-1]) and (side > 0) == (preset == "realistic")):
-                        continue
-                    yield name, int(joint), side, preset
+                    if subset:
+                        short = SHORT_STOPPERS.get(name, ())
+                        if preset == "ideal":
+                            picked = joint in (1, watched[-1]) and side < 0
+                        else:
+                            picked = joint in ((watched[-1], *short) if known else (1, *short)) and side > 0
+                        if not picked:
+                            continue
+                    yield name, int(joint), side, preset, known
 
 
-def _check(name, joint, side, preset):
-    out = adversarial_stop(name, joint, side, preset)
+def _check(name, joint, side, preset, known):
+    out = adversarial_stop(name, joint, side, preset, known)
     assert out["trips"], "the servo never tripped a guard"
     assert out["trips"][0].guard in ("position", "velocity"), out["trips"]
     assert out["margin"] >= 0.0, f"the true position passed the limit by {-out['margin']:.3g}"
     ratio = out["travel"] / out["predicted"]
     assert ratio <= 1.1, f"travelled {out['travel']:.4g} after the trip, predicted {out['predicted']:.4g}"
-    assert ratio >= (0.9 if preset == "ideal" else REALISTIC_FLOOR), ratio
+    # Within 10 % of the prediction wherever the model knows the plant's friction (none on the
+    # ideal plant); shorter allowed where the plant rubs more than the model believes.
+    floor = 0.9 if preset == "ideal" else KNOWN_FRICTION_FLOOR if known else UNKNOWN_FRICTION_FLOOR
+    assert ratio >= floor, f"travelled {out['travel']:.4g} after the trip, predicted {out['predicted']:.4g}"
     assert out["settled"] < 1e-4  # at rest and held at the end
     assert out["speed"] > 0.9 * _robot(name).velocity_limit[joint]  # it was driven at speed
 
 
-@pytest.mark.parametrize(("name", "joint", "side", "preset"), list(_cases(subset=True)))
-def test_the_true_position_stops_inside_the_limit_where_the_guard_predicted(name, joint, side, preset):
-    _check(name, joint, side, preset)
+CASE_NAMES = ("name", "joint", "side", "preset", "known_friction")
+
+
+@pytest.mark.parametrize(CASE_NAMES, list(_cases(subset=True)))
+def test_the_true_position_stops_inside_the_limit_where_the_guard_predicted(name, joint, side, preset, known_friction):
+    _check(name, joint, side, preset, known_friction)
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(("name", "joint", "side", "preset"), list(_cases(subset=False)))
-def test_every_limited_joint_stops_inside_both_limits_on_both_plants(request, name, joint, side, preset):
+@pytest.mark.parametrize(CASE_NAMES, list(_cases(subset=False)))
+def test_every_limited_joint_stops_inside_both_limits_on_both_plants(
+    request, name, joint, side, preset, known_friction
+):
     if "slow" not in (request.config.getoption("markexpr") or ""):
         pytest.skip("the full sweep runs with -m slow (the default run tries a representative subset)")
-    _check(name, joint, side, preset)
+    _check(name, joint, side, preset, known_friction)
 
 
 def main() -> None:
@@ -161,13 +214,14 @@ def main() -> None:
         if not out["trips"]:
             print("no trip:", case)
             continue
-        rows.setdefault((case[0], case[3]), []).append((out["margin"], out["travel"] / out["predicted"]))
+        plant = case[3] + (", friction known" if case[4] else "")
+        rows.setdefault((case[0], plant), []).append((out["margin"], out["travel"] / out["predicted"]))
     print("| arm | plant | runs | least margin to the limit [mrad] | travel / prediction |")
     print("|---|---|---|---|---|")
-    for (name, preset), values in rows.items():
+    for (name, plant), values in rows.items():
         margins, ratios = np.array(values).T
         print(
-            f"| {name.split('/')[-1].removesuffix('.urdf')} | {preset} | {len(values)} | {margins.min() * 1e3:.3f} "
+            f"| {name.split('/')[-1].removesuffix('.urdf')} | {plant} | {len(values)} | {margins.min() * 1e3:.3f} "
             f"| {ratios.min():.3f} - {ratios.max():.3f} |"
         )
 

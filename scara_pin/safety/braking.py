@@ -121,6 +121,7 @@ class Braking:
         self.hold_damping = 2.0 * bandwidth
         self._model, self._data = robot.model, robot.model.createData()
         self._effort = np.array(robot.effort_limit, dtype=float)
+        self.friction = robot.friction
         self._continuous = robot.continuous_joints if robot.has_continuous else None
 
     def __repr__(self) -> str:
@@ -129,13 +130,21 @@ class Braking:
             f"brake_fraction={self.brake_fraction})"
         )
 
+    def _static(self, q: np.ndarray) -> np.ndarray:
+        """The torque holding the arm at rest at ``q``: gravity and the model friction's offset [N m or N]."""
+        return pin.computeGeneralizedGravity(self._model, self._data, q) + self.friction.offset
+
     def _stop(self, q: np.ndarray, v: np.ndarray) -> tuple[float, np.ndarray]:
         """``T`` [s] before its rounding to whole ticks, and which joints cannot hold gravity."""
         upper = pin.crba(self._model, self._data, q)  # the upper triangle of H
         momentum = np.triu(upper) @ v + np.triu(upper, 1).T @ v
-        room = self.brake_fraction * (self._effort - np.abs(pin.computeGeneralizedGravity(self._model, self._data, q)))
+        room = self.brake_fraction * (self._effort - np.abs(self._static(q)))
         able = room > 0.0
-        need = np.abs(momentum[able]) / room[able]
+        # The model's Coulomb friction brakes a joint moving the way its braking torque pushes
+        # against, to the end of the stop (its viscous part fades with the speed: not counted).
+        helps = (v != 0.0) & (np.sign(momentum) == np.sign(v))
+        capacity = room + np.where(helps, self.friction.coulomb, 0.0)
+        need = np.abs(momentum[able]) / capacity[able]
         return (float(need.max()) if need.size else 0.0), ~able
 
     def _whole_ticks(self, stop_time: float) -> float:
@@ -197,9 +206,17 @@ class Braking:
         damped = v if feedback_velocity is None else feedback_velocity
         command = feedforward - self.hold_stiffness * error - self.hold_damping * (damped - velocity)
         tau = pin.rnea(self._model, self._data, q, v, command)
+        # The model's friction at the plan's mean velocity over that tick: the braking leaves to the
+        # friction what the plan counted on it for (and the coast is kept at speed), and at rest
+        # only the offset is left (at the planned velocity, not the measured: nothing flips with noise).
+        planned = 0.5 * (plan.sample(acting)[1] + plan.sample(acting + self.control_period)[1])
+        tau += self.friction.feedforward(planned)
         return np.clip(tau, -self._effort, self._effort)
 
     def hold(self, q: np.ndarray) -> np.ndarray:
-        """Gravity held at ``q``, within the effort limits (for a state whose velocity is unknown)."""
-        tau = pin.computeGeneralizedGravity(self._model, self._data, q)
+        """Gravity (and the model friction's offset) held at ``q``, within the effort limits.
+
+        For a state whose velocity is unknown.
+        """
+        tau = self._static(q)
         return np.clip(tau, -self._effort, self._effort)
