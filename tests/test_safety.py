@@ -8,6 +8,7 @@ from scara_pin.controllers import PDController, SlidingModeController
 from scara_pin.errors import InvalidArgument, InvalidGain
 from scara_pin.loop import ControlLoop, SimulatedDriver
 from scara_pin.plant import plant_preset
+from scara_pin.robot import Friction
 from scara_pin.safety import (
     Braking,
     FiniteGuard,
@@ -205,6 +206,40 @@ def test_the_safe_state_brakes_at_the_planned_deceleration_holding_gravity():
     np.testing.assert_array_equal(SafeCommand(ur5, "zero").torque(0.0, q, v), np.zeros(6))
     fast = SafeCommand(ur5, braking=Braking(ur5, control_period=1e-3, brake_fraction=1.0))
     assert np.all(np.abs(fast.torque(0.0, q, np.full(6, 50.0))) <= ur5.effort_limit)  # clamped
+
+
+def test_a_known_friction_shortens_the_stop_by_its_coulomb_help_and_the_safe_state_leaves_the_friction_its_part():
+    ur5 = scara_pin.load_robot("ur5")
+    friction = Friction(
+        viscous=np.array([4.0, 6.0, 3.0, 0.8, 0.5, 0.3]),
+        coulomb=np.array([9.0, 12.0, 5.0, 1.5, 1.0, 0.7]),
+        offset=np.array([1.0, -2.0, 0.5, 0.0, -0.2, 0.1]),
+    )
+    rubbing = ur5.with_friction(friction)
+    q = ur5.configuration([0.1, -1.2, 0.8, -0.4, 0.3, 0.2])
+    v = np.array([0.5, -1.0, 0.8, 1.2, -2.0, 0.3])
+    braking = Braking(rubbing, control_period=2e-3, latency=3e-3, brake_fraction=0.4)
+    # The offset is held like gravity; the Coulomb friction brakes a moving joint to the end of the
+    # stop wherever the braking torque pushes against its motion ((H v)_j the sign of v_j); the
+    # viscous part fades with the speed and is not counted on.
+    momentum = ur5.mass_matrix(q) @ v
+    room = 0.4 * (ur5.effort_limit - np.abs(ur5.gravity(q) + friction.offset))
+    helps = np.sign(momentum) == np.sign(v)
+    assert helps.any() and not helps.all()  # both kinds of joint in this state
+    stop_time = np.ceil(np.max(np.abs(momentum) / (room + friction.coulomb * helps)) / 2e-3) * 2e-3
+    np.testing.assert_allclose(braking.stop_time(q, v), stop_time, rtol=1e-12)
+    assert stop_time < Braking(ur5, control_period=2e-3, latency=3e-3, brake_fraction=0.4).stop_time(q, v)
+    np.testing.assert_allclose(braking.stopping_distance(q, v), np.abs(v) * (3e-3 + stop_time / 2), rtol=1e-12)
+    # The first safe torque: the model's for the planned deceleration, plus its friction at the
+    # plan's mean velocity over the tick it acts in (the braking leaves the friction its part).
+    braking = Braking(rubbing, control_period=1e-3, latency=0.0)
+    safe = SafeCommand(rubbing, braking=braking)
+    stop_time = braking.stop_time(q, v)
+    assert stop_time >= 5e-3
+    mean = v * (1.0 - 0.5e-3 / stop_time)
+    expected = ur5.inverse_dynamics(q, v, -v / stop_time) + friction.viscous * mean + friction.coulomb * np.sign(v)
+    np.testing.assert_allclose(safe.torque(0.0, q, v), expected + friction.offset, rtol=1e-9)
+    np.testing.assert_allclose(safe.torque(0.0, q, None), ur5.gravity(q) + friction.offset, rtol=1e-12)
 
 
 @pytest.mark.parametrize("preset", ["ideal", "realistic"])
