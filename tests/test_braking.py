@@ -7,9 +7,13 @@ the default safe state. What is checked is the plant's TRUE position (``driver.t
 not the estimate: it never passes the limit, and the travel after the trip is the guard's
 prediction (:meth:`~scara_pin.safety.Braking.stopping_distance` at the trip state).
 
+On the realistic plant the controller's model either has no friction (the plant's brakes harder
+than the plan: a joint may stop short, never further) or knows the plant's viscous and Coulomb
+friction (the stop is the prediction within 10 %, but for the one-tick stop of the UR5e's wrist 3).
 The default run tries a representative subset (each arm's gravity-loaded second joint and its
-lightest last joint, ideal and realistic plants); ``-m slow`` drives every limited joint of the
-five arms into both limits on both plants (112 runs, 25 s on this machine). ``python
+lightest last joint, and the joints the unknown friction stops earliest); ``-m slow`` drives every
+limited joint of the five arms into both limits on the ideal plant and on the realistic one with
+the friction unknown and known (168 runs, 145 s on this machine). ``python
 tests/test_braking.py`` prints the table of margins and travel ratios for the on-the-robot guide.
 """
 
