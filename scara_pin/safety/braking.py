@@ -17,6 +17,11 @@ the same object for the torque that stops it there. Both read one model:
   than a tick, and a stop of whole ticks at a constant deceleration is exactly realisable);
 
   the fraction ``1 - f`` is left for the feedback below, the Coriolis torques and a model error;
+* the friction the model believes in (:attr:`~scara_pin.Robot.friction`, zero unless given or
+  identified) counts: its offset is held like gravity, and its Coulomb part brakes a moving joint
+  ``j`` to the end of the stop where the braking torque pushes against its motion (``(H v)_j``
+  of the sign of ``v_j``), so ``effort_j - |G_j|`` above becomes ``effort_j - |G_j + offset_j|``
+  and ``f`` of it plus ``coulomb_j`` there (the viscous part fades with the speed: not counted);
 * so joint ``i`` stops ``D_i = |v_i| (latency + T / 2)`` from where it was, and is held there.
 
 For one joint ``i`` moving alone, ``T = |v_i| / a_i`` (before the rounding) and
@@ -31,7 +36,9 @@ The safe state follows that plan rather than a law of its own: each tick it comm
 the model's inverse dynamics ``H(q) a + C(q, v) v + G(q)``, the plan's deceleration for the
 moment the torque will act (the mean over that tick: the last tick of a stop asks only for what
 is left, so nothing chatters at zero speed) plus a critically damped feedback on the plan's
-position and velocity. The feedback makes the stop land where the guard predicted on a plant
+position and velocity, plus the model's friction at the plan's mean velocity over that tick
+(the braking leaves the friction its part; unknown friction brakes harder, and the stop falls
+short). The feedback makes the stop land where the guard predicted on a plant
 that is heavier, rubs or lags (it uses the effort the fraction left), and it is the stiff,
 damped hold once the arm has stopped. Its bandwidth is set by the latency: a loop that acts
 ``latency + one period`` late keeps a good phase margin below a fifth of the inverse.
