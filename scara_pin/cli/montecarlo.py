@@ -5,28 +5,17 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .options import add_cluster_timeout, add_study_scenario_options, scenario_from_args, study_executor
+from .options import add_execution_options, add_study_scenario_options, scenario_from_args, study_executor
 from .outputs import check_outputs, wrote
 
 
 def register(sub) -> None:
     """Add the ``montecarlo`` command to the subparsers ``sub``."""
-    from ..studies.runner import DEFAULT_BATCH
-
     study = sub.add_parser("montecarlo", help="every controller on N seeded random plants (local cores or Dask)")
     add_study_scenario_options(study)
     study.add_argument("--runs", type=int, default=32, metavar="N", help="random plants [default: 32]")
     study.add_argument("--seed", type=int, default=0, metavar="S", help="the study's seed [default: 0]")
-    study.add_argument("--workers", type=int, default=None, metavar="K", help="local processes [default: all cores]")
-    study.add_argument("--scheduler", metavar="ADDRESS", help="run on this Dask scheduler (tcp://host:8786)")
-    add_cluster_timeout(study)
-    study.add_argument(
-        "--batch",
-        type=int,
-        default=DEFAULT_BATCH,
-        metavar="B",
-        help=f"runs per lockstep batch [default: {DEFAULT_BATCH}]",
-    )
+    add_execution_options(study, "runs")
     study.add_argument("--json", action="store_true", help="print runs, seed, rows and summary as JSON")
     study.add_argument("--out", metavar="ROWS.csv", help="write the rows (.csv or .parquet) with the settings")
     study.add_argument("--plot", metavar="FIG.png", help="the distributions per controller")

@@ -292,16 +292,30 @@ def add_ros_options(parser: argparse.ArgumentParser, *, controller: bool) -> Non
         )
 
 
-def add_cluster_timeout(parser: argparse.ArgumentParser) -> None:
-    """``--cluster-timeout`` of a study on a Dask scheduler."""
-    from ..studies.runner import CLUSTER_TIMEOUT
+def add_execution_options(parser, members: str) -> None:
+    """Where a study runs: ``--workers``, ``--scheduler``, ``--cluster-timeout`` and ``--batch``.
 
+    Args:
+        parser: the parser or argument group.
+        members: what a lockstep batch holds, for its help (``"runs"``, ``"plants"``).
+    """
+    from ..studies.runner import CLUSTER_TIMEOUT, DEFAULT_BATCH
+
+    parser.add_argument("--workers", type=int, default=None, metavar="K", help="local processes [default: all cores]")
+    parser.add_argument("--scheduler", metavar="ADDRESS", help="run on this Dask scheduler (tcp://host:8786)")
     parser.add_argument(
         "--cluster-timeout",
         type=float,
         default=CLUSTER_TIMEOUT,
         metavar="S",
         help=f"give up reaching the scheduler, or waiting with no worker, after S s [default: {CLUSTER_TIMEOUT:g}]",
+    )
+    parser.add_argument(
+        "--batch",
+        type=int,
+        default=DEFAULT_BATCH,
+        metavar="B",
+        help=f"{members} per lockstep batch [default: {DEFAULT_BATCH}]",
     )
 
 

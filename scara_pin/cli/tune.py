@@ -6,7 +6,7 @@ import argparse
 import sys
 
 from .options import (
-    add_cluster_timeout,
+    add_execution_options,
     add_gain_options,
     add_study_scenario_options,
     scenario_from_args,
@@ -16,8 +16,6 @@ from .options import (
 
 def register(sub) -> None:
     """Add the ``tune`` command to the subparsers ``sub``."""
-    from ..studies.runner import DEFAULT_BATCH
-
     tuner = sub.add_parser("tune", help="tune a controller's gains by CMA-ES on random plants (held-out report)")
     add_study_scenario_options(tuner)
     tuner.add_argument("--controller", help="the controller to tune [default: vs]")
@@ -26,16 +24,7 @@ def register(sub) -> None:
     tuner.add_argument("--test-plants", type=int, default=16, metavar="N", help="held-out plants [default: 16]")
     tuner.add_argument("--iterations", type=int, default=12, metavar="N", help="CMA-ES generations [default: 12]")
     tuner.add_argument("--population", type=int, default=8, metavar="N", help="candidates per generation [default: 8]")
-    tuner.add_argument("--workers", type=int, default=None, metavar="K", help="local processes [default: all cores]")
-    tuner.add_argument("--scheduler", metavar="ADDRESS", help="run on this Dask scheduler")
-    add_cluster_timeout(tuner)
-    tuner.add_argument(
-        "--batch",
-        type=int,
-        default=DEFAULT_BATCH,
-        metavar="B",
-        help=f"plants per lockstep batch [default: {DEFAULT_BATCH}]",
-    )
+    add_execution_options(tuner, "plants")
     tuner.add_argument("--json", action="store_true", help="print the result as JSON")
     tuner.add_argument("--out", metavar="TUNED.toml", help="write the tuned gains as a scenario")
     add_gain_options(
