@@ -11,6 +11,13 @@ parameters' relative errors; friction errors; the held-out torque prediction err
 (nominal URDF vs identified; the target is <= 3 % on every joint); the consistent solve's time; and
 the bias of using the commanded torque instead of the torque that acted.
 
+``--friction no-stribeck`` keeps everything but the breakaway (``static = coulomb``: the plant's
+friction is then of the identified form), to measure the floor of realistic sensing alone; it
+prints every base parameter that misses 1 % with its absolute error against its standard deviation.
+With the default ``--friction realistic`` the Stribeck bias is measured too: per joint the
+identified Coulomb level against the plant's Coulomb and breakaway levels, and the held-out error
+on the slow samples (``|v| < 0.1 rad/s``, which the estimate drops) against the rest.
+
 Run ``python scripts/identify_benchmark.py`` (all arms) or ``--quick`` (the SCARA with a small
 search, for CI). BLAS is limited to one thread (the timings are for one core).
 """
@@ -34,6 +41,8 @@ from scara_pin.identification import (
     design_excitation,
     estimate_model,
     parameter_vector,
+    predicted_torque,
+    prepare,
     record_move,
 )
 from scara_pin.plant import plant_preset
@@ -64,22 +73,29 @@ def true_plant_changes(robot: scara_pin.Robot) -> dict:
     }
 
 
-def true_plant(robot: scara_pin.Robot):
-    """The realistic preset with per-link mass errors of 15-20 %, a payload and armature."""
+def true_plant(robot: scara_pin.Robot, friction: str = "realistic"):
+    """The realistic preset with per-link mass errors of 15-20 %, a payload and armature.
+
+    ``friction="no-stribeck"``: the preset's friction with its breakaway level set to the Coulomb
+    level (no Stribeck dip), everything else the same.
+    """
     changes = true_plant_changes(robot)
-    return plant_preset("realistic", robot).with_changes(**changes).build(robot), changes["link_mass_scales"]
+    spec = plant_preset("realistic", robot)
+    if friction == "no-stribeck":
+        changes["friction"] = {**dict(spec.friction), "static": spec.friction["coulomb"]}
+    return spec.with_changes(**changes).build(robot), changes["link_mass_scales"]
 
 
 def relative(estimate: np.ndarray, truth: np.ndarray) -> np.ndarray:
     return np.abs(estimate - truth) / np.maximum(np.abs(truth), 1e-12)
 
 
-def run(name: str, evaluations: int) -> dict:
+def run(name: str, evaluations: int, friction_form: str = "realistic") -> dict:
     robot = scara_pin.load_robot(name)
-    plant, scales = true_plant(robot)
+    plant, scales = true_plant(robot, friction_form)
     print(
         f"\n== {name}: {robot.nv} joints; plant: link mass scales {np.round(scales, 2).tolist()}, "
-        f"payload {PAYLOADS.get(name, 1.0)} kg, armature, realistic friction/encoder/lag/delay",
+        f"payload {PAYLOADS.get(name, 1.0)} kg, armature, {friction_form} friction, encoder/lag/delay",
         flush=True,
     )
 
@@ -124,9 +140,15 @@ def run(name: str, evaluations: int) -> dict:
         f"  inertial base parameters >= 5 % of the largest ({sig.sum()}): median error "
         f"{100 * np.median(errors[sig]):.2f} %, max {100 * errors[sig].max():.2f} % ({worst})"
     )
+    every_parameter(names, truth, estimated, result)
     for kind in ("viscous", "coulomb"):
         rows = [i for i, n in enumerate(names) if n.startswith(kind)]
         print(f"  {kind}: errors {np.round(100 * errors[rows], 2).tolist()} %")
+    offsets = [i for i, n in enumerate(names) if n.startswith("offset")]
+    if offsets:
+        coulomb_rows = [i for i, n in enumerate(names) if n.startswith("coulomb")]
+        share = np.abs(estimated[offsets]) / np.abs(truth[coulomb_rows])
+        print(f"  offset (truth 0): |estimate| / Coulomb {np.round(100 * share, 2).tolist()} %")
     print("held-out torque prediction (RMS error / RMS torque, samples where the joint moves):")
     for line in result.validation.lines():
         print("  " + line)
@@ -139,16 +161,67 @@ def run(name: str, evaluations: int) -> dict:
         f"(applied: {100 * np.median(errors[sig]):.2f} %); held-out identified "
         f"{np.round(100 * commanded.validation.identified, 2).tolist()} %"
     )
+    if np.any(friction.static > friction.coulomb):
+        stribeck_bias(robot, friction, names, estimated, result, validation_log)
     return {"name": name, "worst": float(result.validation.identified.max())}
+
+
+def every_parameter(names: list[str], truth: np.ndarray, estimated: np.ndarray, result) -> None:
+    """Every base parameter's relative error; those missing 1 % with their absolute error and std."""
+    errors = relative(estimated, truth)
+    fit = result.weighted or result.ordinary
+    print(
+        f"  every base parameter ({len(names)}): median error {100 * np.median(errors):.2f} %, "
+        f"max {100 * errors.max():.2f} % ({names[int(np.argmax(errors))]}); "
+        f"{int(np.sum(errors > 0.01))} miss 1 %"
+    )
+    scale = np.abs(truth).max()
+    for i in np.flatnonzero(errors > 0.01):
+        print(
+            f"    {names[i]:<28} truth {truth[i]: .4g}, error {estimated[i] - truth[i]: .3g} "
+            f"({100 * errors[i]:.1f} %, {100 * abs(truth[i]) / scale:.2g} % of the largest), "
+            f"std {fit.std[i]:.3g} (error {abs(estimated[i] - truth[i]) / fit.std[i]:.1f} std)"
+        )
+
+
+def stribeck_bias(robot, friction, names: list[str], estimated: np.ndarray, result, validation_log) -> None:
+    """What the breakaway the identified form lacks leaves: Coulomb levels and the slow samples' error."""
+    coulomb = np.array([estimated[names.index(n)] for n in names if n.startswith("coulomb")])
+    print("Stribeck bias: identified Coulomb vs the plant's Coulomb / breakaway [N m]:")
+    for j, joint in enumerate(robot.joint_names):
+        print(
+            f"  {joint}: {coulomb[j]:.4g} vs {friction.coulomb[j]:.4g} / {friction.static[j]:.4g} "
+            f"({100 * (coulomb[j] / friction.coulomb[j] - 1):+.2f} % of Coulomb)"
+        )
+    every = prepare(robot, validation_log, filter=result.data.filter, velocity_threshold=0.0)
+    error = every.torque - predicted_torque(robot, result.model.parameters(), every)
+    slow = np.abs(every.velocity) < 0.1
+    print("held-out error, slow samples (|v| < 0.1 rad/s, dropped by the estimate) vs the rest, % of RMS torque moving:")
+    for j, joint in enumerate(robot.joint_names):
+        moving = ~slow[:, j]
+        scale = np.sqrt(np.mean(every.torque[moving, j] ** 2))
+        slow_rms = np.sqrt(np.mean(error[slow[:, j], j] ** 2)) if slow[:, j].any() else np.nan
+        fast_rms = np.sqrt(np.mean(error[moving, j] ** 2))
+        print(
+            f"  {joint}: slow {100 * slow_rms / scale:.2f} % ({int(slow[:, j].sum())} samples), "
+            f"rest {100 * fast_rms / scale:.2f} %; breakaway - Coulomb is "
+            f"{100 * (friction.static[j] - friction.coulomb[j]) / scale:.2f} %"
+        )
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="the SCARA only, a small search (CI)")
     parser.add_argument("--robots", nargs="+", default=["scara", "ur5", "panda"])
+    parser.add_argument(
+        "--friction",
+        choices=("realistic", "no-stribeck"),
+        default="realistic",
+        help="the plant's friction: the realistic preset's, or the same without breakaway (static = coulomb)",
+    )
     args = parser.parse_args()
     robots, evaluations = (["scara"], 300) if args.quick else (args.robots, 3000)
-    outcomes = [run(name, evaluations) for name in robots]
+    outcomes = [run(name, evaluations, args.friction) for name in robots]
     print("\nworst held-out joint error: " + ", ".join(f"{o['name']} {100 * o['worst']:.2f} %" for o in outcomes))
     return 0
 
