@@ -168,11 +168,13 @@ def run(name: str, evaluations: int, friction_form: str = "realistic") -> dict:
 
 def every_parameter(names: list[str], truth: np.ndarray, estimated: np.ndarray, result) -> None:
     """Every base parameter's relative error; those missing 1 % with their absolute error and std."""
-    errors = relative(estimated, truth)
+    # The offsets' truth is zero: their relative error means nothing (printed apart, against Coulomb).
+    nonzero = np.abs(truth) > 0
+    errors = np.where(nonzero, relative(estimated, truth), 0.0)
     fit = result.weighted or result.ordinary
     print(
-        f"  every base parameter ({len(names)}): median error {100 * np.median(errors):.2f} %, "
-        f"max {100 * errors.max():.2f} % ({names[int(np.argmax(errors))]}); "
+        f"  every base parameter of nonzero truth ({int(nonzero.sum())}): median error "
+        f"{100 * np.median(errors[nonzero]):.2f} %, max {100 * errors.max():.2f} % ({names[int(np.argmax(errors))]}); "
         f"{int(np.sum(errors > 0.01))} miss 1 %"
     )
     scale = np.abs(truth).max()
@@ -196,7 +198,7 @@ def stribeck_bias(robot, friction, names: list[str], estimated: np.ndarray, resu
     every = prepare(robot, validation_log, filter=result.data.filter, velocity_threshold=0.0)
     error = every.torque - predicted_torque(robot, result.model.parameters(), every)
     slow = np.abs(every.velocity) < 0.1
-    print("held-out error, slow samples (|v| < 0.1 rad/s, dropped by the estimate) vs the rest, % of RMS torque moving:")
+    print("held-out error, slow samples (|v| < 0.1 rad/s, dropped by the estimate) vs the rest [% of RMS torque]:")
     for j, joint in enumerate(robot.joint_names):
         moving = ~slow[:, j]
         scale = np.sqrt(np.mean(every.torque[moving, j] ** 2))
