@@ -206,3 +206,17 @@ def test_a_model_file_for_another_arm_or_broken_is_one_line(tmp_path, capsys, sc
     err = capsys.readouterr().err
     assert message in err and len(err.strip().splitlines()) == 1, err
     assert not (tmp_path / "run.npz").exists()
+
+
+def test_without_cvxpy_the_consistent_estimate_is_refused_before_the_move(tmp_path, capsys, monkeypatch):
+    """The main job's install has no cvxpy: identify says so at once, not after a 10 s move."""
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "cvxpy" else real(name, *a))
+    out = tmp_path / "m.toml"
+    assert main([*IDENTIFY, "--out", str(out)]) == 2
+    err = capsys.readouterr()
+    assert "pip install 'scara_pin[identify]'" in err.err and "--no-consistent" in err.err
+    assert "excitation:" not in err.out  # refused before the search and the move
+    assert not out.exists()

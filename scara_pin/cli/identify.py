@@ -122,6 +122,15 @@ def check_outputs(args: argparse.Namespace) -> None:
         if path.resolve() in seen:
             raise InvalidArgument(f"--{option} and --{seen[path.resolve()]} name the same file '{value}'")
         seen[path.resolve()] = option
+    if args.consistent and not args.payload:
+        import importlib.util
+
+        if importlib.util.find_spec("cvxpy") is None or importlib.util.find_spec("clarabel") is None:
+            # Before the move, not after it: the estimate's last step would refuse.
+            raise MissingDependency(
+                "the physically consistent estimate needs cvxpy and Clarabel: pip install 'scara_pin[identify]' "
+                "(or --no-consistent for least squares alone)"
+            )
     if args.plot:
         try:
             import matplotlib  # noqa: F401
