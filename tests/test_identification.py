@@ -190,6 +190,17 @@ def test_filtered_simulated_log_and_weighted_fit_are_close_and_consistent(scara,
     assert np.all(result.weighted.std > 0)
 
 
+def test_frictionless_simulated_log_gives_the_parameters_to_1e3(scara, truth, excitation):
+    # The loop's log (the mean applied torque of the two periods around each sample, filtered
+    # positions differentiated) on a plant with armature and no friction: the bookkeeping alone.
+    # Exact but for the filter and differences (measured 1e-5 relative); the plant's viscous
+    # friction is left out because its implicit step biases the apparent inertia by b h / 2.
+    log = record_move(scara, truth, excitation)
+    result = estimate_model(scara, log, consistent=False)
+    expected = result.base.from_full(parameter_vector(truth, Friction.zero(2)))
+    np.testing.assert_allclose(result.weighted.values, expected, rtol=1e-3, atol=1e-4)
+
+
 def test_a_joint_that_did_not_move_names_what_cannot_be_identified(scara, truth, excitation):
     still = FourierExcitation(
         excitation.start, excitation.sine * [[1.0], [0.0]], excitation.cosine * [[1.0], [0.0]], 0.25
