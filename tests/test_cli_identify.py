@@ -220,3 +220,29 @@ def test_without_cvxpy_the_consistent_estimate_is_refused_before_the_move(tmp_pa
     assert "pip install 'scara_pin[identify]'" in err.err and "--no-consistent" in err.err
     assert "excitation:" not in err.out  # refused before the search and the move
     assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("frequency", "match"),
+    [
+        ("nan", "finite number > 0"),
+        ("-1", "finite number > 0"),
+        ("1e9", "at or past the estimate's 10 Hz filter: give at most 2 Hz"),
+        ("1.5", "0.667 s move; the estimate drops 0.5 s at each end and needs 2 s"),
+    ],
+)
+def test_a_base_frequency_the_estimate_cannot_use_is_refused_before_the_move(tmp_path, capsys, frequency, match):
+    out = tmp_path / "m.toml"
+    assert main(["identify", "--base-frequency", frequency, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert match in err and len(err.strip().splitlines()) == 1
+    assert not out.exists()
+
+
+def test_the_library_design_refuses_a_base_frequency_that_is_not_a_positive_number(scara):
+    from scara_pin.errors import InvalidArgument
+    from scara_pin.identification import design_excitation
+
+    for bad in (math.nan, 0.0, -0.1, math.inf, "0.1"):
+        with pytest.raises(InvalidArgument, match="base_frequency must be a finite number > 0"):
+            design_excitation(scara, base_frequency=bad, max_evaluations=5)

@@ -140,6 +140,29 @@ def check_outputs(args: argparse.Namespace) -> None:
             raise InvalidArgument("--plot shows a full identification; --payload has no figure")
 
 
+def _check_frequency(frequency: float, harmonics: int) -> None:
+    """A base frequency whose move the estimate can use: its harmonics pass the filter, it outlasts the edges."""
+    import math
+
+    from ..errors import InvalidArgument
+    from ..identification import ZeroPhaseFilter
+
+    if not (math.isfinite(frequency) and frequency > 0):
+        raise InvalidArgument(f"--base-frequency must be a finite number > 0 [Hz], got {frequency!r}")
+    band = ZeroPhaseFilter()
+    if harmonics * frequency >= band.cutoff:
+        raise InvalidArgument(
+            f"--base-frequency {frequency:g} Hz puts harmonic {harmonics} at {harmonics * frequency:g} Hz, at or past "
+            f"the estimate's {band.cutoff:g} Hz filter: give at most {band.cutoff / harmonics:.3g} Hz"
+        )
+    shortest = 2 * band.edge + 1.0  # the edges the filter drops, and a second of data
+    if 1.0 / frequency < shortest:
+        raise InvalidArgument(
+            f"--base-frequency {frequency:g} Hz makes a {1.0 / frequency:.3g} s move; the estimate drops "
+            f"{band.edge:g} s at each end and needs {shortest:g} s: give at most {1.0 / shortest:.3g} Hz"
+        )
+
+
 def run(args: argparse.Namespace) -> int:
     """Identify (or, with ``--payload``, the load alone), print the figures and write the model file."""
     from ..errors import InvalidArgument
@@ -150,6 +173,8 @@ def run(args: argparse.Namespace) -> int:
         value = getattr(args, name)
         if value is not None and value < 1:
             raise InvalidArgument(f"--{name} must be a whole number >= 1, got {value}")
+    if args.base_frequency is not None and args.from_log is None:
+        _check_frequency(args.base_frequency, args.harmonics)
     if args.payload and args.model is None:
         raise InvalidArgument("--payload needs --model ARM.toml: the arm's identified model the load is added to")
     if args.validation_log is not None and args.from_log is None:

@@ -201,6 +201,10 @@ def design_excitation(
             needs more than the effort share at the centre, say).
     """
     nv = robot.nv
+    if not (is_real_number(base_frequency) and 0 < base_frequency < math.inf):
+        raise InvalidArgument(f"base_frequency must be a finite number > 0 [Hz], got {base_frequency!r}")
+    if isinstance(periods, bool) or not isinstance(periods, int) or periods < 1:
+        raise InvalidArgument(f"periods must be a whole number >= 1, got {periods!r}")
     for name, value in (("position_share", position_share), ("velocity_share", velocity_share)):
         if not (is_real_number(value) and 0 < value <= 1):
             raise InvalidArgument(f"{name} must be a number in (0, 1], got {value!r}")
