@@ -497,11 +497,13 @@ def test_another_publisher_on_the_command_topic_is_reported_and_a_second_control
     intruder.kill()
     intruder.wait()
     # A second controller sees the first at start (after its first state and SETTLE) and refuses: one line,
-    # exit 2, nothing written. Discovery on a loaded host can take longer than SETTLE; then the second one
-    # runs and says so within a second of running (its graph watch), which is what this accepts too.
+    # exit 2, nothing written. Discovery on a loaded host can take longer than SETTLE (and, once in a CI run,
+    # longer than the paper's 1.9 s move); then the second one runs and says so within a second of seeing it
+    # (its graph watch), which is what this accepts too: it runs 10 s, room for a slow discovery.
     second = procs.start(
-        "ros-controller", "--out", "b.npz", "--wait-for-states", "20", "--start-tolerance", "10", name="b"
-    )
+        "ros-controller", "--out", "b.npz", "--wait-for-states", "20", "--start-tolerance", "10",
+        "--duration", "10", name="b",
+    )  # fmt: skip
     code = procs.finish(second)
     said = procs.log("b")
     assert "Traceback" not in said
