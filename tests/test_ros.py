@@ -140,12 +140,20 @@ RESET_CLIENT = textwrap.dedent(
     """
     import time
     import rclpy
+    from sensor_msgs.msg import JointState
     from std_msgs.msg import Empty
     rclpy.init()
     node = rclpy.create_node("reset_client")
+    # The lockstep arm's clock moves only when a command comes: once it has moved 20 ticks, the controller
+    # is reading the new arm's states (and writing its safe torque). A reset before that would meet a loop
+    # still waiting for states, which trips stale again (DDS may take seconds to match a restarted node).
+    stamps = set()
+    node.create_subscription(
+        JointState, "/joint_states", lambda m: stamps.add((m.header.stamp.sec, m.header.stamp.nanosec)), 100
+    )
     pub = node.create_publisher(Empty, "/scara_pin_controller/reset", 10)
     end = time.monotonic() + 30
-    while pub.get_subscription_count() == 0 and time.monotonic() < end:
+    while (pub.get_subscription_count() == 0 or len(stamps) < 20) and time.monotonic() < end:
         rclpy.spin_once(node, timeout_sec=0.05)
     time.sleep(0.5)  # the subscriber's side of the match
     pub.publish(Empty())
