@@ -246,3 +246,13 @@ def test_the_library_design_refuses_a_base_frequency_that_is_not_a_positive_numb
     for bad in (math.nan, 0.0, -0.1, math.inf, "0.1"):
         with pytest.raises(InvalidArgument, match="base_frequency must be a finite number > 0"):
             design_excitation(scara, base_frequency=bad, max_evaluations=5)
+
+
+@pytest.mark.skipif(importlib.util.find_spec("rclpy") is None, reason="rclpy is not installed (the ros extra)")
+@pytest.mark.parametrize(("option", "value"), [("--state-topic", "1bad"), ("--command-topic", "a b")])
+def test_identify_over_ros_names_a_bad_topic_before_any_node(tmp_path, capsys, option, value):
+    out = tmp_path / "m.toml"
+    assert main(["identify", "--ros", option, value, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert f"{option} '{value}' is not a valid ROS 2 topic name" in err and "Traceback" not in err
+    assert not out.exists()

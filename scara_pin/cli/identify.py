@@ -17,6 +17,7 @@ from .options import (
     add_model_option,
     add_plant_model_options,
     add_plant_options,
+    add_ros_connection_options,
     add_scenario_options,
     scenario_from_args,
 )
@@ -68,18 +69,7 @@ def add_options(parser: argparse.ArgumentParser) -> None:
     )
     ros = parser.add_argument_group("a ROS 2 arm instead of the simulated one (extra: ros)")
     ros.add_argument("--ros", action="store_true", help="run the moves on a ROS 2 arm through the ROS driver")
-    ros.add_argument(
-        "--state-topic", default="/joint_states", metavar="TOPIC", help="sensor_msgs/JointState [default: %(default)s]"
-    )
-    ros.add_argument(
-        "--command-topic",
-        default="/effort_controller/commands",
-        metavar="TOPIC",
-        help="std_msgs/Float64MultiArray of an effort controller [default: %(default)s]",
-    )
-    ros.add_argument("--command-joints", metavar="A,B,...", help="the effort controller's joints, in its order")
-    ros.add_argument("--allow-network", action="store_true", help="do not restrict DDS to loopback and shared memory")
-    ros.add_argument("--executor", choices=["events", "single-threaded"], default="events", help="rclpy executor")
+    add_ros_connection_options(ros)
     ros.add_argument(
         "--wait-for-states", type=float, metavar="S", help="give up after S s without a joint state [default: wait]"
     )
@@ -197,7 +187,6 @@ def _record(args, scenario, robot, moves, **gains):
     """Each move's :class:`~scara_pin.identification.Recording`, on the simulated plant or the ROS 2 arm."""
     from ..identification import record
     from .signals import Stopped
-    from .values import parse_names
 
     if not args.ros:
         plant = scenario.plant_spec(robot).build(robot, integrator=scenario.integrator)
@@ -210,7 +199,7 @@ def _record(args, scenario, robot, moves, **gains):
     options = RosIdentifyOptions(
         state_topic=args.state_topic,
         command_topic=args.command_topic,
-        command_joints=None if args.command_joints is None else tuple(parse_names(args.command_joints)),
+        command_joints=None if args.command_joints is None else tuple(args.command_joints),
         allow_network=args.allow_network,
         executor=args.executor,
         wait_for_states=args.wait_for_states,

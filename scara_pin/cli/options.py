@@ -198,11 +198,10 @@ def add_ros_scenario_options(parser: argparse.ArgumentParser, *, plant: bool) ->
         add_gains_group(parser)
 
 
-def add_ros_options(parser: argparse.ArgumentParser, *, controller: bool) -> None:
-    """The ROS 2 topics, executor and logs; the controller's or the simulated arm's own options."""
+def add_ros_connection_options(group) -> None:
+    """What every ROS 2 command takes: the two topics, the command's joint order, DDS and the executor."""
     from ..ros.driver import EXECUTORS
 
-    group = parser.add_argument_group("ROS 2")
     group.add_argument(
         "--state-topic", default="/joint_states", metavar="TOPIC", help="sensor_msgs/JointState [default: %(default)s]"
     )
@@ -226,6 +225,12 @@ def add_ros_options(parser: argparse.ArgumentParser, *, controller: bool) -> Non
     group.add_argument(
         "--executor", choices=list(EXECUTORS), default="events", help="rclpy executor [default: %(default)s]"
     )
+
+
+def add_ros_options(parser: argparse.ArgumentParser, *, controller: bool) -> None:
+    """The ROS 2 topics, executor and logs; the controller's or the simulated arm's own options."""
+    group = parser.add_argument_group("ROS 2")
+    add_ros_connection_options(group)
     group.add_argument("--out", metavar="RUN.npz", help="the log (the result file `view` and --plot read)")
     group.add_argument("--timing", metavar="TIMES.npz", help="per-tick monotonic times, for latency figures")
     if controller:

@@ -67,11 +67,13 @@ def record_over_ros(
     """
     from ..identification.workflow import record
     from .controller import _check_start, _first_state, _no_states
-    from .driver import RosDriver
+    from .driver import RosDriver, check_topic_name
     from .messages import CommandPacker
     from .session import Session
 
     CommandPacker(robot.joint_names, options.command_joints)  # bad joints: one line before ROS starts
+    for option, topic in (("--state-topic", options.state_topic), ("--command-topic", options.command_topic)):
+        check_topic_name(option, topic, "scara_pin_identify")  # rclpy's rules, before any node exists
     recordings = []
     with Session(
         "scara_pin_identify", allow_network=options.allow_network, executor=options.executor, log=say
