@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-from pathlib import Path
 
 from .options import (
     add_model_option,
@@ -95,23 +94,15 @@ def add_options(parser: argparse.ArgumentParser) -> None:
     out.add_argument("--plot", metavar="FIG.png", help="measured vs predicted torque, parameters, the excitation")
 
 
-def check_outputs(args: argparse.Namespace) -> None:
-    """Refuse outputs that cannot be written, before any move runs."""
-    from ..errors import InvalidArgument, MissingDependency
-    from ..files import check_writable
+IDENTIFY_OUTPUTS = (("out", (".toml",)), ("log", (".npz",)), ("plot", (".png", ".svg", ".pdf")))
 
-    seen: dict[Path, str] = {}
-    for option, suffixes in (("out", (".toml",)), ("log", (".npz",)), ("plot", (".png", ".svg", ".pdf"))):
-        value = getattr(args, option)
-        if value is None:
-            continue
-        path = Path(value)
-        if path.suffix.lower() not in suffixes:
-            raise InvalidArgument(f"--{option} must end in {' or '.join(suffixes)}, got '{value}'")
-        check_writable(path, f"--{option}")
-        if path.resolve() in seen:
-            raise InvalidArgument(f"--{option} and --{seen[path.resolve()]} name the same file '{value}'")
-        seen[path.resolve()] = option
+
+def check_outputs(args: argparse.Namespace) -> None:
+    """Refuse outputs that cannot be written, and missing extras, before any move runs."""
+    from ..errors import InvalidArgument, MissingDependency
+    from .outputs import check_outputs as check_files
+
+    check_files(args, IDENTIFY_OUTPUTS)  # suffixes, writable, distinct; matplotlib for --plot
     if args.consistent and not args.payload:
         import importlib.util
 
@@ -121,13 +112,8 @@ def check_outputs(args: argparse.Namespace) -> None:
                 "the physically consistent estimate needs cvxpy and Clarabel: pip install 'scara_pin[identify]' "
                 "(or --no-consistent for least squares alone)"
             )
-    if args.plot:
-        try:
-            import matplotlib  # noqa: F401
-        except ImportError:
-            raise MissingDependency("matplotlib is not installed; pip install 'scara_pin[plot]'") from None
-        if args.payload:
-            raise InvalidArgument("--plot shows a full identification; --payload has no figure")
+    if args.plot and args.payload:
+        raise InvalidArgument("--plot shows a full identification; --payload has no figure")
 
 
 def _check_frequency(frequency: float, harmonics: int) -> None:

@@ -16,15 +16,20 @@ OUTPUTS = (
 )
 
 
-def check_outputs(args: argparse.Namespace) -> None:
-    """Reject outputs that cannot be written before the run, so a long run never ends in a write error."""
+def check_outputs(args: argparse.Namespace, outputs=OUTPUTS) -> None:
+    """Reject outputs that cannot be written before the run, so a long run never ends in a write error.
+
+    Args:
+        args: the command's options.
+        outputs: ``(option, suffixes)`` of the files the command writes (default: a run's, :data:`OUTPUTS`).
+    """
     from pathlib import Path
 
     from ..errors import InvalidArgument, MissingDependency
     from ..files import check_writable
 
     seen: dict[Path, str] = {}
-    for option, suffixes in OUTPUTS:
+    for option, suffixes in outputs:
         value = getattr(args, option, None)
         if value is None:
             continue
