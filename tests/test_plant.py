@@ -98,7 +98,7 @@ def test_unknown_integrator_is_named(scara):
 # ------------------------------------------------------------------------- plant effects
 from scara_pin import load_robot  # noqa: E402
 from scara_pin.plant import ActuatorLag, ComputationDelay, Encoder, JointFriction, Plant, PlantSpec  # noqa: E402
-from scara_pin.plant.effects import project_box_velocity  # noqa: E402
+from scara_pin.plant.effects import project_box_velocity, viscous_step  # noqa: E402
 
 WHEEL_INERTIA = 0.5  # a disc about a vertical axis: gravity does no work, H = 0.5 kg m^2
 
@@ -157,13 +157,24 @@ def test_coulomb_stops_a_spinning_wheel_at_the_right_time_and_stays(wheel):
     assert q[0] == pytest.approx(0.5 * 3.0 * stop, rel=1e-9)
 
 
-@pytest.mark.parametrize("h", [1e-3, 5e-4])
-def test_viscous_decay_converges_to_the_exponential(wheel, h):
+@pytest.mark.parametrize("h", [1e-4, 1e-3, 1e-2, 0.2])
+def test_viscous_decay_is_the_exponential_at_any_step(wheel, h):
+    """I v' = -b v: v = v0 e^(-b t / I) to round-off, also at b h / I = 0.16 (implicit Euler: 7 % slow)."""
     friction = JointFriction(wheel, viscous=0.4)
     _, v = run_plant(Plant(wheel, friction=friction), 0.0, 1.0, h, v0=2.0)
-    exact = 2.0 * np.exp(-0.4 / WHEEL_INERTIA * 1.0)
-    # implicit Euler on the viscous term: first order, error about (b h / I) / 2 of the decay
-    assert abs(v - exact) < 0.5 * (0.4 * h / WHEEL_INERTIA) * 2.0 * 1.1
+    assert v == pytest.approx(2.0 * np.exp(-0.4 / WHEEL_INERTIA * 1.0), rel=1e-11)  # round-off of 1e4 steps
+
+
+@pytest.mark.parametrize("coupled", [True, False])
+def test_viscous_and_coulomb_decay_meet_the_closed_form(wheel, coupled):
+    """I v' = -b v - Fc: v = (v0 + Fc/b) e^(-b t / I) - Fc / b until it stops, then rests."""
+    b, fc, v0, inertia = 0.4, 0.3, 2.0, WHEEL_INERTIA
+    friction = JointFriction(wheel, viscous=b, coulomb=fc, coupled=coupled)
+    _, v = run_plant(Plant(wheel, friction=friction), 0.0, 1.0, 1e-3, v0=v0)
+    assert v == pytest.approx((v0 + fc / b) * np.exp(-b / inertia) - fc / b, rel=1e-12)
+    stop = inertia / b * np.log(1.0 + b * v0 / fc)  # 3.2 s
+    _, v = run_plant(Plant(wheel, friction=friction), 0.0, stop + 2e-3, 1e-3, v0=v0)
+    assert v == 0.0
 
 
 def test_urdf_dynamics_give_the_friction(wheel):
@@ -172,17 +183,44 @@ def test_urdf_dynamics_give_the_friction(wheel):
 
 
 def test_coupled_projection_meets_the_complementarity_conditions(scara, rng):
-    """lambda = H (v_free - v) - D v: |lambda_i| <= c_i, and lambda_i = c_i sgn(v_i) where v_i moves."""
+    """p = W^-1 (v_b - v): |p_i| <= c_i, and p_i = c_i sgn(v_i) where v_i moves."""
     for _ in range(50):
         q = scara.configuration(rng.uniform(-2, 2, 2))
-        inertia = scara.mass_matrix(q)
-        free = rng.normal(0, 0.02, 2)
-        threshold, damping = np.array([0.002, 0.001]), np.array([1e-3, 2e-3])
-        v = project_box_velocity(inertia, free, threshold, damping)
-        impulse = inertia @ (free - v) - damping * v
+        start = rng.normal(0, 0.02, 2)
+        velocity, mobility = viscous_step(
+            scara.mass_matrix(q), np.array([2.0, 1.5]), 1e-3, start, start + rng.normal(0, 0.02, 2)
+        )
+        threshold = np.array([0.002, 0.001])
+        v = project_box_velocity(velocity, mobility, threshold)
+        impulse = np.linalg.solve(mobility, velocity - v)
         assert np.all(np.abs(impulse) <= threshold * (1 + 1e-9) + 1e-15)
         moving = np.abs(v) > 1e-14
         np.testing.assert_allclose(impulse[moving], threshold[moving] * np.sign(v[moving]), rtol=1e-9, atol=1e-15)
+
+
+@pytest.mark.parametrize("h", [1e-4, 1e-3, 2e-2])
+def test_coupled_viscous_step_is_the_exact_linear_flow(scara, rng, h):
+    """H v' = f - B v with H and f held: against scipy's matrix exponential of the augmented system."""
+    from scipy.linalg import expm
+
+    for _ in range(20):
+        inertia = scara.mass_matrix(scara.configuration(rng.uniform(-2, 2, 2)))
+        viscous = rng.uniform(0, 60.0, 2) * [1.0, 0.2]  # up to b h / H ~ 5 on joint 2 at 20 ms
+        start, force = rng.normal(0, 1, 2), rng.normal(0, 20, 2)
+        free = start + h * np.linalg.solve(inertia, force)  # the frictionless step under f
+        rate = np.linalg.solve(inertia, np.diag(viscous))
+        # d/dt [v; 1] = [[-A, H^-1 f], [0, 0]] [v; 1]: the exponential carries v0 to v(h) exactly
+        augmented = np.zeros((3, 3))
+        augmented[:2, :2], augmented[:2, 2] = -rate, np.linalg.solve(inertia, force)
+        exact = (expm(augmented * h) @ np.append(start, 1.0))[:2]
+        velocity, mobility = viscous_step(inertia, viscous, h, start, free)
+        np.testing.assert_allclose(velocity, exact, rtol=1e-12, atol=1e-14)
+        # an impulse p as a constant force p / h over the step: the same flow with f - p / h
+        impulse = rng.normal(0, 0.01, 2)
+        augmented[:2, 2] = np.linalg.solve(inertia, force - impulse / h)
+        pushed = (expm(augmented * h) @ np.append(start, 1.0))[:2]
+        np.testing.assert_allclose(velocity - mobility @ impulse, pushed, rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(mobility, mobility.T, rtol=1e-13, atol=1e-16)
 
 
 def test_per_joint_friction_is_an_approximation_the_coupled_one_is_not(scara):
@@ -190,7 +228,7 @@ def test_per_joint_friction_is_an_approximation_the_coupled_one_is_not(scara):
     inertia = scara.mass_matrix(q)
     free = np.array([0.004, -0.006])
     threshold, zero = np.array([0.01, 0.001]), np.zeros(2)
-    coupled = project_box_velocity(inertia, free, threshold, zero)
+    coupled = project_box_velocity(*viscous_step(inertia, zero, 1e-3, zero, free), threshold)
     approximate = JointFriction(scara, coulomb=[10.0, 1.0], coupled=False).project(inertia, free, 1e-3, np.zeros(2))
     # Coupled: joint 1 sticks, joint 2 slides on at +0.54 mm/s with exactly its friction impulse.
     np.testing.assert_allclose(coupled, [0.0, 5.4059e-4], rtol=1e-4)
@@ -311,26 +349,22 @@ def test_realistic_scara_preset_is_the_documented_one(scara):
     assert plant_preset("realistic", scara) == REALISTIC_SCARA
 
 
-def _projection_by_enumeration(inertia, free, threshold, damping):
+def _projection_by_enumeration(velocity, mobility, threshold):
     """The one consistent (stick, slide +, slide -) pattern per joint, found by trying all 3^n (n = 2)."""
     import itertools
 
-    system = inertia + np.diag(damping)
-    rhs = inertia @ free
     found = []
-    for pattern in itertools.product((0, 1, -1), repeat=free.size):
+    for pattern in itertools.product((0, 1, -1), repeat=velocity.size):
         pattern = np.array(pattern)
-        moving = pattern != 0
-        v = np.zeros(free.size)
-        impulse = np.zeros(free.size)
-        impulse[moving] = threshold[moving] * pattern[moving]
-        if moving.any():
-            sub = system[np.ix_(moving, moving)]
-            v[moving] = np.linalg.solve(sub, (rhs - impulse)[moving] - system[np.ix_(moving, ~moving)] @ v[~moving])
-        impulse[~moving] = (rhs - system @ v)[~moving]
-        if np.all(np.sign(v[moving]) == pattern[moving]) and np.all(np.abs(impulse[~moving]) <= threshold[~moving]):
+        moving, stuck = pattern != 0, pattern == 0
+        impulse = threshold * pattern
+        if stuck.any():  # the stuck joints' impulse makes their velocity exactly zero
+            rhs = velocity[stuck] - mobility[np.ix_(stuck, moving)] @ impulse[moving]
+            impulse[stuck] = np.linalg.solve(mobility[np.ix_(stuck, stuck)], rhs)
+        v = np.where(moving, velocity - mobility @ impulse, 0.0)
+        if np.all(np.sign(v[moving]) == pattern[moving]) and np.all(np.abs(impulse[stuck]) <= threshold[stuck]):
             found.append(v)
-    assert len(found) == 1  # M is positive definite: the solution is unique
+    assert len(found) == 1  # W is positive definite: the solution is unique
     return found[0]
 
 
@@ -339,15 +373,13 @@ def test_coupled_projection_is_the_unique_solution(scara, rng):
     cases = 0
     for _ in range(300):
         q = scara.configuration(rng.uniform(-2, 2, 2))
-        inertia = scara.mass_matrix(q)
-        free = rng.normal(0, 1, 2) * 10.0 ** rng.uniform(-4, -1, 2)
+        start = rng.normal(0, 1e-3, 2)
+        free = start + rng.normal(0, 1, 2) * 10.0 ** rng.uniform(-4, -1, 2)
         threshold = 10.0 ** rng.uniform(-6, -2, 2)
-        damping = rng.uniform(0, 2e-3, 2)
-        v = project_box_velocity(inertia, free, threshold, damping)
-        np.testing.assert_allclose(
-            v, _projection_by_enumeration(inertia, free, threshold, damping), atol=1e-14, rtol=1e-10
-        )
-        cases += bool(np.any(np.sign(v) * np.sign(free) < 0))  # a joint dragged against its free motion
+        velocity, mobility = viscous_step(scara.mass_matrix(q), rng.uniform(0, 8.0, 2), 1e-3, start, free)
+        v = project_box_velocity(velocity, mobility, threshold)
+        np.testing.assert_allclose(v, _projection_by_enumeration(velocity, mobility, threshold), atol=1e-14, rtol=1e-10)
+        cases += bool(np.any(np.sign(v) * np.sign(velocity) < 0))  # a joint dragged against its own motion
     assert cases > 5
 
 
@@ -445,7 +477,7 @@ def test_viscous_friction_tiny_and_huge(scara, viscous):
     _dq, v = step_from_rest(scara, PlantSpec(friction={"viscous": viscous}))
     if viscous < 1:
         np.testing.assert_allclose(v, free_v, rtol=1e-13)
-    else:  # v = (H + h b)^-1 H v_free: of order 1/b
+    else:  # v = phi1(H^-1 B h) v_free: of order 1/b
         assert np.all(np.isfinite(v)) and np.abs(v).max() < 1e-290
 
 

@@ -10,9 +10,14 @@ Friction (:class:`JointFriction`): viscous + Coulomb + Stribeck,
 ``f(v) = b v + (Fc + (Fs - Fc) exp(-(v / vs)^2)) sgn(v)``, set-valued at ``v = 0`` where it is any
 force in ``[-Fs, Fs]``. An explicit force at the integrator's stages would chatter around zero
 velocity; instead, as time-stepping simulators do, the rigid body is stepped without friction to
-a free velocity ``v_free``, and the velocity after the step solves
-``H (v - v_free) = -h (b v + lambda)``, ``lambda_i`` in ``F_i(v) [-1, 1]``, ``lambda_i = F_i sgn(v_i)``
-where ``v_i != 0``. Per joint that is a soft-thresholding (:func:`shrink`); coupled through
+a free velocity ``v_free``, and the velocity after the step solves ``H v' = f - b v - lambda``
+over it (``f h = H (v_free - v0)``), ``lambda_i`` in ``F_i(v) [-1, 1]``, ``lambda_i = F_i sgn(v_i)``
+where ``v_i != 0``. The viscous part is integrated exactly over the step (``H`` and the
+frictionless force held): ``e^(-H^-1 B h)`` through the generalised eigenvectors of ``(B, H)``
+(:func:`viscous_step`), so a joint coasting on viscous friction alone decays as ``e^(-b t / H)``
+at any step (an implicit Euler step, ``(H + h B) v = H v_free``, under-damped light joints by
+up to a fifth of the speed they shed in a millisecond). The dry impulse acts through the same
+step's mobility ``W``: per joint that is a soft-thresholding (:func:`shrink`); coupled through
 ``H`` it is a small box problem in the friction impulse, solved exactly by an active set
 (:func:`project_box_velocity`). Sticking is then exact at any step: a joint
 whose free velocity the friction can cancel within the step stops exactly. The Stribeck level
@@ -37,6 +42,8 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+import scipy.linalg
+from scipy.linalg.lapack import dsygv as _dsygv
 
 from ..boxqp import solve_box_qp, solve_spd
 from ..errors import InvalidArgument
@@ -48,8 +55,10 @@ __all__ = [
     "ComputationDelay",
     "Encoder",
     "JointFriction",
+    "phi1",
     "project_box_velocity",
     "shrink",
+    "viscous_step",
 ]
 
 
@@ -58,42 +67,70 @@ def shrink(x: np.ndarray, threshold: np.ndarray) -> np.ndarray:
     return np.sign(x) * np.maximum(np.abs(x) - threshold, 0.0)
 
 
-def project_box_velocity(
-    inertia: np.ndarray, free_velocity: np.ndarray, threshold: np.ndarray, damping: np.ndarray
-) -> np.ndarray:
-    """Solve ``H (v - v_free) = -(D v + lambda)``, ``|lambda_i| <= c_i``, ``lambda_i = c_i sgn(v_i)`` if ``v_i != 0``.
+def phi1(x: np.ndarray) -> np.ndarray:
+    """``(1 - e^(-x)) / x``, 1 at ``x = 0``: the share of a constant force's impulse a decay ``x`` keeps."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(x > 0.0, -np.expm1(-x) / np.where(x > 0.0, x, 1.0), 1.0)
+
+
+def viscous_step(
+    inertia: np.ndarray, viscous: np.ndarray, h: float, velocity: np.ndarray, free_velocity: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The exact step of ``H v' = f - B v`` over ``h``, ``f`` held, and what an impulse does to its end.
 
     Args:
-        inertia: ``H`` (nv x nv, symmetric positive definite).
-        free_velocity: ``v_free`` (nv).
-        threshold: ``c = h F`` per joint, the friction impulse bound (>= 0).
-        damping: ``D = h b`` per joint, the implicit viscous term (>= 0).
+        inertia: ``H`` (nv x nv, symmetric positive definite), held over the step.
+        viscous: ``b`` per joint (``B = diag(b)``, >= 0).
+        h: the step [s].
+        velocity: ``v0``, the velocity at the start of the step.
+        free_velocity: ``v_free``, the frictionless velocity at its end: ``f h = H (v_free - v0)``.
 
     Returns:
-        ``v``. With ``M = H + D``, ``v = M^-1 (H v_free - lambda)``, and the conditions on
-        ``lambda`` are the optimality conditions of the box QP
-        ``min 1/2 lambda' M^-1 lambda - lambda' M^-1 H v_free`` over ``|lambda_i| <= c_i``
-        (its gradient is ``-v``), solved exactly by :func:`~scara_pin.boxqp.solve_box_qp`. The
-        joints whose impulse is inside its bound stick: their velocity is set to exactly zero,
-        and the sliding joints' velocities solve their rows of ``M v = H v_free - lambda``. The
-        usual case while the arm moves is tried first: every joint slides on the way it was
-        going, ``lambda = c sgn(v_free)``; where the solved ``v`` keeps those signs that is the
-        (unique: ``M`` is positive definite) solution.
+        ``(v_b, W)``: the velocity after the step with the viscous force, and the mobility ``W``
+        (symmetric positive definite) with which a constant force of impulse ``p`` over the step
+        changes it by ``-W p``. With ``A = H^-1 B``,
+        ``v_b = e^(-A h) v0 + phi1(A h) (v_free - v0)`` and ``W = phi1(A h) H^-1``, where
+        ``phi1(x) = (1 - e^(-x)) / x``; both through the generalised eigenvectors ``B x = mu H x``
+        (``X' H X = I``): ``e^(-A h) = X e^(-mu h) X' H`` and ``W = X phi1(mu h) X'``. Without
+        viscous friction ``v_b = v_free`` and ``W = H^-1``; per joint ``v_b`` decays exactly as
+        ``e^(-b h / H)``, where an implicit Euler step ``v_free / (1 + b h / H)`` under-damps a
+        light joint (a joint with ``b h / H = 0.9`` kept 0.53 of its speed, not 0.41).
     """
-    system = inertia + np.diag(damping)
-    rhs = inertia @ free_velocity
-    direction = np.sign(free_velocity)
-    v = solve_spd(system, rhs - threshold * direction)
+    if not np.any(viscous > 0.0):
+        return free_velocity, solve_spd(inertia, np.eye(free_velocity.size))
+    rates, vectors, info = _dsygv(np.diag(viscous), inertia)
+    if info != 0:  # H not positive definite to working precision: the dense generalised solver
+        rates, vectors = scipy.linalg.eigh(np.diag(viscous), inertia)
+    decay = np.maximum(rates, 0.0) * h  # >= 0 up to round-off (B is positive semidefinite)
+    kept = phi1(decay)
+    weighted = vectors.T @ inertia
+    v_b = vectors @ (np.exp(-decay) * (weighted @ velocity) + kept * (weighted @ (free_velocity - velocity)))
+    return v_b, (vectors * kept) @ vectors.T
+
+
+def project_box_velocity(velocity: np.ndarray, mobility: np.ndarray, threshold: np.ndarray) -> np.ndarray:
+    """Solve ``v = v_b - W p``, ``|p_i| <= c_i``, ``p_i = c_i sgn(v_i)`` where ``v_i != 0``.
+
+    Args:
+        velocity: ``v_b``, the velocity the step would reach without dry friction (nv).
+        mobility: ``W`` (nv x nv, symmetric positive definite); both from :func:`viscous_step`.
+        threshold: ``c = h F`` per joint, the friction impulse bound (>= 0).
+
+    Returns:
+        ``v``. The conditions on the impulse ``p`` are the optimality conditions of the box QP
+        ``min 1/2 p' W p - p' v_b`` over ``|p_i| <= c_i`` (its gradient is ``-v``), solved exactly
+        by :func:`~scara_pin.boxqp.solve_box_qp`. The joints whose impulse is inside its bound
+        stick: their velocity is set to exactly zero. The usual case while the arm moves is
+        tried first: every joint slides on the way it was going, ``p = c sgn(v_b)``; where the
+        resulting ``v`` keeps those signs that is the (unique: ``W`` is positive definite) solution.
+    """
+    direction = np.sign(velocity)
+    v = velocity - mobility @ (threshold * direction)
     if (np.sign(v) == direction).all():  # consistent (a joint at zero with zero impulse included)
         return v
-    inverse = solve_spd(system, np.eye(free_velocity.size))  # symmetric to round-off; the QP reads one triangle
-    impulse = solve_box_qp(inverse, -(inverse @ rhs), threshold)
-    sliding = np.abs(impulse) >= threshold  # at its bound (a joint without friction slides freely)
-    if sliding.all():
-        return solve_spd(system, rhs - impulse)
-    v = np.zeros_like(free_velocity)
-    if sliding.any():
-        v[sliding] = solve_spd(system[np.ix_(sliding, sliding)], (rhs - impulse)[sliding])
+    impulse = solve_box_qp(mobility, -velocity, threshold)
+    v = velocity - mobility @ impulse
+    v[np.abs(impulse) < threshold] = 0.0  # inside its bound: stuck (a joint without friction slides freely)
     return v
 
 
@@ -167,13 +204,18 @@ class JointFriction:
         joint at rest meets its full breakaway level ``Fs``.
         """
         threshold = h * self.level(velocity)
-        damping = h * self.viscous
         if self.coupled:
             if free_velocity.ndim == 1:
-                return project_box_velocity(inertia, free_velocity, threshold, damping)
-            return np.array(list(map(project_box_velocity, inertia, free_velocity, threshold, damping)))
+                return project_box_velocity(*viscous_step(inertia, self.viscous, h, velocity, free_velocity), threshold)
+            viscous = np.broadcast_to(self.viscous, free_velocity.shape)
+            members = zip(inertia, viscous, velocity, free_velocity, threshold, strict=True)
+            return np.array(
+                [project_box_velocity(*viscous_step(H, b, h, v0, free), c) for H, b, v0, free, c in members]
+            )
         mass = 1.0 / np.diagonal(np.linalg.inv(inertia), axis1=-2, axis2=-1)
-        return shrink(free_velocity, threshold / mass) / (1.0 + damping / mass)
+        decay = h * self.viscous / mass
+        kept = phi1(decay)
+        return shrink(np.exp(-decay) * velocity + kept * (free_velocity - velocity), kept * threshold / mass)
 
 
 class ActuatorLag:
