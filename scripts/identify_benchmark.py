@@ -90,12 +90,13 @@ def relative(estimate: np.ndarray, truth: np.ndarray) -> np.ndarray:
     return np.abs(estimate - truth) / np.maximum(np.abs(truth), 1e-12)
 
 
-def run(name: str, evaluations: int, friction_form: str = "realistic") -> dict:
+def run(name: str, evaluations: int, friction_form: str = "realistic", substeps: int = 1) -> dict:
     robot = scara_pin.load_robot(name)
     plant, scales = true_plant(robot, friction_form)
     print(
         f"\n== {name}: {robot.nv} joints; plant: link mass scales {np.round(scales, 2).tolist()}, "
-        f"payload {PAYLOADS.get(name, 1.0)} kg, armature, {friction_form} friction, encoder/lag/delay",
+        f"payload {PAYLOADS.get(name, 1.0)} kg, armature, {friction_form} friction, encoder/lag/delay, "
+        f"{substeps} plant step(s) a tick",
         flush=True,
     )
 
@@ -111,8 +112,8 @@ def run(name: str, evaluations: int, friction_form: str = "realistic") -> dict:
         f"peak effort share {np.round(design.peak_effort_share, 2).tolist()}"
     )
     started = time.perf_counter()
-    log = record_move(robot, plant, design.trajectory)
-    validation_log = record_move(robot, plant, held_out)
+    log = record_move(robot, plant, design.trajectory, plant_substeps=substeps)
+    validation_log = record_move(robot, plant, held_out, plant_substeps=substeps)
     print(f"recorded both moves through the control loop in {time.perf_counter() - started:.1f} s")
     started = time.perf_counter()
     result = estimate_model(robot, log, validation_log=validation_log)
@@ -221,9 +222,17 @@ def main() -> int:
         default="realistic",
         help="the plant's friction: the realistic preset's, or the same without breakaway (static = coulomb)",
     )
+    parser.add_argument(
+        "--plant-substeps",
+        type=int,
+        default=1,
+        help="plant steps per 1 ms tick (the plant's own time-stepping error shrinks with it)",
+    )
     args = parser.parse_args()
+    if args.plant_substeps < 1:
+        parser.error(f"--plant-substeps must be a whole number >= 1, got {args.plant_substeps}")
     robots, evaluations = (["scara"], 300) if args.quick else (args.robots, 3000)
-    outcomes = [run(name, evaluations, args.friction) for name in robots]
+    outcomes = [run(name, evaluations, args.friction, args.plant_substeps) for name in robots]
     print("\nworst held-out joint error: " + ", ".join(f"{o['name']} {100 * o['worst']:.2f} %" for o in outcomes))
     return 0
 

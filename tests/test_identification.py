@@ -307,12 +307,42 @@ def test_a_non_physical_model_is_not_written(tmp_path, scara):
 
 def test_prepare_keeps_the_equations_where_joints_move(scara, truth, excitation):
     log, _ = exact_log(truth, excitation, FRICTION)
-    data = prepare(scara, log, decimation=2)
+    data = prepare(scara, log, decimation=2, guard=0.0)
     assert data.rows.any(axis=0).all()
     speed = np.abs(data.velocity)
     assert np.all(speed[data.rows] >= 0.1) and np.all(speed[~data.rows] < 0.1)
     full, _, _ = full_system(scara, data)
     assert full.shape[1] == 28
+
+
+def test_prepare_drops_the_equations_within_the_guard_of_a_slow_sample(scara, truth, excitation):
+    """Each kept equation is at least ``guard`` from the joint's slow samples; each dropped one within it."""
+    log, _ = exact_log(truth, excitation, FRICTION)
+    guard, decimation = 0.07, 2
+    data = prepare(scara, log, decimation=decimation, guard=guard)
+    moving = prepare(scara, log, decimation=decimation, guard=0.0).rows
+    assert np.all(moving[data.rows]) and data.rows.sum() < 0.9 * moving.sum()
+    step = decimation * (log.t[1] - log.t[0])  # the kept samples see the full-rate slow ones to within a step
+    for j in range(scara.nv):
+        slow_times = data.t[~moving[:, j]]
+        distance = np.abs(data.t[:, None] - slow_times[None, :]).min(axis=1)
+        assert np.all(distance[data.rows[:, j]] > guard - step)
+        assert np.all(distance[~data.rows[:, j]] <= guard + step)
+
+
+@pytest.mark.parametrize(("cutoff", "order"), [(10.0, 4), (20.0, 4), (10.0, 8), (3.0, 2)])
+def test_the_filter_reach_is_where_its_zero_phase_response_falls_to_a_percent(cutoff, order):
+    """filtfilt's impulse response is the one-pass response's autocorrelation: computed that way instead."""
+    import scipy.signal
+
+    period = 1e-3
+    b, a = scipy.signal.butter(order, cutoff * 2 * period)
+    impulse = np.zeros(20000)
+    impulse[0] = 1.0
+    one_pass = scipy.signal.lfilter(b, a, impulse)
+    autocorrelation = np.correlate(one_pass, one_pass, mode="full")[one_pass.size - 1 :]
+    expected = np.flatnonzero(np.abs(autocorrelation) > 0.01 * autocorrelation[0]).max() * period
+    assert ZeroPhaseFilter(cutoff=cutoff, order=order).reach(period) == pytest.approx(expected, abs=1.5 * period)
 
 
 # ------------------------------------------------------------------- friction in the model term

@@ -28,7 +28,11 @@ def result(scara):
 
 
 def rnea_with_friction(robot, data) -> np.ndarray:
-    """Torque at the data's states by Pinocchio's RNEA (armature included) plus the friction the model believes in."""
+    """Torque at the data's states by Pinocchio's RNEA (armature included) plus the friction the model believes in.
+
+    Its Coulomb part acts along the data's filtered direction: the held-out torque it is compared
+    with went through the same filter.
+    """
     model, pin_data = robot.model, robot.model.createData()
     torque = np.array(
         [
@@ -37,7 +41,8 @@ def rnea_with_friction(robot, data) -> np.ndarray:
         ]
     )
     friction = robot.friction
-    return torque + friction.viscous * data.velocity + friction.coulomb * np.sign(data.velocity) + friction.offset
+    assert data.direction is not None
+    return torque + friction.viscous * data.velocity + friction.coulomb * data.direction + friction.offset
 
 
 # ------------------------------------------------------------------------ the result's held-out fields

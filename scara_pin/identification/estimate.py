@@ -6,12 +6,20 @@ zero phase, the magnitude response squared, order ``2 n``), then velocities and 
 central differences (:func:`numpy.gradient`) of the filtered positions. Filtering the torque
 alike keeps the equation ``tau = Y(q, v, a) theta`` consistent on the low-passed signals (the
 filter is linear; the regressor's nonlinearity in ``q, v`` is slow at the excitation's frequencies).
+One column is not slow: the Coulomb column ``sgn(v)`` steps at every reversal, where the torque
+that balanced it was smeared by the filter over tens of milliseconds. That column is therefore
+filtered too (parallel filtering: ``filter(sgn(v))``, the same filter on both sides of the
+equation), which took the SCARA's armature error from 5 % to 3 % on the realistic plant.
 The first and last ``edge`` seconds, where the filter's start-up transients sit, are dropped.
 
 Rows: each sample gives one equation per joint. Joint ``j``'s equation is dropped where
 ``|v_j|`` is below ``velocity_threshold`` (0.1 rad/s, 0.01 m/s): there the real friction has a
 breakaway (Stribeck) part the identified form ``viscous v + coulomb sgn(v) + offset`` does not
-have, and at rest its torque is anything within the breakaway level.
+have, and at rest (sticking) its torque is anything within the breakaway level. The filtered
+torque carries that friction into the neighbouring samples too, as far as the filter reaches
+(:meth:`ZeroPhaseFilter.reach`: where its impulse response stays above 1 % of its peak, 0.18 s
+at 10 Hz), so the equations within ``guard`` (default that reach) of a dropped sample are dropped
+as well. The held-out validation keeps every moving sample (``guard = 0``).
 
 Estimators on the base regressor ``W`` (:class:`~scara_pin.identification.regressor.BaseParameters`):
 :func:`least_squares` (ordinary, and weighted by each joint's residual variance as Gautier's
@@ -29,6 +37,7 @@ from typing import NamedTuple
 
 import numpy as np
 import scipy.linalg
+import scipy.ndimage
 import scipy.signal
 
 from ..errors import InvalidArgument, InvalidLog, MissingDependency, NotIdentifiable
@@ -42,6 +51,7 @@ __all__ = [
     "ZeroPhaseFilter",
     "check_excited",
     "consistent_estimate",
+    "data_regressor",
     "least_squares",
     "prepare",
     "pseudo_inertia",
@@ -119,12 +129,25 @@ class ZeroPhaseFilter:
             f"central differences; {self.edge:g} s dropped at each end"
         )
 
-    def apply(self, period: float, signal: np.ndarray) -> np.ndarray:
-        """``signal`` (samples along axis 0) low-passed without phase lag."""
+    def reach(self, period: float) -> float:
+        """How far [s] one sample spreads: where the zero-phase impulse response exceeds 1 % of its peak."""
+        b, a = self._coefficients(period)
+        half = max(math.ceil(8.0 / (self.cutoff * period)), 8)  # 8 cutoff periods: past the 1 % tail of order 8
+        impulse = np.zeros(2 * half + 1)
+        impulse[half] = 1.0
+        response = np.abs(scipy.signal.filtfilt(b, a, impulse))
+        return float(np.flatnonzero(response > 0.01 * response.max()).max() - half) * period
+
+    def _coefficients(self, period: float) -> tuple[np.ndarray, np.ndarray]:
+        """The Butterworth ``(b, a)`` at a sample ``period`` [s]."""
         nyquist = 0.5 / period
         if self.cutoff >= nyquist:
             raise InvalidArgument(f"filter cutoff {self.cutoff:g} Hz must be below the log's Nyquist {nyquist:g} Hz")
-        b, a = scipy.signal.butter(self.order, self.cutoff / nyquist)
+        return scipy.signal.butter(self.order, self.cutoff / nyquist)
+
+    def apply(self, period: float, signal: np.ndarray) -> np.ndarray:
+        """``signal`` (samples along axis 0) low-passed without phase lag."""
+        b, a = self._coefficients(period)
         return scipy.signal.filtfilt(
             b, a, signal, axis=0, padtype="odd", padlen=min(3 * max(len(a), len(b)), signal.shape[0] - 1)
         )
@@ -145,6 +168,8 @@ class IdentificationData(NamedTuple):
         torque: the filtered torque that acted ``(samples, nv)``.
         rows: ``(samples, nv)`` booleans: joint j's equation at sample k is used.
         filter: how the states were obtained.
+        direction: the Coulomb column, ``sgn(v)`` through the same filter as the torque
+            ``(samples, nv)``; ``None``: ``sgn(velocity)`` (exact data, nothing filtered).
     """
 
     t: np.ndarray
@@ -154,6 +179,7 @@ class IdentificationData(NamedTuple):
     torque: np.ndarray
     rows: np.ndarray
     filter: ZeroPhaseFilter
+    direction: np.ndarray | None = None
 
 
 def prepare(
@@ -163,6 +189,7 @@ def prepare(
     filter: ZeroPhaseFilter | None = None,
     velocity_threshold: float = 0.1,
     decimation: int = 5,
+    guard: float | None = None,
 ) -> IdentificationData:
     """Filter a log, differentiate it and choose its equations (see the module docstring).
 
@@ -173,18 +200,24 @@ def prepare(
         velocity_threshold: below this speed a joint's equation is dropped [rad/s].
         decimation: keep every n-th sample after filtering (the filter removed what lies above
             the new Nyquist frequency; neighbouring samples add no information, only cost).
+        guard: a joint's equations this close [s] to one of its dropped samples are dropped too
+            (default the filter's :meth:`~ZeroPhaseFilter.reach`; 0 keeps every moving sample).
 
     Raises:
+        InvalidArgument: a guard that is not a finite number >= 0.
         InvalidLog: a log that is not finite, truncated or not uniformly sampled.
     """
     log.check(robot.nv)
     filter = ZeroPhaseFilter() if filter is None else filter
     if isinstance(decimation, bool) or not isinstance(decimation, int) or decimation < 1:
         raise InvalidArgument(f"decimation must be a whole number >= 1, got {decimation!r}")
+    if guard is not None and not (is_real_number(guard) and 0 <= guard < math.inf):
+        raise InvalidArgument(f"guard must be a finite number >= 0 [s], got {guard!r}")
     t = np.asarray(log.t, dtype=float)
     period = float(np.mean(np.diff(t)))
     q, v, a = filter.differentiate(period, np.asarray(log.position, dtype=float))
     torque = filter.apply(period, np.asarray(log.torque, dtype=float))
+    direction = filter.apply(period, np.sign(v))
     edge = math.ceil(filter.edge / period)
     kept = np.arange(edge, t.size - edge, decimation)
     if kept.size < MINIMUM_SAMPLES:
@@ -193,15 +226,23 @@ def prepare(
             f"{decimation}; identification needs at least {MINIMUM_SAMPLES} (the log is {t[-1] - t[0]:.3g} s long)"
         )
     threshold = velocity_threshold * np.where(prismatic_mask(robot), 0.1, 1.0)
-    rows = np.abs(v[kept]) >= threshold
-    return IdentificationData(t[kept], q[kept], v[kept], a[kept], torque[kept], rows, filter)
+    slow = np.abs(v) < threshold
+    reach = round((filter.reach(period) if guard is None else guard) / period)
+    if reach > 0 and slow.any():  # widen every slow stretch by the reach, at the full rate
+        slow = scipy.ndimage.maximum_filter1d(slow, size=2 * reach + 1, axis=0, mode="constant", cval=False)
+    return IdentificationData(t[kept], q[kept], v[kept], a[kept], torque[kept], ~slow[kept], filter, direction[kept])
+
+
+def data_regressor(robot: Robot, data: IdentificationData) -> np.ndarray:
+    """The full regressor at the data's states, with its filtered Coulomb column where it has one."""
+    return regressor(robot, data.position, data.velocity, data.acceleration, direction=data.direction)
 
 
 def base_system(
     base: BaseParameters, robot: Robot, data: IdentificationData
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(W, tau, joint)``: the base regressor's used rows, their torques and which joint each row is."""
-    full = regressor(robot, data.position, data.velocity, data.acceleration)
+    full = data_regressor(robot, data)
     mask = data.rows
     joints = np.broadcast_to(np.arange(robot.nv), mask.shape)[mask]
     return base.columns(full)[mask], data.torque[mask], joints
@@ -209,7 +250,7 @@ def base_system(
 
 def full_system(robot: Robot, data: IdentificationData) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(Y, tau, joint)`` as :func:`base_system` with every full parameter's column."""
-    full = regressor(robot, data.position, data.velocity, data.acceleration)
+    full = data_regressor(robot, data)
     mask = data.rows
     joints = np.broadcast_to(np.arange(robot.nv), mask.shape)[mask]
     return full[mask], data.torque[mask], joints

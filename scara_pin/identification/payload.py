@@ -25,9 +25,9 @@ import scipy.linalg
 from ..errors import NotIdentifiable
 from ..robot import Friction, Robot
 from ._threads import single_thread
-from .estimate import MotionLog, ZeroPhaseFilter, prepare
+from .estimate import MotionLog, ZeroPhaseFilter, data_regressor, prepare
 from .model import BodyInertial
-from .regressor import INERTIAL_KINDS, parameter_vector, regressor
+from .regressor import INERTIAL_KINDS, parameter_vector
 
 __all__ = ["PayloadEstimate", "estimate_payload"]
 
@@ -91,7 +91,7 @@ def estimate_payload(
     theta = parameter_vector(robot, friction)
     body, tool_map = _tool_map(robot)
     with single_thread():
-        full = regressor(robot, data.position, data.velocity, data.acceleration)
+        full = data_regressor(robot, data)
         residual = (data.torque - full @ theta)[data.rows]
         matrix = (full[..., 10 * body : 10 * body + 10] @ tool_map)[data.rows]
         norms = np.linalg.norm(matrix, axis=0)

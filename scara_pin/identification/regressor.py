@@ -82,7 +82,7 @@ def _coordinates_columns(robot: Robot, positions, velocities, accelerations) -> 
     return positions, velocities, accelerations
 
 
-def regressor(robot: Robot, positions, velocities, accelerations) -> np.ndarray:
+def regressor(robot: Robot, positions, velocities, accelerations, *, direction=None) -> np.ndarray:
     """``Y`` at each sample, shape ``(samples, nv, parameters)``: ``tau[k] = Y[k] @ parameter_vector(...)``.
 
     Args:
@@ -90,6 +90,8 @@ def regressor(robot: Robot, positions, velocities, accelerations) -> np.ndarray:
         positions: joint coordinates, ``(samples, nv)`` [rad or m] (angles for continuous joints).
         velocities: ``(samples, nv)`` [rad/s or m/s].
         accelerations: ``(samples, nv)`` [rad/s^2 or m/s^2].
+        direction: the Coulomb column ``(samples, nv)`` in place of ``sgn(velocities)`` (the
+            filtered sign, :func:`~scara_pin.identification.estimate.prepare`).
 
     Raises:
         InvalidArgument: wrong shapes or values that are not finite.
@@ -106,7 +108,7 @@ def regressor(robot: Robot, positions, velocities, accelerations) -> np.ndarray:
     joints = np.arange(nv)
     out[:, joints, inertial + joints] = accelerations
     out[:, joints, inertial + nv + joints] = velocities
-    out[:, joints, inertial + 2 * nv + joints] = np.sign(velocities)
+    out[:, joints, inertial + 2 * nv + joints] = np.sign(velocities) if direction is None else direction
     out[:, joints, inertial + 3 * nv + joints] = 1.0
     return out
 

@@ -13,8 +13,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..robot import Robot
-from .estimate import IdentificationData
-from .regressor import regressor
+from .estimate import IdentificationData, data_regressor
 
 __all__ = ["Validation", "predicted_torque", "prediction_error", "validate"]
 
@@ -52,7 +51,7 @@ class Validation(NamedTuple):
 
 def predicted_torque(robot: Robot, theta: np.ndarray, data: IdentificationData) -> np.ndarray:
     """The torque the full parameter vector ``theta`` predicts at the data's states ``(samples, nv)``."""
-    return regressor(robot, data.position, data.velocity, data.acceleration) @ theta
+    return data_regressor(robot, data) @ theta
 
 
 def prediction_error(measured: np.ndarray, predicted: np.ndarray, moving: np.ndarray) -> np.ndarray:

@@ -84,6 +84,7 @@ def record(
     trajectory: Trajectory,
     *,
     control_period: float = 1e-3,
+    plant_substeps: int = 1,
     settle: float = 0.5,
     kp=2500.0,
     kd=100.0,
@@ -104,6 +105,7 @@ def record(
             the move's start.
         trajectory: the move (it starts where the arm is, at rest).
         control_period: [s].
+        plant_substeps: plant steps per period on a simulated arm (a Robot or Plant).
         settle: logged time after the move ends [s].
         kp: the computed-torque position gain [1/s^2] (stiff: the realistic plant's breakaway friction
             must not stall a joint long enough to trip the tracking guard).
@@ -121,7 +123,9 @@ def record(
     if torque not in ("applied", "commanded"):
         raise InvalidArgument(f"torque must be 'applied' or 'commanded', got {torque!r}")
     if isinstance(arm, (Robot, Plant)):
-        driver: Any = SimulatedDriver(arm, control_period=control_period, initial_position=trajectory.start)
+        driver: Any = SimulatedDriver(
+            arm, control_period=control_period, initial_position=trajectory.start, plant_substeps=plant_substeps
+        )
     else:
         driver = arm
     controller = ComputedTorqueController(robot, kp=kp, kd=kd)
@@ -305,7 +309,12 @@ def estimate_model(
     identified_torque: np.ndarray | None = None
     if validation_log is not None:
         held_out = prepare(
-            robot, validation_log, filter=data.filter, velocity_threshold=velocity_threshold, decimation=decimation
+            robot,
+            validation_log,
+            filter=data.filter,
+            velocity_threshold=velocity_threshold,
+            decimation=decimation,
+            guard=0.0,  # every moving sample: the error a user of the model meets
         )
         nominal = parameter_vector(robot)
         validation = validate(robot, nominal, theta, held_out)

@@ -1,6 +1,15 @@
 """The simulated plant: the rigid body, and the effects the controller's model leaves out."""
 
-from .effects import ActuatorLag, ComputationDelay, Encoder, JointFriction, project_box_velocity, shrink
+from .effects import (
+    ActuatorLag,
+    ComputationDelay,
+    Encoder,
+    JointFriction,
+    phi1,
+    project_box_velocity,
+    shrink,
+    viscous_step,
+)
 from .plant import (
     FRICTION_KEYS,
     PLANT_PRESETS,
@@ -28,8 +37,10 @@ __all__ = [
     "PlantSpec",
     "RigidBodyPlant",
     "check_plant_field",
+    "phi1",
     "plant_preset",
     "project_box_velocity",
     "realistic_rule",
     "shrink",
+    "viscous_step",
 ]
