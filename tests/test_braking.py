@@ -58,6 +58,8 @@ but the lightest last joints, whose stop lasts one tick inside the drive's 1 ms 
 lag spreads the step from the servo's friction-cancelling torque to the braking one over three
 ticks, where the braking model takes it as a delay (UR5e wrist 3: 0.877, the iiwa's joint 7: 0.912)."""
 
+_robots: dict[tuple[str, bool], scara_pin.Robot] = {}
+
 
 def _robot(name: str, known_friction: bool = False) -> scara_pin.Robot:
     """Arm ``name``; with ``known_friction`` its model believes in the realistic plant's friction.
