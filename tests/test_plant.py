@@ -177,6 +177,74 @@ def test_viscous_and_coulomb_decay_meet_the_closed_form(wheel, coupled):
     assert v == 0.0
 
 
+@pytest.mark.parametrize("h", [1e-3, 0.2])
+def test_viscous_friction_under_a_held_torque_is_exact_at_any_step(wheel, h):
+    """I v' = tau - b v: v = tau/b + (v0 - tau/b) e^(-b t / I), also at b h / I = 1.6 (h = 0.2 s)."""
+    b, tau, v0 = 4.0, 3.0, -2.0
+    _, v = run_plant(Plant(wheel, friction=JointFriction(wheel, viscous=b)), tau, 2.0, h, v0=v0)
+    assert v == pytest.approx(tau / b + (v0 - tau / b) * np.exp(-b / WHEEL_INERTIA * 2.0), rel=1e-12)
+
+
+def test_a_joint_held_by_dry_friction_does_not_creep_under_viscous_friction(wheel):
+    """From rest under 0.9 of the breakaway, with viscous friction too: not one bit of motion."""
+    friction = JointFriction(wheel, viscous=0.8, coulomb=1.5, static=2.0)
+    q, v = run_plant(Plant(wheel, friction=friction), 1.8, 1.0, 1e-3, q0=0.3)
+    assert (q, v) == (0.3, 0.0)
+
+
+def _damped_run(robot, plant, period, substeps):
+    q, v = robot.configuration(np.array([0.3, -0.8])), np.array([2.0, -3.0])
+    for k in range(round(0.4 / period)):
+        t = k * period
+        q, v = plant.advance(q, v, np.array([40 * np.sin(7 * t), 10 * np.cos(5 * t)]), period, substeps)
+    return np.concatenate([q, v])
+
+
+def test_the_coupled_arm_with_viscous_friction_converges_at_second_order(scara):
+    """Halving the plant step quarters the error (the frictionless step, then damping, halved it)."""
+    robot = scara.with_armature(np.array([0.05, 0.17]))
+    plant = Plant(robot, friction=JointFriction(robot, viscous=[30.0, 12.0]))  # b h / H up to 0.08 at 2 ms
+    reference = _damped_run(robot, plant, 2e-3, 256)
+    errors = [np.abs(_damped_run(robot, plant, 2e-3, n) - reference).max() for n in (1, 2, 4)]
+    ratios = np.array(errors[:-1]) / np.array(errors[1:])
+    assert np.all(ratios > 3.6), ratios  # measured 4.00
+
+
+def test_the_plant_log_meets_the_continuous_equation_of_motion(scara):
+    """Identification as an independent check: exact positions of an open-loop run with viscous
+    friction, central differences, least squares on the regressor. The parameters come back within
+    0.05 % (measured 0.003 %; damping after a frictionless step gave armature[joint2] +0.7 %)."""
+    from scara_pin.identification import Friction, base_parameters, parameter_vector, regressor
+
+    truth = scara.with_armature(np.array([0.0, 0.168]))
+    viscous = np.array([6.66, 3.14])
+    plant = Plant(truth, friction=JointFriction(truth, viscous=viscous))
+    h, count = 1e-3, 6000
+    t = np.arange(count) * h
+    torque = np.column_stack(
+        [
+            40 * np.sin(2 * np.pi * 0.5 * t) + 15 * np.sin(2 * np.pi * 1.7 * t + 1),
+            12 * np.sin(2 * np.pi * 0.8 * t + 0.3),
+        ]
+    )
+    q, v, positions = truth.configuration(np.zeros(2)), np.zeros(2), []
+    for k in range(count):
+        positions.append(truth.coordinates(q))
+        q, v = plant.advance(q, v, torque[k], h, 1)
+    position = np.array(positions)
+    acceleration = (position[2:] - 2 * position[1:-1] + position[:-2]) / h**2
+    velocity = (position[2:] - position[:-2]) / (2 * h)
+    acting = 0.5 * (torque[1:-1] + torque[:-2])  # the held torques either side of the sample
+    rows = slice(1000, None, 3)
+    base = base_parameters(scara)
+    matrix = base.columns(regressor(scara, position[1:-1][rows], velocity[rows], acceleration[rows]))
+    estimate = np.linalg.lstsq(matrix.reshape(-1, base.size), acting[rows].reshape(-1), rcond=None)[0]
+    zero = np.zeros(2)
+    expected = base.from_full(parameter_vector(truth, Friction(viscous, zero, zero)))
+    significant = np.abs(expected) > 1e-9
+    np.testing.assert_allclose(estimate[significant], expected[significant], rtol=5e-4)
+
+
 def test_urdf_dynamics_give_the_friction(wheel):
     friction = JointFriction.from_urdf(wheel)
     assert (friction.viscous.tolist(), friction.coulomb.tolist()) == ([0.4], [1.5])

@@ -2,9 +2,11 @@
 
 from .effects import (
     ActuatorLag,
+    BatchFlow,
     ComputationDelay,
     Encoder,
     JointFriction,
+    ViscousFlow,
     phi1,
     project_box_velocity,
     shrink,
@@ -29,6 +31,7 @@ __all__ = [
     "PRESET_FIELDS",
     "REALISTIC_SCARA",
     "ActuatorLag",
+    "BatchFlow",
     "ComputationDelay",
     "Encoder",
     "Integrator",
@@ -36,6 +39,7 @@ __all__ = [
     "Plant",
     "PlantSpec",
     "RigidBodyPlant",
+    "ViscousFlow",
     "check_plant_field",
     "phi1",
     "plant_preset",

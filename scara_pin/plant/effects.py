@@ -12,18 +12,23 @@ force in ``[-Fs, Fs]``. An explicit force at the integrator's stages would chatt
 velocity; instead, as time-stepping simulators do, the rigid body is stepped without friction to
 a free velocity ``v_free``, and the velocity after the step solves ``H v' = f - b v - lambda``
 over it (``f h = H (v_free - v0)``), ``lambda_i`` in ``F_i(v) [-1, 1]``, ``lambda_i = F_i sgn(v_i)``
-where ``v_i != 0``. The viscous part is integrated exactly over the step (``H`` and the
-frictionless force held): ``e^(-H^-1 B h)`` through the generalised eigenvectors of ``(B, H)``
-(:func:`viscous_step`), so a joint coasting on viscous friction alone decays as ``e^(-b t / H)``
-at any step (an implicit Euler step, ``(H + h B) v = H v_free``, under-damped light joints by
-up to a fifth of the speed they shed in a millisecond). The dry impulse acts through the same
-step's mobility ``W``: per joint that is a soft-thresholding (:func:`shrink`); coupled through
-``H`` it is a small box problem in the friction impulse, solved exactly by an active set
-(:func:`project_box_velocity`). Sticking is then exact at any step: a joint
-whose free velocity the friction can cancel within the step stops exactly. The Stribeck level
-``F_i`` is taken at the step's starting velocity (semi-implicit), so a joint at rest meets its
-full breakaway level. The velocity change is applied as a
-constant force over the step, so positions move by ``h / 2 (v - v_free)`` more. What is exact:
+where ``v_i != 0``. The viscous part is not left to that projection: with the RK4 integrator
+it is integrated inside the rigid-body step (:meth:`~scara_pin.plant.rigid_body.RigidBodyPlant.step_damped`,
+an integrating-factor RK4 whose stiff part ``-H^-1 B v`` flows exactly, :class:`ViscousFlow`),
+second order on a coupled arm and exact on a single joint under a held torque at any ``b h / H``.
+An implicit Euler step, ``(H + h B) v = H v_free``, under-damped light joints (a fifth of the
+speed they shed in a millisecond), and damping after a frictionless step left a first-order
+coupling error (an apparent 0.7 % of the SCARA's ``armature[joint2]`` at 1 ms); with the
+semi-implicit Euler integrator the viscous flow still follows the step (:func:`viscous_step`).
+The dry impulse then acts through the same step's mobility ``W``: per joint that is a
+soft-thresholding (:func:`shrink`); coupled through ``H`` it is a small box problem in the
+friction impulse, solved exactly by an active set (:func:`project_box_velocity`). Sticking is
+then exact at any step: a joint whose free velocity the friction can cancel within the step
+stops exactly. The Stribeck level ``F_i`` is taken at the step's starting velocity
+(semi-implicit), so a joint at rest meets its full breakaway level. The velocity change is
+applied as a constant force over the step, so positions move by ``h / 2 (v - v_free)`` more
+(with viscous friction, by the share :meth:`ViscousFlow.position_share` gives: ``h / 2`` to
+first order). What is exact:
 a stuck joint's velocity is exactly zero, and on a single joint (or any joint whose frictionless
 stage accelerations are equal) its position does not move by one bit. On a coupled arm the RK4
 stages of a stuck joint see the other joints move, and with ``a1 ... a4`` its frictionless stage
@@ -52,9 +57,11 @@ from ..robot import Robot
 
 __all__ = [
     "ActuatorLag",
+    "BatchFlow",
     "ComputationDelay",
     "Encoder",
     "JointFriction",
+    "ViscousFlow",
     "phi1",
     "project_box_velocity",
     "shrink",
@@ -73,10 +80,96 @@ def phi1(x: np.ndarray) -> np.ndarray:
         return np.where(x > 0.0, -np.expm1(-x) / np.where(x > 0.0, x, 1.0), 1.0)
 
 
+class ViscousFlow:
+    """The flow of ``v' = a - A v``, ``A = H^-1 B``, with ``H`` held: the viscous friction of one plant step.
+
+    Built from the generalised eigenvectors of ``B x = mu H x`` (``X' H X = I``, LAPACK's dsygv):
+    ``e^(-A t) = X e^(-mu t) X' H`` and ``phi1(A t) H^-1 = X phi1(mu t) X'``, where
+    ``phi1(x) = (1 - e^(-x)) / x``. For one arm's ``(nv,)`` vectors; :meth:`of` gives a batch's.
+
+    Args:
+        inertia: ``H`` (nv x nv, symmetric positive definite).
+        viscous: ``b`` per joint (``B = diag(b)``, >= 0).
+    """
+
+    def __init__(self, inertia: np.ndarray, viscous: np.ndarray) -> None:
+        self.rates, self.vectors = _generalised_eigen(np.asarray(viscous, dtype=float), inertia)
+        self.weighted = self.vectors.T @ inertia  # X' H = X^-1
+
+    @staticmethod
+    def of(inertia: np.ndarray, viscous: np.ndarray) -> ViscousFlow | BatchFlow:
+        """The flow for one arm (``inertia`` of ``(nv, nv)``) or a batch (``(batch, nv, nv)``)."""
+        if inertia.ndim == 2:
+            return ViscousFlow(inertia, viscous)
+        return BatchFlow(
+            [ViscousFlow(H, b) for H, b in zip(inertia, np.broadcast_to(viscous, inertia.shape[:-1]), strict=True)]
+        )
+
+    def propagate(self, t: float, velocity: np.ndarray, acceleration: np.ndarray) -> np.ndarray:
+        """``v(t)`` from ``velocity`` under the held frictionless ``acceleration``: ``e^(-A t) v + t phi1(A t) a``."""
+        decay = self.rates * t
+        weighted = self.weighted
+        return self.vectors @ (np.exp(-decay) * (weighted @ velocity) + t * phi1(decay) * (weighted @ acceleration))
+
+    def rate(self, velocity: np.ndarray) -> np.ndarray:
+        """``A v = H^-1 B v`` with this flow's ``H``."""
+        return self.vectors @ (self.rates * (self.weighted @ velocity))
+
+    def mobility(self, t: float) -> np.ndarray:
+        """``W = phi1(A t) H^-1``: an impulse ``p`` as a constant force over ``t`` changes ``v(t)`` by ``-W p``."""
+        return (self.vectors * phi1(self.rates * t)) @ self.vectors.T
+
+    def position_share(self, h: float, change: np.ndarray) -> np.ndarray:
+        """The position change over ``h`` of an impulse that changed ``v(h)`` by ``change``.
+
+        By the same quadrature as :meth:`RigidBodyPlant.step_damped` takes of the stage
+        velocities (``h/6 (v1 + 2 v2 + 2 v3 + v4)``): the impulse's share of the velocity is
+        ``-(t phi1(A t) H^-1 p) / h`` at ``t``, so the position moves by
+        ``(h/6) X r X' H change`` with ``r = (2 phi1(mu h / 2) + phi1(mu h)) / phi1(mu h)``
+        (``h/2 change`` without viscous friction, as a constant force gives). A joint that a dry
+        impulse holds at rest therefore does not move.
+        """
+        decay = self.rates * h
+        ratio = (2.0 * phi1(0.5 * decay) + phi1(decay)) / phi1(decay)
+        return self.vectors @ ((h / 6.0) * ratio * (self.weighted @ change))
+
+
+class BatchFlow:
+    """A batch's :class:`ViscousFlow`: each member's by exactly its own arithmetic (rows of ``(batch, nv)``)."""
+
+    def __init__(self, members: Sequence[ViscousFlow]) -> None:
+        self.members = list(members)
+
+    def propagate(self, t: float, velocity: np.ndarray, acceleration: np.ndarray) -> np.ndarray:
+        """Each member's :meth:`ViscousFlow.propagate`."""
+        rows = zip(self.members, velocity, acceleration, strict=True)
+        return np.array([member.propagate(t, v, a) for member, v, a in rows])
+
+    def rate(self, velocity: np.ndarray) -> np.ndarray:
+        """Each member's :meth:`ViscousFlow.rate`."""
+        return np.array([member.rate(v) for member, v in zip(self.members, velocity, strict=True)])
+
+    def mobility(self, t: float) -> np.ndarray:
+        """Each member's :meth:`ViscousFlow.mobility`, ``(batch, nv, nv)``."""
+        return np.array([member.mobility(t) for member in self.members])
+
+    def position_share(self, h: float, change: np.ndarray) -> np.ndarray:
+        """Each member's :meth:`ViscousFlow.position_share`."""
+        return np.array([member.position_share(h, c) for member, c in zip(self.members, change, strict=True)])
+
+
+def _generalised_eigen(viscous: np.ndarray, inertia: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(mu, X)`` of ``diag(viscous) X = H X diag(mu)``, ``X' H X = I``; ``mu`` >= 0."""
+    rates, vectors, info = _dsygv(np.diag(viscous), inertia)
+    if info != 0:  # H not positive definite to working precision: the dense generalised solver
+        rates, vectors = scipy.linalg.eigh(np.diag(viscous), inertia)
+    return np.maximum(rates, 0.0), vectors  # >= 0 up to round-off (B is positive semidefinite)
+
+
 def viscous_step(
     inertia: np.ndarray, viscous: np.ndarray, h: float, velocity: np.ndarray, free_velocity: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The exact step of ``H v' = f - B v`` over ``h``, ``f`` held, and what an impulse does to its end.
+    """The exact step of ``H v' = f - B v`` over ``h``, ``f`` and ``H`` held, and what an impulse does to its end.
 
     Args:
         inertia: ``H`` (nv x nv, symmetric positive definite), held over the step.
@@ -86,26 +179,18 @@ def viscous_step(
         free_velocity: ``v_free``, the frictionless velocity at its end: ``f h = H (v_free - v0)``.
 
     Returns:
-        ``(v_b, W)``: the velocity after the step with the viscous force, and the mobility ``W``
+        ``(v_b, W)``: the velocity after the step with the viscous force,
+        ``e^(-A h) v0 + phi1(A h) (v_free - v0)`` (:class:`ViscousFlow`), and the mobility ``W``
         (symmetric positive definite) with which a constant force of impulse ``p`` over the step
-        changes it by ``-W p``. With ``A = H^-1 B``,
-        ``v_b = e^(-A h) v0 + phi1(A h) (v_free - v0)`` and ``W = phi1(A h) H^-1``, where
-        ``phi1(x) = (1 - e^(-x)) / x``; both through the generalised eigenvectors ``B x = mu H x``
-        (``X' H X = I``): ``e^(-A h) = X e^(-mu h) X' H`` and ``W = X phi1(mu h) X'``. Without
-        viscous friction ``v_b = v_free`` and ``W = H^-1``; per joint ``v_b`` decays exactly as
-        ``e^(-b h / H)``, where an implicit Euler step ``v_free / (1 + b h / H)`` under-damps a
-        light joint (a joint with ``b h / H = 0.9`` kept 0.53 of its speed, not 0.41).
+        changes it by ``-W p``. Without viscous friction ``v_b = v_free`` and ``W = H^-1``; per
+        joint ``v_b`` decays exactly as ``e^(-b h / H)``, where an implicit Euler step
+        ``v_free / (1 + b h / H)`` under-damps a light joint (``b h / H = 0.9`` kept 0.53 of its
+        speed, not 0.41).
     """
     if not np.any(viscous > 0.0):
         return free_velocity, solve_spd(inertia, np.eye(free_velocity.size))
-    rates, vectors, info = _dsygv(np.diag(viscous), inertia)
-    if info != 0:  # H not positive definite to working precision: the dense generalised solver
-        rates, vectors = scipy.linalg.eigh(np.diag(viscous), inertia)
-    decay = np.maximum(rates, 0.0) * h  # >= 0 up to round-off (B is positive semidefinite)
-    kept = phi1(decay)
-    weighted = vectors.T @ inertia
-    v_b = vectors @ (np.exp(-decay) * (weighted @ velocity) + kept * (weighted @ (free_velocity - velocity)))
-    return v_b, (vectors * kept) @ vectors.T
+    flow = ViscousFlow(inertia, viscous)
+    return flow.propagate(h, velocity, (free_velocity - velocity) / h), flow.mobility(h)
 
 
 def project_box_velocity(velocity: np.ndarray, mobility: np.ndarray, threshold: np.ndarray) -> np.ndarray:
@@ -197,13 +282,40 @@ class JointFriction:
         """``f(v)`` for ``v != 0`` (0 where ``v = 0``: the set-valued part is the projection's)."""
         return self.viscous * velocity + self.level(velocity) * np.sign(velocity)
 
-    def project(self, inertia: np.ndarray, free_velocity: np.ndarray, h: float, velocity: np.ndarray) -> np.ndarray:
-        """The velocity after a step of ``h`` [s] whose frictionless result was ``free_velocity``.
+    @property
+    def damps(self) -> bool:
+        """Whether any joint has viscous friction."""
+        return bool(np.any(self.viscous > 0))
 
-        ``velocity`` is the one at the start of the step: the Stribeck level is taken there, so a
-        joint at rest meets its full breakaway level ``Fs``.
+    def project(
+        self,
+        inertia: np.ndarray | None,
+        free_velocity: np.ndarray,
+        h: float,
+        velocity: np.ndarray,
+        flow: ViscousFlow | BatchFlow | None = None,
+    ) -> np.ndarray:
+        """The velocity after a step of ``h`` [s] whose result without dry friction was ``free_velocity``.
+
+        Args:
+            inertia: ``H`` for the step (unused with ``flow``).
+            free_velocity: the step's end velocity without friction, or, with ``flow``, with the
+                viscous friction already integrated (:meth:`RigidBodyPlant.step_damped`).
+            h: the step [s].
+            velocity: the velocity at the start of the step: the Stribeck level is taken there,
+                so a joint at rest meets its full breakaway level ``Fs``.
+            flow: the step's viscous flow, when the rigid-body step integrated the viscous force.
         """
         threshold = h * self.level(velocity)
+        if flow is not None:
+            if self.coupled:
+                mobility = flow.mobility(h)
+                if free_velocity.ndim == 1:
+                    return project_box_velocity(free_velocity, mobility, threshold)
+                rows = zip(free_velocity, mobility, threshold, strict=True)
+                return np.array([project_box_velocity(v, w, c) for v, w, c in rows])
+            return shrink(free_velocity, threshold * np.diagonal(flow.mobility(h), axis1=-2, axis2=-1))
+        assert inertia is not None
         if self.coupled:
             if free_velocity.ndim == 1:
                 return project_box_velocity(*viscous_step(inertia, self.viscous, h, velocity, free_velocity), threshold)

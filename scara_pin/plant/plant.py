@@ -24,7 +24,7 @@ from ..errors import InvalidArgument
 from ..estimation import ESTIMATORS, estimator_for
 from ..robot import Robot, is_real_number
 from ..robot.variants import checked_mass_scale
-from .effects import ActuatorLag, ComputationDelay, Encoder, JointFriction
+from .effects import ActuatorLag, ComputationDelay, Encoder, JointFriction, ViscousFlow
 from .rigid_body import Integrator, RigidBodyPlant
 
 __all__ = [
@@ -372,8 +372,17 @@ class Plant:
         step = self.rigid_body.step
         if self.actuator is not None:
             decay, mean = self.actuator.coefficients(h)
+        friction = self.friction
+        damped = friction is not None and friction.damps and self.rigid_body.integrator is Integrator.RK4
         for _ in range(substeps):
             applied = torque if self.actuator is None else self.actuator.step(torque, decay, mean)
+            if damped:  # the viscous friction inside the RK4 stages; then the dry impulse
+                assert friction is not None
+                flow = ViscousFlow.of(self.rigid_body.dynamics.mass_matrix(q), friction.viscous)
+                q_next, v_damped = self.rigid_body.step_damped(q, v, applied, h, friction.viscous, flow)
+                v_next = friction.project(None, v_damped, h, v, flow=flow)
+                q, v = self.rigid_body.integrate(q_next, flow.position_share(h, v_next - v_damped), 1.0), v_next
+                continue
             q_next, v_free = step(q, v, applied, h)
             if self.friction is not None:
                 v_next = self.friction.project(self.rigid_body.dynamics.mass_matrix(q_next), v_free, h, v)

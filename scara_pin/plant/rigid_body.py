@@ -6,6 +6,9 @@ Two integrators:
   acceleration; configurations of continuous joints are advanced on their manifold by
   :func:`pinocchio.integrate`. The torque is held over the step (zero-order hold), so the
   right-hand side is smooth inside it and RK4 keeps its order.
+  With viscous friction, :meth:`RigidBodyPlant.step_damped` is the same four stages with the
+  stiff linear term ``-H^-1 B v`` integrated exactly (integrating factor): second order on a
+  coupled arm (an error ratio of 4.0 per halved step, measured), stable at any ``b h / H``.
 * :attr:`Integrator.SEMI_IMPLICIT_EULER`: ``v+ = v + h a(q, v)``, ``q+ = q + h v+`` (first
   order, symplectic for the unforced plant).
 """
@@ -14,12 +17,16 @@ from __future__ import annotations
 
 import enum
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..dynamics import Dynamics
 from ..errors import InvalidArgument
 from ..robot import Requirement, Robot
+
+if TYPE_CHECKING:
+    from .effects import BatchFlow, ViscousFlow
 
 __all__ = ["Integrator", "RigidBodyPlant"]
 
@@ -113,6 +120,58 @@ class RigidBodyPlant:
             a4 = aba(q + h * v3, v4, tau)
             q_next = q + (v + two * (v2 + v3) + v4) * sixth
         return q_next, v + (a1 + two * (a2 + a3) + a4) * sixth
+
+    def step_damped(
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        tau: np.ndarray,
+        step: float,
+        viscous: np.ndarray,
+        flow: ViscousFlow | BatchFlow,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """One RK4 step with viscous friction ``B = diag(viscous)``: an integrating-factor RK4.
+
+        ``v' = a(q, v) - A(q) v`` (``a`` frictionless, ``A = H^-1 B``) is split at the step's
+        start into the stiff linear part ``-A0 v`` (``A0`` at ``q``, integrated exactly by
+        ``flow``, :class:`~scara_pin.plant.effects.ViscousFlow`) and the rest,
+        ``N(q, v) = a(q, v) - A(q) v + A0 v`` (ABA under ``tau - B v``, plus ``A0 v``), taken at
+        four stages as in :meth:`_rk4`. A stage's velocity is the flow from ``v`` under the
+        previous stage's ``N`` held (``e^(-A0 t) v + t phi1(A0 t) N``), and the end velocity is the
+        flow under RK4's mean of the four; positions take RK4's mean of the stage velocities.
+        Without friction this is :meth:`_rk4`; on a single joint under a held torque ``N`` is
+        constant and the velocity exact for any ``b h / H``, so a stiff viscous term cannot make
+        it unstable. On a coupled arm, stepping the frictionless body first and damping it after
+        left an error of first order in ``h`` (an apparent 0.7 % of the SCARA's
+        ``armature[joint2]`` at 1 ms); this one is second order (the stage velocities take
+        ``phi1``, not Lawson's ``e^(-A0 t/2)`` weights, which lose stability's damping of a stiff
+        forced joint: with ``e^(-A0 h) = 0`` Lawson's end velocity is ``h N / 6``, not ``~0``).
+        """
+        aba = self._acceleration
+        half, h, sixth, two = self._step_constants(step)
+        propagate, rate = flow.propagate, flow.rate
+
+        def stage(q_stage: np.ndarray, v_stage: np.ndarray) -> np.ndarray:
+            return aba(q_stage, v_stage, tau - viscous * v_stage) + rate(v_stage)
+
+        a1 = stage(q, v)
+        v2 = propagate(0.5 * step, v, a1)
+        if self._continuous:
+            integrate = self._integrate
+            a2 = stage(integrate(q, v * half), v2)
+            v3 = propagate(0.5 * step, v, a2)
+            a3 = stage(integrate(q, v2 * half), v3)
+            v4 = propagate(step, v, a3)
+            a4 = stage(integrate(q, v3 * h), v4)
+            q_next = integrate(q, (v + two * (v2 + v3) + v4) * sixth)
+        else:
+            a2 = stage(q + half * v, v2)
+            v3 = propagate(0.5 * step, v, a2)
+            a3 = stage(q + half * v2, v3)
+            v4 = propagate(step, v, a3)
+            a4 = stage(q + h * v3, v4)
+            q_next = q + (v + two * (v2 + v3) + v4) * sixth
+        return q_next, propagate(step, v, (a1 + two * (a2 + a3) + a4) / 6.0)
 
     def _euler(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
         """One semi-implicit Euler step of length ``h`` [s]."""
