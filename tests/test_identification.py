@@ -8,7 +8,14 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from scara_pin.errors import InvalidLog, InvalidModelFile, InvalidReference, MissingDependency, NotIdentifiable
+from scara_pin.errors import (
+    InvalidArgument,
+    InvalidLog,
+    InvalidModelFile,
+    InvalidReference,
+    MissingDependency,
+    NotIdentifiable,
+)
 from scara_pin.identification import (
     ArmModel,
     FourierExcitation,
@@ -328,6 +335,14 @@ def test_prepare_drops_the_equations_within_the_guard_of_a_slow_sample(scara, tr
         distance = np.abs(data.t[:, None] - slow_times[None, :]).min(axis=1)
         assert np.all(distance[data.rows[:, j]] > guard - step)
         assert np.all(distance[~data.rows[:, j]] <= guard + step)
+
+
+def test_a_guard_that_leaves_a_moving_joint_no_equation_is_named(scara, truth, excitation):
+    log, _ = exact_log(truth, excitation, FRICTION)
+    with pytest.raises(NotIdentifiable, match=r"\['joint1', 'joint2'\] lies within the 3 s guard.*slower excitation"):
+        prepare(scara, log, guard=3.0)
+    with pytest.raises(InvalidArgument, match="guard must be a finite number >= 0"):
+        prepare(scara, log, guard=float("nan"))
 
 
 @pytest.mark.parametrize(("cutoff", "order"), [(10.0, 4), (20.0, 4), (10.0, 8), (3.0, 2)])

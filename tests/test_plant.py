@@ -200,14 +200,38 @@ def _damped_run(robot, plant, period, substeps):
     return np.concatenate([q, v])
 
 
-def test_the_coupled_arm_with_viscous_friction_converges_at_second_order(scara):
-    """Halving the plant step quarters the error (the frictionless step, then damping, halved it)."""
+@pytest.mark.parametrize(
+    "friction",
+    [{"viscous": [30.0, 12.0]}, {"coulomb": [3.0, 1.5]}, {"viscous": [30.0, 12.0], "coulomb": [3.0, 1.5]}],
+    ids=["viscous", "coulomb", "both"],
+)
+def test_the_coupled_arm_with_friction_converges_at_second_order(scara, friction):
+    """Halving the plant step quarters the error (the frictionless step, then friction, halved it).
+
+    Viscous: b h / H up to 0.08 at 2 ms. Coulomb: the joints slide without reversing (the last
+    step's dry force acts in the stages). Both: the two at once.
+    """
     robot = scara.with_armature(np.array([0.05, 0.17]))
-    plant = Plant(robot, friction=JointFriction(robot, viscous=[30.0, 12.0]))  # b h / H up to 0.08 at 2 ms
+    plant = Plant(robot, friction=JointFriction(robot, **friction))
     reference = _damped_run(robot, plant, 2e-3, 256)
     errors = [np.abs(_damped_run(robot, plant, 2e-3, n) - reference).max() for n in (1, 2, 4)]
     ratios = np.array(errors[:-1]) / np.array(errors[1:])
-    assert np.all(ratios > 3.6), ratios  # measured 4.00
+    assert np.all(ratios > 3.6), ratios  # measured 3.97-4.00
+
+
+def test_a_plant_run_twice_from_its_reset_is_the_same_run(scara):
+    """The dry force the stages carry from step to step is forgotten at reset."""
+    plant = PlantSpec(friction={"viscous": [6.0, 3.0], "coulomb": [9.0, 4.0]}, actuator_lag=2e-3).build(scara)
+    start = scara.configuration(np.array([0.1, 0.2]))
+
+    def run() -> np.ndarray:
+        plant.reset(start)
+        q, v = start, np.zeros(2)
+        for k in range(300):
+            q, v = plant.advance(q, v, np.array([30.0 * np.sin(10e-3 * k), -8.0]), 1e-3, 1)
+        return np.concatenate([q, v])
+
+    assert np.array_equal(run(), run())
 
 
 def test_the_plant_log_meets_the_continuous_equation_of_motion(scara):

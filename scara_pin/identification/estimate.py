@@ -206,6 +206,7 @@ def prepare(
     Raises:
         InvalidArgument: a guard that is not a finite number >= 0.
         InvalidLog: a log that is not finite, truncated or not uniformly sampled.
+        NotIdentifiable: the guard leaves a joint that moved no equation (named).
     """
     log.check(robot.nv)
     filter = ZeroPhaseFilter() if filter is None else filter
@@ -227,9 +228,19 @@ def prepare(
         )
     threshold = velocity_threshold * np.where(prismatic_mask(robot), 0.1, 1.0)
     slow = np.abs(v) < threshold
-    reach = round((filter.reach(period) if guard is None else guard) / period)
+    seconds = filter.reach(period) if guard is None else guard
+    reach = round(seconds / period)
     if reach > 0 and slow.any():  # widen every slow stretch by the reach, at the full rate
-        slow = scipy.ndimage.maximum_filter1d(slow, size=2 * reach + 1, axis=0, mode="constant", cval=False)
+        guarded = scipy.ndimage.maximum_filter1d(slow, size=2 * reach + 1, axis=0, mode="constant", cval=False)
+        lost = [j for j in range(robot.nv) if guarded[kept, j].all() and not slow[kept, j].all()]
+        if lost:
+            names = [robot.joint_names[j] for j in lost]
+            raise NotIdentifiable(
+                f"every moving sample of {names} lies within the {seconds:g} s guard of a slow one (the arm reverses "
+                "or rests too often for the filter's reach): give a slower excitation (a lower base frequency) or a "
+                "smaller guard"
+            )
+        slow = guarded
     return IdentificationData(t[kept], q[kept], v[kept], a[kept], torque[kept], ~slow[kept], filter, direction[kept])
 
 

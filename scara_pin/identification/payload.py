@@ -70,6 +70,7 @@ def estimate_payload(
     filter: ZeroPhaseFilter | None = None,
     velocity_threshold: float = 0.1,
     decimation: int = 5,
+    guard: float = 0.0,
     tolerance: float = 1e-4,
 ) -> PayloadEstimate:
     """The load at ``robot``'s tool from a move, ``robot`` being the arm's known model without it.
@@ -81,13 +82,17 @@ def estimate_payload(
         filter: as for :func:`~scara_pin.identification.prepare`.
         velocity_threshold: as for :func:`~scara_pin.identification.prepare`.
         decimation: as for :func:`~scara_pin.identification.prepare`.
+        guard: as for :func:`~scara_pin.identification.prepare`; none by default: a load is
+            re-identified from a short move whose reversals the filter's reach would leave
+            nothing of (the 2 s moves of the tests), and its ten parameters are fitted against
+            the model's known friction, where a full identification fits the friction itself.
         tolerance: relative rank threshold below which a load parameter counts as not excited.
 
     Raises:
         InvalidLog: a bad log.
         NotIdentifiable: the move excites not even the load's mass.
     """
-    data = prepare(robot, log, filter=filter, velocity_threshold=velocity_threshold, decimation=decimation)
+    data = prepare(robot, log, filter=filter, velocity_threshold=velocity_threshold, decimation=decimation, guard=guard)
     theta = parameter_vector(robot, friction)
     body, tool_map = _tool_map(robot)
     with single_thread():

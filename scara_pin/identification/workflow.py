@@ -256,6 +256,7 @@ def estimate_model(
     filter: ZeroPhaseFilter | None = None,
     velocity_threshold: float = 0.1,
     decimation: int = 5,
+    guard: float | None = None,
     weighted: bool = True,
     consistent: bool = True,
     base: BaseParameters | None = None,
@@ -269,6 +270,7 @@ def estimate_model(
         filter: see :func:`~scara_pin.identification.estimate.prepare`.
         velocity_threshold: see :func:`~scara_pin.identification.estimate.prepare`.
         decimation: see :func:`~scara_pin.identification.estimate.prepare`.
+        guard: see :func:`~scara_pin.identification.estimate.prepare`.
         weighted: also fit by weighted least squares (and weight the consistent fit alike).
         consistent: the physically consistent estimate (needs ``pip install scara_pin[identify]``).
         base: the base parameters (default :func:`~scara_pin.identification.regressor.base_parameters`).
@@ -282,7 +284,7 @@ def estimate_model(
     seconds: dict[str, float] = {}
     started = time.perf_counter()
     base = base_parameters(robot) if base is None else base
-    data = prepare(robot, log, filter=filter, velocity_threshold=velocity_threshold, decimation=decimation)
+    data = prepare(robot, log, filter=filter, velocity_threshold=velocity_threshold, decimation=decimation, guard=guard)
     with single_thread():
         matrix, torque, joint = base_system(base, robot, data)
         check_excited(matrix, [base.names[i] for i in base.independent])

@@ -62,6 +62,7 @@ __all__ = [
     "Encoder",
     "JointFriction",
     "ViscousFlow",
+    "box_impulse",
     "phi1",
     "project_box_velocity",
     "shrink",
@@ -111,6 +112,10 @@ class ViscousFlow:
         weighted = self.weighted
         return self.vectors @ (np.exp(-decay) * (weighted @ velocity) + t * phi1(decay) * (weighted @ acceleration))
 
+    def push(self, t: float, impulse: np.ndarray) -> np.ndarray:
+        """``W p``: what an impulse ``p`` as a constant force over ``t`` takes off ``v(t)``."""
+        return self.vectors @ (phi1(self.rates * t) * (self.vectors.T @ impulse))
+
     def rate(self, velocity: np.ndarray) -> np.ndarray:
         """``A v = H^-1 B v`` with this flow's ``H``."""
         return self.vectors @ (self.rates * (self.weighted @ velocity))
@@ -144,6 +149,10 @@ class BatchFlow:
         """Each member's :meth:`ViscousFlow.propagate`."""
         rows = zip(self.members, velocity, acceleration, strict=True)
         return np.array([member.propagate(t, v, a) for member, v, a in rows])
+
+    def push(self, t: float, impulse: np.ndarray) -> np.ndarray:
+        """Each member's :meth:`ViscousFlow.push`."""
+        return np.array([member.push(t, p) for member, p in zip(self.members, impulse, strict=True)])
 
     def rate(self, velocity: np.ndarray) -> np.ndarray:
         """Each member's :meth:`ViscousFlow.rate`."""
@@ -209,14 +218,20 @@ def project_box_velocity(velocity: np.ndarray, mobility: np.ndarray, threshold: 
         tried first: every joint slides on the way it was going, ``p = c sgn(v_b)``; where the
         resulting ``v`` keeps those signs that is the (unique: ``W`` is positive definite) solution.
     """
+    return box_impulse(velocity, mobility, threshold)[0]
+
+
+def box_impulse(velocity: np.ndarray, mobility: np.ndarray, threshold: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`project_box_velocity`'s ``(v, p)``: the velocity and the dry impulse that gave it."""
     direction = np.sign(velocity)
-    v = velocity - mobility @ (threshold * direction)
+    impulse = threshold * direction
+    v = velocity - mobility @ impulse
     if (np.sign(v) == direction).all():  # consistent (a joint at zero with zero impulse included)
-        return v
+        return v, impulse
     impulse = solve_box_qp(mobility, -velocity, threshold)
     v = velocity - mobility @ impulse
     v[np.abs(impulse) < threshold] = 0.0  # inside its bound: stuck (a joint without friction slides freely)
-    return v
+    return v, impulse
 
 
 class JointFriction:
@@ -287,35 +302,43 @@ class JointFriction:
         """Whether any joint has viscous friction."""
         return bool(np.any(self.viscous > 0))
 
-    def project(
-        self,
-        inertia: np.ndarray | None,
-        free_velocity: np.ndarray,
-        h: float,
-        velocity: np.ndarray,
-        flow: ViscousFlow | BatchFlow | None = None,
-    ) -> np.ndarray:
-        """The velocity after a step of ``h`` [s] whose result without dry friction was ``free_velocity``.
+    def dry_step(
+        self, velocity: np.ndarray, flow: ViscousFlow | BatchFlow, h: float, start: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``(v, p)``: the velocity after a step whose result without dry friction was ``velocity``, and the impulse.
 
         Args:
-            inertia: ``H`` for the step (unused with ``flow``).
-            free_velocity: the step's end velocity without friction, or, with ``flow``, with the
-                viscous friction already integrated (:meth:`RigidBodyPlant.step_damped`).
+            velocity: the step's end velocity with the viscous friction and without the dry one.
+            flow: the step's viscous flow (its mobility carries the impulse to the velocity).
+            h: the step [s].
+            start: the velocity at the start of the step (the Stribeck level is taken there).
+        """
+        threshold = h * self.level(start)
+        mobility = flow.mobility(h)
+        if not self.coupled:  # per joint, through the mobility's diagonal (an approximation)
+            share = np.diagonal(mobility, axis1=-2, axis2=-1)
+            v = shrink(velocity, threshold * share)
+            return v, (velocity - v) / share
+        if velocity.ndim == 1:
+            return box_impulse(velocity, mobility, threshold)
+        pairs = [box_impulse(*row) for row in zip(velocity, mobility, threshold, strict=True)]
+        return np.array([v for v, _ in pairs]), np.array([p for _, p in pairs])
+
+    def project(self, inertia: np.ndarray, free_velocity: np.ndarray, h: float, velocity: np.ndarray) -> np.ndarray:
+        """The velocity after a step of ``h`` [s] whose frictionless result was ``free_velocity``.
+
+        The viscous flow follows the step (:func:`viscous_step`), then the dry impulse: for a
+        rigid-body step that did not integrate the friction itself (the semi-implicit Euler
+        plant; the RK4 plant integrates it inside its stages, :meth:`dry_step`).
+
+        Args:
+            inertia: ``H`` for the step.
+            free_velocity: the step's end velocity without friction.
             h: the step [s].
             velocity: the velocity at the start of the step: the Stribeck level is taken there,
                 so a joint at rest meets its full breakaway level ``Fs``.
-            flow: the step's viscous flow, when the rigid-body step integrated the viscous force.
         """
         threshold = h * self.level(velocity)
-        if flow is not None:
-            if self.coupled:
-                mobility = flow.mobility(h)
-                if free_velocity.ndim == 1:
-                    return project_box_velocity(free_velocity, mobility, threshold)
-                rows = zip(free_velocity, mobility, threshold, strict=True)
-                return np.array([project_box_velocity(v, w, c) for v, w, c in rows])
-            return shrink(free_velocity, threshold * np.diagonal(flow.mobility(h), axis1=-2, axis2=-1))
-        assert inertia is not None
         if self.coupled:
             if free_velocity.ndim == 1:
                 return project_box_velocity(*viscous_step(inertia, self.viscous, h, velocity, free_velocity), threshold)

@@ -300,6 +300,7 @@ class Plant:
         self.encoder = encoder
         self.delay_line = delay
         self.ideal = friction is None and actuator is None and encoder is None and delay is None
+        self._dry_impulse: np.ndarray | None = None  # the last plant step's dry-friction impulse
 
     @classmethod
     def stack(cls, plants: Sequence[Plant]) -> Plant:
@@ -336,6 +337,7 @@ class Plant:
             None if first.delay_line is None else ComputationDelay(first.delay_line.ticks, (out.batch, first.robot.nv))
         )
         out.ideal = first.ideal
+        out._dry_impulse = None
         return out
 
     def _effects_on(self) -> tuple:
@@ -347,7 +349,8 @@ class Plant:
         )
 
     def reset(self, q: np.ndarray) -> None:
-        """Forget the effects' state (lagged torque, velocity estimate, noise, delay line)."""
+        """Forget the effects' state (lagged torque, velocity estimate, noise, delay line, dry-friction force)."""
+        self._dry_impulse = None
         if self.actuator is not None:
             self.actuator.reset()
         if self.encoder is not None:
@@ -373,15 +376,16 @@ class Plant:
         if self.actuator is not None:
             decay, mean = self.actuator.coefficients(h)
         friction = self.friction
-        damped = friction is not None and friction.damps and self.rigid_body.integrator is Integrator.RK4
+        staged = friction is not None and self.rigid_body.integrator is Integrator.RK4
         for _ in range(substeps):
             applied = torque if self.actuator is None else self.actuator.step(torque, decay, mean)
-            if damped:  # the viscous friction inside the RK4 stages; then the dry impulse
+            if staged:  # friction inside the RK4 stages: the viscous flow, the last step's dry force
                 assert friction is not None
                 flow = ViscousFlow.of(self.rigid_body.dynamics.mass_matrix(q), friction.viscous)
-                q_next, v_damped = self.rigid_body.step_damped(q, v, applied, h, friction.viscous, flow)
-                v_next = friction.project(None, v_damped, h, v, flow=flow)
-                q, v = self.rigid_body.integrate(q_next, flow.position_share(h, v_next - v_damped), 1.0), v_next
+                guess = self._dry_impulse if self._dry_impulse is not None else np.zeros_like(v)
+                q_next, v_staged = self.rigid_body.step_damped(q, v, applied - guess / h, h, friction.viscous, flow)
+                v_next, self._dry_impulse = friction.dry_step(v_staged + flow.push(h, guess), flow, h, v)
+                q, v = self.rigid_body.integrate(q_next, flow.position_share(h, v_next - v_staged), 1.0), v_next
                 continue
             q_next, v_free = step(q, v, applied, h)
             if self.friction is not None:
