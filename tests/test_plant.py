@@ -192,31 +192,41 @@ def test_a_joint_held_by_dry_friction_does_not_creep_under_viscous_friction(whee
     assert (q, v) == (0.3, 0.0)
 
 
-def _damped_run(robot, plant, period, substeps):
-    q, v = robot.configuration(np.array([0.3, -0.8])), np.array([2.0, -3.0])
+def _damped_run(robot, plant, period, substeps, start_velocity, speeds=None):
+    q, v = robot.configuration(np.array([0.3, -0.8])), np.array(start_velocity)
     for k in range(round(0.4 / period)):
         t = k * period
         q, v = plant.advance(q, v, np.array([40 * np.sin(7 * t), 10 * np.cos(5 * t)]), period, substeps)
+        if speeds is not None:
+            speeds.append(v)
     return np.concatenate([q, v])
 
 
 @pytest.mark.parametrize(
-    "friction",
-    [{"viscous": [30.0, 12.0]}, {"coulomb": [3.0, 1.5]}, {"viscous": [30.0, 12.0], "coulomb": [3.0, 1.5]}],
+    ("friction", "start_velocity"),
+    [
+        ({"viscous": [30.0, 12.0]}, [2.0, -3.0]),
+        ({"coulomb": [3.0, 1.5]}, [2.0, -3.0]),
+        ({"viscous": [30.0, 12.0], "coulomb": [3.0, 1.5]}, [2.0, 3.0]),
+    ],
     ids=["viscous", "coulomb", "both"],
 )
-def test_the_coupled_arm_with_friction_converges_at_second_order(scara, friction):
+def test_the_coupled_arm_with_friction_converges_at_second_order(scara, friction, start_velocity):
     """Halving the plant step quarters the error (the frictionless step, then friction, halved it).
 
-    Viscous: b h / H up to 0.08 at 2 ms. Coulomb: the joints slide without reversing (the last
-    step's dry force acts in the stages). Both: the two at once.
+    Viscous: b h / H up to 0.08 at 2 ms. With Coulomb friction the joints slide without
+    reversing (checked: a reversal's stick is resolved to a step, first order), the last step's
+    dry force acting in the stages.
     """
     robot = scara.with_armature(np.array([0.05, 0.17]))
     plant = Plant(robot, friction=JointFriction(robot, **friction))
-    reference = _damped_run(robot, plant, 2e-3, 256)
-    errors = [np.abs(_damped_run(robot, plant, 2e-3, n) - reference).max() for n in (1, 2, 4)]
+    reference = _damped_run(robot, plant, 2e-3, 256, start_velocity)
+    speeds: list = []
+    errors = [np.abs(_damped_run(robot, plant, 2e-3, n, start_velocity, speeds) - reference).max() for n in (1, 2, 4)]
+    if "coulomb" in friction:
+        assert np.all(np.sign(np.array(speeds)) == np.sign(start_velocity))
     ratios = np.array(errors[:-1]) / np.array(errors[1:])
-    assert np.all(ratios > 3.6), ratios  # measured 3.97-4.00
+    assert np.all(ratios > 3.6), ratios  # measured 3.94-4.00
 
 
 def test_a_plant_run_twice_from_its_reset_is_the_same_run(scara):

@@ -77,55 +77,70 @@ def shrink(x: np.ndarray, threshold: np.ndarray) -> np.ndarray:
 
 def phi1(x: np.ndarray) -> np.ndarray:
     """``(1 - e^(-x)) / x``, 1 at ``x = 0``: the share of a constant force's impulse a decay ``x`` keeps."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(x > 0.0, -np.expm1(-x) / np.where(x > 0.0, x, 1.0), 1.0)
+    out = np.ones_like(x)
+    np.divide(-np.expm1(-x), x, out=out, where=x > 0.0)
+    return out
 
 
 class ViscousFlow:
-    """The flow of ``v' = a - A v``, ``A = H^-1 B``, with ``H`` held: the viscous friction of one plant step.
+    """The flow of ``v' = a - A v``, ``A = H^-1 B``, over one plant step with ``H`` held: its viscous friction.
 
     Built from the generalised eigenvectors of ``B x = mu H x`` (``X' H X = I``, LAPACK's dsygv):
     ``e^(-A t) = X e^(-mu t) X' H`` and ``phi1(A t) H^-1 = X phi1(mu t) X'``, where
-    ``phi1(x) = (1 - e^(-x)) / x``. For one arm's ``(nv,)`` vectors; :meth:`of` gives a batch's.
+    ``phi1(x) = (1 - e^(-x)) / x``; the matrices a step needs (at ``h / 2`` and ``h``) are formed
+    once. For one arm's ``(nv,)`` vectors; :meth:`of` gives a batch's.
 
     Args:
         inertia: ``H`` (nv x nv, symmetric positive definite).
         viscous: ``b`` per joint (``B = diag(b)``, >= 0).
+        h: the step [s].
     """
 
-    def __init__(self, inertia: np.ndarray, viscous: np.ndarray) -> None:
-        self.rates, self.vectors = _generalised_eigen(np.asarray(viscous, dtype=float), inertia)
-        self.weighted = self.vectors.T @ inertia  # X' H = X^-1
+    def __init__(self, inertia: np.ndarray, viscous: np.ndarray, h: float) -> None:
+        rates, vectors = _generalised_eigen(np.asarray(viscous, dtype=float), inertia)
+        weighted = vectors.T @ inertia  # X' H = X^-1
+        half_kept, kept = phi1(np.array([0.5 * h * rates, h * rates]))
+        scales = np.array(
+            [
+                rates,  # A
+                np.exp(-0.5 * h * rates),  # e^(-A h/2)
+                0.5 * h * half_kept,  # (h/2) phi1(A h/2)
+                np.exp(-h * rates),  # e^(-A h)
+                h * kept,  # h phi1(A h)
+                (h / 6.0) * (2.0 * half_kept + kept) / kept,  # the dry impulse's position share
+            ]
+        )
+        # X diag(s) X' H for every scale at once (one stacked product: a step forms them all)
+        matrices = (vectors * scales[:, None, :]) @ weighted
+        self.rate_matrix, self.half_decay, self.half_gain, self.decay, self.gain, self.share = matrices
+        self.mobility = (vectors * kept) @ vectors.T  # W = phi1(A h) H^-1
 
     @staticmethod
-    def of(inertia: np.ndarray, viscous: np.ndarray) -> ViscousFlow | BatchFlow:
+    def of(inertia: np.ndarray, viscous: np.ndarray, h: float) -> ViscousFlow | BatchFlow:
         """The flow for one arm (``inertia`` of ``(nv, nv)``) or a batch (``(batch, nv, nv)``)."""
         if inertia.ndim == 2:
-            return ViscousFlow(inertia, viscous)
-        return BatchFlow(
-            [ViscousFlow(H, b) for H, b in zip(inertia, np.broadcast_to(viscous, inertia.shape[:-1]), strict=True)]
-        )
+            return ViscousFlow(inertia, viscous, h)
+        rows = zip(inertia, np.broadcast_to(viscous, inertia.shape[:-1]), strict=True)
+        return BatchFlow([ViscousFlow(H, b, h) for H, b in rows])
 
-    def propagate(self, t: float, velocity: np.ndarray, acceleration: np.ndarray) -> np.ndarray:
-        """``v(t)`` from ``velocity`` under the held frictionless ``acceleration``: ``e^(-A t) v + t phi1(A t) a``."""
-        decay = self.rates * t
-        weighted = self.weighted
-        return self.vectors @ (np.exp(-decay) * (weighted @ velocity) + t * phi1(decay) * (weighted @ acceleration))
+    def half(self, velocity: np.ndarray, acceleration: np.ndarray) -> np.ndarray:
+        """``v(h/2)`` from ``velocity`` under the held frictionless ``acceleration``: ``e^(-A t) v + t phi1(A t) a``."""
+        return self.half_decay @ velocity + self.half_gain @ acceleration
 
-    def push(self, t: float, impulse: np.ndarray) -> np.ndarray:
-        """``W p``: what an impulse ``p`` as a constant force over ``t`` takes off ``v(t)``."""
-        return self.vectors @ (phi1(self.rates * t) * (self.vectors.T @ impulse))
+    def full(self, velocity: np.ndarray, acceleration: np.ndarray) -> np.ndarray:
+        """``v(h)``, as :meth:`half`."""
+        return self.decay @ velocity + self.gain @ acceleration
 
     def rate(self, velocity: np.ndarray) -> np.ndarray:
         """``A v = H^-1 B v`` with this flow's ``H``."""
-        return self.vectors @ (self.rates * (self.weighted @ velocity))
+        return self.rate_matrix @ velocity
 
-    def mobility(self, t: float) -> np.ndarray:
-        """``W = phi1(A t) H^-1``: an impulse ``p`` as a constant force over ``t`` changes ``v(t)`` by ``-W p``."""
-        return (self.vectors * phi1(self.rates * t)) @ self.vectors.T
+    def push(self, impulse: np.ndarray) -> np.ndarray:
+        """``W p``: what an impulse ``p`` as a constant force over the step takes off ``v(h)``."""
+        return self.mobility @ impulse
 
-    def position_share(self, h: float, change: np.ndarray) -> np.ndarray:
-        """The position change over ``h`` of an impulse that changed ``v(h)`` by ``change``.
+    def position_share(self, change: np.ndarray) -> np.ndarray:
+        """The position change over the step of an impulse that changed ``v(h)`` by ``change``.
 
         By the same quadrature as :meth:`RigidBodyPlant.step_damped` takes of the stage
         velocities (``h/6 (v1 + 2 v2 + 2 v3 + v4)``): the impulse's share of the velocity is
@@ -134,9 +149,7 @@ class ViscousFlow:
         (``h/2 change`` without viscous friction, as a constant force gives). A joint that a dry
         impulse holds at rest therefore does not move.
         """
-        decay = self.rates * h
-        ratio = (2.0 * phi1(0.5 * decay) + phi1(decay)) / phi1(decay)
-        return self.vectors @ ((h / 6.0) * ratio * (self.weighted @ change))
+        return self.share @ change
 
 
 class BatchFlow:
@@ -144,27 +157,30 @@ class BatchFlow:
 
     def __init__(self, members: Sequence[ViscousFlow]) -> None:
         self.members = list(members)
+        self.mobility = np.array([member.mobility for member in self.members])
 
-    def propagate(self, t: float, velocity: np.ndarray, acceleration: np.ndarray) -> np.ndarray:
-        """Each member's :meth:`ViscousFlow.propagate`."""
-        rows = zip(self.members, velocity, acceleration, strict=True)
-        return np.array([member.propagate(t, v, a) for member, v, a in rows])
+    def _rows(self, method: str, *arrays: np.ndarray) -> np.ndarray:
+        return np.array([getattr(member, method)(*row) for member, *row in zip(self.members, *arrays, strict=True)])
 
-    def push(self, t: float, impulse: np.ndarray) -> np.ndarray:
-        """Each member's :meth:`ViscousFlow.push`."""
-        return np.array([member.push(t, p) for member, p in zip(self.members, impulse, strict=True)])
+    def half(self, velocity: np.ndarray, acceleration: np.ndarray) -> np.ndarray:
+        """Each member's :meth:`ViscousFlow.half`."""
+        return self._rows("half", velocity, acceleration)
+
+    def full(self, velocity: np.ndarray, acceleration: np.ndarray) -> np.ndarray:
+        """Each member's :meth:`ViscousFlow.full`."""
+        return self._rows("full", velocity, acceleration)
 
     def rate(self, velocity: np.ndarray) -> np.ndarray:
         """Each member's :meth:`ViscousFlow.rate`."""
-        return np.array([member.rate(v) for member, v in zip(self.members, velocity, strict=True)])
+        return self._rows("rate", velocity)
 
-    def mobility(self, t: float) -> np.ndarray:
-        """Each member's :meth:`ViscousFlow.mobility`, ``(batch, nv, nv)``."""
-        return np.array([member.mobility(t) for member in self.members])
+    def push(self, impulse: np.ndarray) -> np.ndarray:
+        """Each member's :meth:`ViscousFlow.push`."""
+        return self._rows("push", impulse)
 
-    def position_share(self, h: float, change: np.ndarray) -> np.ndarray:
+    def position_share(self, change: np.ndarray) -> np.ndarray:
         """Each member's :meth:`ViscousFlow.position_share`."""
-        return np.array([member.position_share(h, c) for member, c in zip(self.members, change, strict=True)])
+        return self._rows("position_share", change)
 
 
 def _generalised_eigen(viscous: np.ndarray, inertia: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -198,8 +214,8 @@ def viscous_step(
     """
     if not np.any(viscous > 0.0):
         return free_velocity, solve_spd(inertia, np.eye(free_velocity.size))
-    flow = ViscousFlow(inertia, viscous)
-    return flow.propagate(h, velocity, (free_velocity - velocity) / h), flow.mobility(h)
+    flow = ViscousFlow(inertia, viscous, h)
+    return flow.full(velocity, (free_velocity - velocity) / h), flow.mobility
 
 
 def project_box_velocity(velocity: np.ndarray, mobility: np.ndarray, threshold: np.ndarray) -> np.ndarray:
@@ -314,7 +330,7 @@ class JointFriction:
             start: the velocity at the start of the step (the Stribeck level is taken there).
         """
         threshold = h * self.level(start)
-        mobility = flow.mobility(h)
+        mobility = flow.mobility
         if not self.coupled:  # per joint, through the mobility's diagonal (an approximation)
             share = np.diagonal(mobility, axis1=-2, axis2=-1)
             v = shrink(velocity, threshold * share)

@@ -381,11 +381,11 @@ class Plant:
             applied = torque if self.actuator is None else self.actuator.step(torque, decay, mean)
             if staged:  # friction inside the RK4 stages: the viscous flow, the last step's dry force
                 assert friction is not None
-                flow = ViscousFlow.of(self.rigid_body.dynamics.mass_matrix(q), friction.viscous)
+                flow = ViscousFlow.of(self.rigid_body.dynamics.mass_matrix(q), friction.viscous, h)
                 guess = self._dry_impulse if self._dry_impulse is not None else np.zeros_like(v)
                 q_next, v_staged = self.rigid_body.step_damped(q, v, applied - guess / h, h, friction.viscous, flow)
-                v_next, self._dry_impulse = friction.dry_step(v_staged + flow.push(h, guess), flow, h, v)
-                q, v = self.rigid_body.integrate(q_next, flow.position_share(h, v_next - v_staged), 1.0), v_next
+                v_next, self._dry_impulse = friction.dry_step(v_staged + flow.push(guess), flow, h, v)
+                q, v = self.rigid_body.integrate(q_next, flow.position_share(v_next - v_staged), 1.0), v_next
                 continue
             q_next, v_free = step(q, v, applied, h)
             if self.friction is not None:

@@ -149,29 +149,29 @@ class RigidBodyPlant:
         """
         aba = self._acceleration
         half, h, sixth, two = self._step_constants(step)
-        propagate, rate = flow.propagate, flow.rate
+        half_flow, full_flow, rate = flow.half, flow.full, flow.rate
 
         def stage(q_stage: np.ndarray, v_stage: np.ndarray) -> np.ndarray:
             return aba(q_stage, v_stage, tau - viscous * v_stage) + rate(v_stage)
 
         a1 = stage(q, v)
-        v2 = propagate(0.5 * step, v, a1)
+        v2 = half_flow(v, a1)
         if self._continuous:
             integrate = self._integrate
             a2 = stage(integrate(q, v * half), v2)
-            v3 = propagate(0.5 * step, v, a2)
+            v3 = half_flow(v, a2)
             a3 = stage(integrate(q, v2 * half), v3)
-            v4 = propagate(step, v, a3)
+            v4 = full_flow(v, a3)
             a4 = stage(integrate(q, v3 * h), v4)
             q_next = integrate(q, (v + two * (v2 + v3) + v4) * sixth)
         else:
             a2 = stage(q + half * v, v2)
-            v3 = propagate(0.5 * step, v, a2)
+            v3 = half_flow(v, a2)
             a3 = stage(q + half * v2, v3)
-            v4 = propagate(step, v, a3)
+            v4 = full_flow(v, a3)
             a4 = stage(q + h * v3, v4)
             q_next = q + (v + two * (v2 + v3) + v4) * sixth
-        return q_next, propagate(step, v, (a1 + two * (a2 + a3) + a4) / 6.0)
+        return q_next, full_flow(v, (a1 + two * (a2 + a3) + a4) / 6.0)
 
     def _euler(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
         """One semi-implicit Euler step of length ``h`` [s]."""
