@@ -176,6 +176,8 @@ def test_an_excitation_that_cannot_fit_the_limits_is_one_line(tmp_path, capsys):
         (["identify", "--payload", "--out", "m.toml"], "--payload needs --model"),
         (["identify", "--validation-log", "v.npz", "--out", "m.toml"], "--validation-log goes with --from-log"),
         (["identify", "--evaluations", "0", "--out", "m.toml"], "--evaluations must be a whole number >= 1"),
+        (["identify", "--guard", "nan", "--out", "m.toml"], "--guard must be a finite number >= 0 [s], got nan"),
+        (["identify", "--guard", "-0.1", "--out", "m.toml"], "--guard must be a finite number >= 0 [s], got -0.1"),
     ],
 )
 def test_bad_options_are_one_line(tmp_path, monkeypatch, capsys, argv, message):

@@ -454,7 +454,7 @@ def test_identify_over_ros_against_ros_sim(procs, tmp_path):
         name="sim",
     )  # fmt: skip
     identify = procs.start(
-        "identify", "--ros", "--base-frequency", "0.5", "--evaluations", "30", "--out", "model.toml",
+        "identify", "--ros", "--base-frequency", "0.25", "--evaluations", "30", "--out", "model.toml",
         "--wait-for-states", "30", "--stale-periods", "2000", name="identify",
     )  # fmt: skip
     assert procs.finish(identify, timeout=120) == 0, procs.log("identify")

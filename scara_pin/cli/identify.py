@@ -54,6 +54,13 @@ def add_options(parser: argparse.ArgumentParser) -> None:
         help="skip the physically consistent estimate (least squares only; no cvxpy needed)",
     )
     excitation.add_argument(
+        "--guard",
+        type=float,
+        metavar="S",
+        help="drop the equations within S seconds of a joint's slow samples, where the filtered torque still "
+        "carries the stick and breakaway friction [default: the filter's reach, 0.18 s; 0 with --payload]",
+    )
+    excitation.add_argument(
         "--payload",
         action="store_true",
         help="estimate only the tool's load, the arm being --model's (a short move)",
@@ -141,6 +148,8 @@ def _check_frequency(frequency: float, harmonics: int) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Identify (or, with ``--payload``, the load alone), print the figures and write the model file."""
+    import math
+
     from ..errors import InvalidArgument
     from ..robot import Requirement
 
@@ -151,6 +160,8 @@ def run(args: argparse.Namespace) -> int:
             raise InvalidArgument(f"--{name} must be a whole number >= 1, got {value}")
     if args.base_frequency is not None and args.from_log is None:
         _check_frequency(args.base_frequency, args.harmonics)
+    if args.guard is not None and not (math.isfinite(args.guard) and args.guard >= 0):
+        raise InvalidArgument(f"--guard must be a finite number >= 0 [s], got {args.guard!r}")
     if args.payload and args.model is None:
         raise InvalidArgument("--payload needs --model ARM.toml: the arm's identified model the load is added to")
     if args.validation_log is not None and args.from_log is None:
@@ -232,7 +243,7 @@ def _from_log(args, robot) -> int:
 
     log = load_log(args.from_log, robot.nv)
     validation = None if args.validation_log is None else load_log(args.validation_log, robot.nv)
-    result = estimate_model(robot, log, validation_log=validation, consistent=args.consistent)
+    result = estimate_model(robot, log, validation_log=validation, consistent=args.consistent, guard=args.guard)
     _report(robot, result, "as logged")
     _write(args, result.model, None, result, robot)
     return 0
@@ -263,7 +274,9 @@ def _identify(args, scenario, robot) -> int:
         f"-> {design.condition_after:.1f} ({design.evaluations} candidates in {design.seconds:.1f} s)"
     )
     excitation, validation = _record(args, scenario, robot, [design.trajectory, held_out])
-    result = estimate_model(robot, excitation.log, validation_log=validation.log, consistent=args.consistent)
+    result = estimate_model(
+        robot, excitation.log, validation_log=validation.log, consistent=args.consistent, guard=args.guard
+    )
     result = result._replace(excitation=design)
     _report(robot, result, excitation.torque_source)
     _write(args, result.model, excitation.log, result, robot)
@@ -278,7 +291,7 @@ def _payload(args, scenario, arm) -> int:
     design, _ = _design(args, robot, payload=True)
     # Stiff gains: the unknown load's weight must not open a light wrist's error past the tracking guard.
     (recording,) = _record(args, scenario, robot, [design.trajectory], kp=1e4, kd=200.0)
-    estimate = estimate_payload(robot, recording.log)
+    estimate = estimate_payload(robot, recording.log, guard=0.0 if args.guard is None else args.guard)
     load = estimate.load
     print(
         f"tool load from a {design.trajectory.duration:g} s move: mass {load.mass:.4g} kg "
