@@ -252,7 +252,8 @@ def _from_log(args, robot) -> int:
 def _report(robot, result, torque_source: str) -> None:
     print(
         f"{robot.name}: {result.base.size} base parameters (of {len(result.base.names)} inertial, armature and "
-        f"friction parameters); torque: {torque_source}; filter: {result.data.filter.describe()}"
+        f"friction parameters); torque: {torque_source}; filter: {result.data.filter.describe()}; equations "
+        f"{result.data.guard:g} s or more from a joint's slow samples"
     )
     if result.validation is not None:
         print("held-out torque prediction error (RMS error / RMS torque where the joint moves):")

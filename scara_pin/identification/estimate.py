@@ -125,8 +125,8 @@ class ZeroPhaseFilter:
     def describe(self) -> str:
         """The filter in one line."""
         return (
-            f"Butterworth order {self.order}, cutoff {self.cutoff:g} Hz, filtfilt (zero phase); "
-            f"central differences; {self.edge:g} s dropped at each end"
+            f"Butterworth order {self.order}, cutoff {self.cutoff:g} Hz, filtfilt (zero phase) on the positions, the "
+            f"torque and the Coulomb column; central differences; {self.edge:g} s dropped at each end"
         )
 
     def reach(self, period: float) -> float:
@@ -170,6 +170,7 @@ class IdentificationData(NamedTuple):
         filter: how the states were obtained.
         direction: the Coulomb column, ``sgn(v)`` through the same filter as the torque
             ``(samples, nv)``; ``None``: ``sgn(velocity)`` (exact data, nothing filtered).
+        guard: the seconds around a joint's slow samples whose equations were dropped too.
     """
 
     t: np.ndarray
@@ -180,6 +181,7 @@ class IdentificationData(NamedTuple):
     rows: np.ndarray
     filter: ZeroPhaseFilter
     direction: np.ndarray | None = None
+    guard: float = 0.0
 
 
 def prepare(
@@ -241,7 +243,8 @@ def prepare(
                 "smaller guard"
             )
         slow = guarded
-    return IdentificationData(t[kept], q[kept], v[kept], a[kept], torque[kept], ~slow[kept], filter, direction[kept])
+    rows = ~slow[kept]
+    return IdentificationData(t[kept], q[kept], v[kept], a[kept], torque[kept], rows, filter, direction[kept], seconds)
 
 
 def data_regressor(robot: Robot, data: IdentificationData) -> np.ndarray:
