@@ -38,25 +38,26 @@ RAMP = 0.25  # [s] the servo's speed ramp
 CRUISE = 0.12  # [s] at full speed before the joint is within braking distance
 SPEED_FRACTION = 0.98
 PERIOD = 1e-3
-REALISTIC_SUBSTEPS = 10
-"""Plant steps per period on the realistic plant. A light wrist's viscous time constant is about
-one tick (the iiwa's joint 5: ``m / b = 1.1 ms``, ``m = 1 / (H^-1)_ii``), which one plant step a
-tick integrates exactly only for a held force; its braking torque, friction and lag all change
-within the tick. At ten steps the plant resolves them (the worst known-friction ratio moves from
-0.94 at one step to 0.88 at ten: the stop is the physics', not the integrator's)."""
+REALISTIC_SUBSTEPS = 1
+"""Plant steps per period on the realistic plant: one, as everywhere. A light wrist's viscous time
+constant is about one tick (the iiwa's joint 5: ``m / b = 1.1 ms``, ``m = 1 / (H^-1)_ii``); the
+plant integrates its friction inside the RK4 stages (second order, exact for a held torque on one
+joint), and ten steps a period move no ratio of the table by more than 0.011 (UR5e wrist 3 with
+the friction known: 0.879 at one, 0.876 at ten). The implicit Euler viscous step this plant once
+had needed ten (0.47 of the iiwa joint 5's speed taken off a tick against 0.59)."""
 UNKNOWN_FRICTION_FLOOR = 0.65
 """The lowest travel ratio on the realistic plant when the controller's model has no friction:
 the plant's friction, which the braking does not count on, stops a joint early where it is large
 against the braking torque (light wrists; the Panda's joint 3, whose braking joint 5's 12 N m
 limits through the coupling; the iiwa's and the UR5e's last joints, whose friction at full speed
 is 3-7 times their braking torque). Shorter is safe; this floor only catches a safe state that
-stops dead. Measured 0.695 at worst (UR5e wrist 3); never more than 1.001 of the prediction."""
+stops dead. Measured 0.691 at worst (UR5e wrist 3); never more than 1.000 of the prediction."""
 
 KNOWN_FRICTION_FLOOR = 0.85
 """The lowest travel ratio on the realistic plant with its friction known. Within 10 % everywhere
 but the lightest last joints, whose stop lasts one tick inside the drive's 1 ms torque lag: the
 lag spreads the step from the servo's friction-cancelling torque to the braking one over three
-ticks, where the braking model takes it as a delay (UR5e wrist 3: 0.877, the iiwa's joint 7: 0.912)."""
+ticks, where the braking model takes it as a delay (UR5e wrist 3: 0.879, the iiwa's joint 7: 0.921)."""
 
 _robots: dict[tuple[str, bool], scara_pin.Robot] = {}
 
