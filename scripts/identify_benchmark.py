@@ -90,7 +90,7 @@ def relative(estimate: np.ndarray, truth: np.ndarray) -> np.ndarray:
     return np.abs(estimate - truth) / np.maximum(np.abs(truth), 1e-12)
 
 
-def run(name: str, evaluations: int, friction_form: str = "realistic", substeps: int = 1) -> dict:
+def run(name: str, evaluations: int, friction_form: str = "realistic", substeps: int = 1, periods: int = 1) -> dict:
     robot = scara_pin.load_robot(name)
     plant, scales = true_plant(robot, friction_form)
     print(
@@ -104,7 +104,7 @@ def run(name: str, evaluations: int, friction_form: str = "realistic", substeps:
         if count % 500 == 0:
             print(f"   excitation search: {count} candidates, condition {condition:.1f}", flush=True)
 
-    design = design_excitation(robot, max_evaluations=evaluations, progress=progress)
+    design = design_excitation(robot, max_evaluations=evaluations, progress=progress, periods=periods)
     held_out = design_excitation(robot, max_evaluations=20, seed=1).trajectory
     print(
         f"excitation: {design.trajectory.duration:g} s, condition {design.condition_before:.1f} -> "
@@ -223,6 +223,9 @@ def main() -> int:
         help="the plant's friction: the realistic preset's, or the same without breakaway (static = coulomb)",
     )
     parser.add_argument(
+        "--periods", type=int, default=1, help="periods of the excitation (each 10 s): more averages the noise down"
+    )
+    parser.add_argument(
         "--plant-substeps",
         type=int,
         default=1,
@@ -231,8 +234,10 @@ def main() -> int:
     args = parser.parse_args()
     if args.plant_substeps < 1:
         parser.error(f"--plant-substeps must be a whole number >= 1, got {args.plant_substeps}")
+    if args.periods < 1:
+        parser.error(f"--periods must be a whole number >= 1, got {args.periods}")
     robots, evaluations = (["scara"], 300) if args.quick else (args.robots, 3000)
-    outcomes = [run(name, evaluations, args.friction, args.plant_substeps) for name in robots]
+    outcomes = [run(name, evaluations, args.friction, args.plant_substeps, args.periods) for name in robots]
     print("\nworst held-out joint error: " + ", ".join(f"{o['name']} {100 * o['worst']:.2f} %" for o in outcomes))
     return 0
 

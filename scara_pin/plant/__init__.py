@@ -2,7 +2,6 @@
 
 from .effects import (
     ActuatorLag,
-    BatchFlow,
     ComputationDelay,
     Encoder,
     JointFriction,
@@ -32,7 +31,6 @@ __all__ = [
     "PRESET_FIELDS",
     "REALISTIC_SCARA",
     "ActuatorLag",
-    "BatchFlow",
     "ComputationDelay",
     "Encoder",
     "Integrator",

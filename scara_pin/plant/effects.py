@@ -57,7 +57,6 @@ from ..robot import Robot
 
 __all__ = [
     "ActuatorLag",
-    "BatchFlow",
     "ComputationDelay",
     "Encoder",
     "JointFriction",
@@ -88,19 +87,27 @@ class ViscousFlow:
     Built from the generalised eigenvectors of ``B x = mu H x`` (``X' H X = I``, LAPACK's dsygv):
     ``e^(-A t) = X e^(-mu t) X' H`` and ``phi1(A t) H^-1 = X phi1(mu t) X'``, where
     ``phi1(x) = (1 - e^(-x)) / x``; the matrices a step needs (at ``h / 2`` and ``h``) are formed
-    once. For one arm's ``(nv,)`` vectors; :meth:`of` gives a batch's.
+    once. One arm's (``(nv,)`` vectors) or a batch's (rows of ``(batch, nv)``): either way the
+    matrices are stacked, one arm being a batch of one, so a batch member's arithmetic is exactly
+    its run's alone (stacked products apply the same kernel to every member).
 
     Args:
-        inertia: ``H`` (nv x nv, symmetric positive definite).
-        viscous: ``b`` per joint (``B = diag(b)``, >= 0).
+        inertia: ``H``, ``(nv, nv)`` or ``(batch, nv, nv)``, symmetric positive definite.
+        viscous: ``b`` per joint (``B = diag(b)``, >= 0), ``(nv,)`` or ``(batch, nv)``.
         h: the step [s].
     """
 
     def __init__(self, inertia: np.ndarray, viscous: np.ndarray, h: float) -> None:
-        rates, vectors = _generalised_eigen(np.asarray(viscous, dtype=float), inertia)
-        weighted = vectors.T @ inertia  # X' H = X^-1
-        half_kept, kept = phi1(np.array([0.5 * h * rates, h * rates]))
-        scales = np.array(
+        self.single = inertia.ndim == 2
+        stack = inertia[None] if self.single else inertia
+        viscous = np.broadcast_to(np.asarray(viscous, dtype=float), stack.shape[:-1])
+        pairs = [_generalised_eigen(b, H) for b, H in zip(viscous, stack, strict=True)]
+        rates = np.array([rate for rate, _ in pairs])  # (batch, nv)
+        vectors = np.array([vector for _, vector in pairs])  # (batch, nv, nv)
+        transposed = np.swapaxes(vectors, -1, -2)
+        weighted = transposed @ stack  # X' H = X^-1
+        half_kept, kept = phi1(0.5 * h * rates), phi1(h * rates)
+        scales = np.stack(
             [
                 rates,  # A
                 np.exp(-0.5 * h * rates),  # e^(-A h/2)
@@ -108,36 +115,41 @@ class ViscousFlow:
                 np.exp(-h * rates),  # e^(-A h)
                 h * kept,  # h phi1(A h)
                 (h / 6.0) * (2.0 * half_kept + kept) / kept,  # the dry impulse's position share
-            ]
+            ],
+            axis=1,
+        )  # (batch, 6, nv)
+        # X diag(s) X' H for every scale at once (one stacked product forms them all)
+        matrices = (vectors[:, None] * scales[:, :, None, :]) @ weighted[:, None]
+        self._rate, self._half_decay, self._half_gain, self._decay, self._gain, self._share = (
+            matrices[:, k] for k in range(6)
         )
-        # X diag(s) X' H for every scale at once (one stacked product: a step forms them all)
-        matrices = (vectors * scales[:, None, :]) @ weighted
-        self.rate_matrix, self.half_decay, self.half_gain, self.decay, self.gain, self.share = matrices
-        self.mobility = (vectors * kept) @ vectors.T  # W = phi1(A h) H^-1
+        self._mobility = (vectors * kept[:, None, :]) @ transposed  # W = phi1(A h) H^-1
 
-    @staticmethod
-    def of(inertia: np.ndarray, viscous: np.ndarray, h: float) -> ViscousFlow | BatchFlow:
-        """The flow for one arm (``inertia`` of ``(nv, nv)``) or a batch (``(batch, nv, nv)``)."""
-        if inertia.ndim == 2:
-            return ViscousFlow(inertia, viscous, h)
-        rows = zip(inertia, np.broadcast_to(viscous, inertia.shape[:-1]), strict=True)
-        return BatchFlow([ViscousFlow(H, b, h) for H, b in rows])
+    def _apply(self, matrix: np.ndarray, vector: np.ndarray) -> np.ndarray:
+        stacked = vector[None] if self.single else vector
+        out = (matrix @ stacked[..., None])[..., 0]
+        return out[0] if self.single else out
+
+    @property
+    def mobility(self) -> np.ndarray:
+        """``W = phi1(A h) H^-1``: an impulse ``p`` as a constant force over the step changes ``v(h)`` by ``-W p``."""
+        return self._mobility[0] if self.single else self._mobility
 
     def half(self, velocity: np.ndarray, acceleration: np.ndarray) -> np.ndarray:
         """``v(h/2)`` from ``velocity`` under the held frictionless ``acceleration``: ``e^(-A t) v + t phi1(A t) a``."""
-        return self.half_decay @ velocity + self.half_gain @ acceleration
+        return self._apply(self._half_decay, velocity) + self._apply(self._half_gain, acceleration)
 
     def full(self, velocity: np.ndarray, acceleration: np.ndarray) -> np.ndarray:
         """``v(h)``, as :meth:`half`."""
-        return self.decay @ velocity + self.gain @ acceleration
+        return self._apply(self._decay, velocity) + self._apply(self._gain, acceleration)
 
     def rate(self, velocity: np.ndarray) -> np.ndarray:
         """``A v = H^-1 B v`` with this flow's ``H``."""
-        return self.rate_matrix @ velocity
+        return self._apply(self._rate, velocity)
 
     def push(self, impulse: np.ndarray) -> np.ndarray:
         """``W p``: what an impulse ``p`` as a constant force over the step takes off ``v(h)``."""
-        return self.mobility @ impulse
+        return self._apply(self._mobility, impulse)
 
     def position_share(self, change: np.ndarray) -> np.ndarray:
         """The position change over the step of an impulse that changed ``v(h)`` by ``change``.
@@ -149,38 +161,7 @@ class ViscousFlow:
         (``h/2 change`` without viscous friction, as a constant force gives). A joint that a dry
         impulse holds at rest therefore does not move.
         """
-        return self.share @ change
-
-
-class BatchFlow:
-    """A batch's :class:`ViscousFlow`: each member's by exactly its own arithmetic (rows of ``(batch, nv)``)."""
-
-    def __init__(self, members: Sequence[ViscousFlow]) -> None:
-        self.members = list(members)
-        self.mobility = np.array([member.mobility for member in self.members])
-
-    def _rows(self, method: str, *arrays: np.ndarray) -> np.ndarray:
-        return np.array([getattr(member, method)(*row) for member, *row in zip(self.members, *arrays, strict=True)])
-
-    def half(self, velocity: np.ndarray, acceleration: np.ndarray) -> np.ndarray:
-        """Each member's :meth:`ViscousFlow.half`."""
-        return self._rows("half", velocity, acceleration)
-
-    def full(self, velocity: np.ndarray, acceleration: np.ndarray) -> np.ndarray:
-        """Each member's :meth:`ViscousFlow.full`."""
-        return self._rows("full", velocity, acceleration)
-
-    def rate(self, velocity: np.ndarray) -> np.ndarray:
-        """Each member's :meth:`ViscousFlow.rate`."""
-        return self._rows("rate", velocity)
-
-    def push(self, impulse: np.ndarray) -> np.ndarray:
-        """Each member's :meth:`ViscousFlow.push`."""
-        return self._rows("push", impulse)
-
-    def position_share(self, change: np.ndarray) -> np.ndarray:
-        """Each member's :meth:`ViscousFlow.position_share`."""
-        return self._rows("position_share", change)
+        return self._apply(self._share, change)
 
 
 def _generalised_eigen(viscous: np.ndarray, inertia: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -319,7 +300,7 @@ class JointFriction:
         return bool(np.any(self.viscous > 0))
 
     def dry_step(
-        self, velocity: np.ndarray, flow: ViscousFlow | BatchFlow, h: float, start: np.ndarray
+        self, velocity: np.ndarray, flow: ViscousFlow, h: float, start: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
         """``(v, p)``: the velocity after a step whose result without dry friction was ``velocity``, and the impulse.
 

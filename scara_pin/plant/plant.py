@@ -381,7 +381,7 @@ class Plant:
             applied = torque if self.actuator is None else self.actuator.step(torque, decay, mean)
             if staged:  # friction inside the RK4 stages: the viscous flow, the last step's dry force
                 assert friction is not None
-                flow = ViscousFlow.of(self.rigid_body.dynamics.mass_matrix(q), friction.viscous, h)
+                flow = ViscousFlow(self.rigid_body.dynamics.mass_matrix(q), friction.viscous, h)
                 guess = self._dry_impulse if self._dry_impulse is not None else np.zeros_like(v)
                 q_next, v_staged = self.rigid_body.step_damped(q, v, applied - guess / h, h, friction.viscous, flow)
                 v_next, self._dry_impulse = friction.dry_step(v_staged + flow.push(guess), flow, h, v)

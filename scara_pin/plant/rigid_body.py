@@ -26,7 +26,7 @@ from ..errors import InvalidArgument
 from ..robot import Requirement, Robot
 
 if TYPE_CHECKING:
-    from .effects import BatchFlow, ViscousFlow
+    from .effects import ViscousFlow
 
 __all__ = ["Integrator", "RigidBodyPlant"]
 
@@ -128,7 +128,7 @@ class RigidBodyPlant:
         tau: np.ndarray,
         step: float,
         viscous: np.ndarray,
-        flow: ViscousFlow | BatchFlow,
+        flow: ViscousFlow,
     ) -> tuple[np.ndarray, np.ndarray]:
         """One RK4 step with viscous friction ``B = diag(viscous)``: an integrating-factor RK4.
 
