@@ -229,7 +229,7 @@ def test_without_cvxpy_the_consistent_estimate_is_refused_before_the_move(tmp_pa
     [
         ("nan", "finite number > 0"),
         ("-1", "finite number > 0"),
-        ("1e9", "at or past the estimate's 10 Hz filter: give at most 2 Hz"),
+        ("1e9", "at or past the estimate's 20 Hz filter: give at most 4 Hz"),
         ("1.5", "0.667 s move; the estimate drops 0.5 s at each end and needs 2 s"),
     ],
 )

@@ -180,6 +180,27 @@ def test_a_second_estimator_on_rnea_built_columns_agrees(scara, truth, excitatio
     )
 
 
+def test_the_consistent_estimate_on_exact_data_is_the_least_squares_one_for_every_parameter(load):
+    """UR5 with a load and rotors, exact signals: both estimators give every base parameter, the
+    smallest included (a wrist's products of inertia are 1e-5 of the largest parameter). At
+    Clarabel's default tolerances the consistent solve stopped early there (on the Panda 10 of 48
+    base parameters 1-5 % off)."""
+    ur5 = load("ur5")
+    truth_arm = ur5.with_payload(3.0, (0.01, -0.02, 0.04), (4e-3, 5e-3, 3e-3)).with_armature(np.full(6, 0.02))
+    friction = Friction(np.linspace(2.0, 0.5, 6), np.linspace(4.0, 0.8, 6), np.zeros(6))
+    move = design_excitation(ur5, max_evaluations=30, seed=2).trajectory
+    log, states = exact_log(truth_arm, move, friction, rate=100.0)
+    data = exact_data(ur5, log, states)
+    base = base_parameters(ur5)
+    full, torque, joint = full_system(ur5, data)
+    consistent = base.from_full(
+        estimate_module.consistent_estimate(ur5, full, torque, joint, parameter_vector(ur5, Friction.zero(6)))
+    )
+    expected = base.from_full(parameter_vector(truth_arm, friction))
+    # measured 7.6e-7 of the largest; the old regularisation 2.6e-4, the default tolerances 2e-5
+    np.testing.assert_allclose(consistent, expected, rtol=1e-3, atol=2e-6 * np.abs(expected).max())
+
+
 def test_filtered_simulated_log_and_weighted_fit_are_close_and_consistent(scara, truth, excitation):
     ideal_friction = Friction(FRICTION.viscous, FRICTION.coulomb, np.zeros(2))
     from scara_pin.plant import JointFriction, Plant
@@ -246,7 +267,7 @@ def test_consistent_estimate_names_the_missing_extra(monkeypatch, scara, truth, 
 
 
 def test_filter_describes_itself_and_refuses_a_cutoff_above_nyquist():
-    assert "Butterworth order 4, cutoff 10 Hz" in ZeroPhaseFilter().describe()
+    assert "Butterworth order 4, cutoff 20 Hz" in ZeroPhaseFilter().describe()
     with pytest.raises(ValueError, match="Nyquist"):
         ZeroPhaseFilter(cutoff=600.0).apply(1e-3, np.zeros((100, 2)))
 

@@ -58,7 +58,7 @@ def add_options(parser: argparse.ArgumentParser) -> None:
         type=float,
         metavar="S",
         help="drop the equations within S seconds of a joint's slow samples, where the filtered torque still "
-        "carries the stick and breakaway friction [default: the filter's reach, 0.18 s; 0 with --payload]",
+        "carries the stick and breakaway friction [default: the filter's reach, 0.09 s; 0 with --payload]",
     )
     excitation.add_argument(
         "--payload",

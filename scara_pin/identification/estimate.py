@@ -17,8 +17,8 @@ Rows: each sample gives one equation per joint. Joint ``j``'s equation is droppe
 breakaway (Stribeck) part the identified form ``viscous v + coulomb sgn(v) + offset`` does not
 have, and at rest (sticking) its torque is anything within the breakaway level. The filtered
 torque carries that friction into the neighbouring samples too, as far as the filter reaches
-(:meth:`ZeroPhaseFilter.reach`: where its impulse response stays above 1 % of its peak, 0.18 s
-at 10 Hz), so the equations within ``guard`` (default that reach) of a dropped sample are dropped
+(:meth:`ZeroPhaseFilter.reach`: where its impulse response stays above 1 % of its peak, 0.09 s
+at 20 Hz), so the equations within ``guard`` (default that reach) of a dropped sample are dropped
 as well. The held-out validation keeps every moving sample (``guard = 0``).
 
 Estimators on the base regressor ``W`` (:class:`~scara_pin.identification.regressor.BaseParameters`):
@@ -59,6 +59,14 @@ __all__ = [
 
 MINIMUM_SAMPLES = 50
 """A log shorter than this (after the filter's edges) is refused as truncated."""
+
+SOLVER_TOLERANCES = {"tol_gap_abs": 1e-11, "tol_gap_rel": 1e-11, "tol_feas": 1e-11, "tol_ktratio": 1e-9}
+"""Clarabel's stopping tolerances for the consistent estimate. At its defaults (1e-8) the solve
+stopped where a parameter of 0.002-0.5 % of the largest was still several percent off (on the
+Panda's simulated log without friction or sensing effects the consistent base parameters missed
+1 % on 10 of 48 where the least-squares ones missed on none); at these, on none. With the
+regularisation at 1e-8 (it was 1e-6, which pulled the UR5's exact-data estimate 1.9e-4 of the
+largest parameter towards the prior) the exact-data estimate is within 1.1e-7 of it."""
 
 
 class MotionLog(NamedTuple):
@@ -105,12 +113,16 @@ class ZeroPhaseFilter:
     """Butterworth low-pass run forwards and backwards, then central differences.
 
     Attributes:
-        cutoff: the Butterworth cutoff [Hz] (of one pass; the two passes give -6 dB there).
+        cutoff: the Butterworth cutoff [Hz] (of one pass; the two passes give -6 dB there). 20 Hz
+            by measurement (SCARA, UR5, Panda on the realistic plant, both friction forms): against
+            10 Hz the held-out torque error fell 1.5-2x (the filter smears a reversal less; the
+            regressor evaluated on filtered states departs less from the filtered equation) and no
+            more base parameters missed 1 %; the encoder's 400 000 counts a turn stay far below it.
         order: the Butterworth order of one pass.
         edge: seconds dropped at each end (the filter's start-up transients).
     """
 
-    cutoff: float = 10.0
+    cutoff: float = 20.0
     order: int = 4
     edge: float = 0.5
 
@@ -391,7 +403,7 @@ def consistent_estimate(
     prior: np.ndarray,
     *,
     weights: np.ndarray | None = None,
-    regularisation: float = 1e-6,
+    regularisation: float = 1e-8,
     margin: float = 0.0,
 ) -> np.ndarray:
     """The full parameters nearest the data with physically consistent bodies and non-negative friction.
@@ -448,7 +460,7 @@ def consistent_estimate(
     constraints.append(theta[inertial : inertial + 3 * nv] >= 0)  # armature, viscous, Coulomb
     problem = cp.Problem(cp.Minimize(objective), constraints)
     try:
-        problem.solve(solver=cp.CLARABEL)
+        problem.solve(solver=cp.CLARABEL, **SOLVER_TOLERANCES)
     except cp.error.SolverError as exc:  # pragma: no cover - the solver's own failure
         raise NotIdentifiable(f"the physically consistent estimate failed: {exc}") from None
     if theta.value is None or problem.status not in ("optimal", "optimal_inaccurate"):
