@@ -13,7 +13,7 @@ friction (the stop is the prediction within 10 %, but for the one-tick stop of t
 The default run tries a representative subset (each arm's gravity-loaded second joint and its
 lightest last joint, and the joints the unknown friction stops earliest); ``-m slow`` drives every
 limited joint of the five arms into both limits on the ideal plant and on the realistic one with
-the friction unknown and known (168 runs, 145 s on this machine). ``python
+the friction unknown and known (168 runs, 37 s on this machine). ``python
 tests/test_braking.py`` prints the table of margins and travel ratios for the on-the-robot guide.
 """
 
