@@ -172,7 +172,10 @@ def test_the_watchdog_trips_when_the_arm_dies_mid_move_and_only_a_reset_resumes(
         "--duration", "600", name="ctl",  # the move, then its goal held: it runs until stopped
     )  # fmt: skip
     procs.wait_for("ctl", "running")
-    time.sleep(0.7)
+    # Lockstep runs as fast as the two processes can: 3.5x real time on an idle CI machine (a kill
+    # after 0.7 s of wall time came after the 1.9 s move), slower under load. After 0.25 s the arm
+    # is 0.6-0.8 s into the move (measured idle and with both cores loaded).
+    time.sleep(0.25)
     procs.started[0].kill()  # SIGKILL: no goodbye from the arm
     procs.started[0].wait()
     procs.wait_for("ctl", "stale guard tripped")
