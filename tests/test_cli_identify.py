@@ -251,6 +251,24 @@ def test_the_library_design_refuses_a_base_frequency_that_is_not_a_positive_numb
 
 
 @pytest.mark.skipif(importlib.util.find_spec("rclpy") is None, reason="rclpy is not installed (the ros extra)")
+@pytest.mark.parametrize(
+    ("option", "value", "message"),
+    [
+        ("--start-tolerance", "nan", "--start-tolerance must be a finite number >= 0, got nan"),
+        ("--wait-for-states", "-1", "--wait-for-states must be a finite number > 0 [s], got -1.0"),
+        ("--stale-periods", "0", "--stale-periods must be a whole number >= 1, got 0"),
+    ],
+)
+def test_identify_over_ros_refuses_a_bad_wait_or_start_check_before_any_node(tmp_path, capsys, option, value, message):
+    """The checks ``ros-controller`` makes of the same options (a NaN tolerance let any start through)."""
+    out = tmp_path / "m.toml"
+    assert main(["identify", "--ros", option, value, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1, err
+    assert not out.exists()
+
+
+@pytest.mark.skipif(importlib.util.find_spec("rclpy") is None, reason="rclpy is not installed (the ros extra)")
 @pytest.mark.parametrize(("option", "value"), [("--state-topic", "1bad"), ("--command-topic", "a b")])
 def test_identify_over_ros_names_a_bad_topic_before_any_node(tmp_path, capsys, option, value):
     out = tmp_path / "m.toml"

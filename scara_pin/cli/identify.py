@@ -16,6 +16,7 @@ from .options import (
     add_model_option,
     add_plant_model_options,
     add_plant_options,
+    add_ros_arm_options,
     add_ros_connection_options,
     add_scenario_options,
     scenario_from_args,
@@ -76,23 +77,7 @@ def add_options(parser: argparse.ArgumentParser) -> None:
     ros = parser.add_argument_group("a ROS 2 arm instead of the simulated one (extra: ros)")
     ros.add_argument("--ros", action="store_true", help="run the moves on a ROS 2 arm through the ROS driver")
     add_ros_connection_options(ros)
-    ros.add_argument(
-        "--wait-for-states", type=float, metavar="S", help="give up after S s without a joint state [default: wait]"
-    )
-    ros.add_argument(
-        "--stale-periods",
-        type=int,
-        default=3,
-        metavar="N",
-        help="the watchdog trips after N periods without a state [default: %(default)s]",
-    )
-    ros.add_argument(
-        "--start-tolerance",
-        type=float,
-        default=0.01,
-        metavar="X",
-        help="largest gap between the arm and the excitation's start [rad or m] [default: %(default)s]",
-    )
+    add_ros_arm_options(ros, start="the excitation's start")
     out = parser.add_argument_group("outputs")
     out.add_argument("--out", required=True, metavar="MODEL.toml", help="the model file (for --model)")
     out.add_argument(
@@ -162,6 +147,12 @@ def run(args: argparse.Namespace) -> int:
         _check_frequency(args.base_frequency, args.harmonics)
     if args.guard is not None and not (math.isfinite(args.guard) and args.guard >= 0):
         raise InvalidArgument(f"--guard must be a finite number >= 0 [s], got {args.guard!r}")
+    if args.ros:
+        from ..ros.controller import check_arm_options  # no rclpy needed: before the search and any node
+
+        check_arm_options(
+            stale_periods=args.stale_periods, start_tolerance=args.start_tolerance, wait_for_states=args.wait_for_states
+        )
     if args.payload and args.model is None:
         raise InvalidArgument("--payload needs --model ARM.toml: the arm's identified model the load is added to")
     if args.validation_log is not None and args.from_log is None:
@@ -202,10 +193,6 @@ def _record(args, scenario, robot, moves, **gains):
         wait_for_states=args.wait_for_states,
         start_tolerance=args.start_tolerance,
     )
-    if args.stale_periods < 1:
-        from ..errors import InvalidArgument
-
-        raise InvalidArgument(f"--stale-periods must be a whole number >= 1, got {args.stale_periods}")
     outcome = record_over_ros(
         robot, moves, options, control_period=scenario.control_period, stale_periods=args.stale_periods, **gains
     )

@@ -227,6 +227,30 @@ def add_ros_connection_options(group) -> None:
     )
 
 
+def add_ros_arm_options(group, *, start: str) -> None:
+    """The watchdog, start check and wait of a node that drives a ROS 2 arm (``ros-controller``, ``identify --ros``).
+
+    ``start`` names what the arm must be at (in the start tolerance's help).
+    """
+    group.add_argument(
+        "--stale-periods",
+        type=int,
+        default=3,
+        metavar="N",
+        help="the watchdog trips after N periods without a state [default: %(default)s]",
+    )
+    group.add_argument(
+        "--start-tolerance",
+        type=float,
+        default=0.01,
+        metavar="X",
+        help=f"largest gap between the arm and {start} [rad or m] [default: %(default)s]",
+    )
+    group.add_argument(
+        "--wait-for-states", type=float, metavar="S", help="give up after S s without a joint state [default: wait]"
+    )
+
+
 def add_ros_options(parser: argparse.ArgumentParser, *, controller: bool) -> None:
     """The ROS 2 topics, executor and logs; the controller's or the simulated arm's own options."""
     group = parser.add_argument_group("ROS 2")
@@ -252,13 +276,7 @@ def add_ros_options(parser: argparse.ArgumentParser, *, controller: bool) -> Non
             default="damping",
             help="what a trip commands [default: %(default)s]",
         )
-        group.add_argument(
-            "--stale-periods",
-            type=int,
-            default=3,
-            metavar="N",
-            help="the watchdog trips after N periods without a state [default: %(default)s]",
-        )
+        add_ros_arm_options(group, start="the move's start")
         group.add_argument(
             "--estimator",
             metavar="NAME[:KEY=VALUE...]",
@@ -266,17 +284,7 @@ def add_ros_options(parser: argparse.ArgumentParser, *, controller: bool) -> Non
             "kalman:jerk_density=1e4:position_noise=5e-6",
         )
         group.add_argument(
-            "--start-tolerance",
-            type=float,
-            default=0.01,
-            metavar="X",
-            help="largest gap between the arm and the move's start [rad or m] [default: %(default)s]",
-        )
-        group.add_argument(
             "--diagnostics-rate", type=float, default=10.0, metavar="HZ", help="~/diagnostics rate [default: 10]"
-        )
-        group.add_argument(
-            "--wait-for-states", type=float, metavar="S", help="give up after S s without a joint state [default: wait]"
         )
         group.add_argument(
             "--delay-ticks",

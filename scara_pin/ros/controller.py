@@ -58,6 +58,21 @@ class ControllerOptions(NamedTuple):
     timing: str | None = None
 
 
+def check_arm_options(*, stale_periods, start_tolerance: float, wait_for_states: float | None) -> None:
+    """The watchdog, start check and wait of a node on a ROS 2 arm (``ros-controller``, ``identify --ros``).
+
+    Raises:
+        InvalidArgument: a stale count that is not a whole number >= 1, a start tolerance that is
+            not finite and >= 0, a wait that is not finite and > 0 (one line each, before any node).
+    """
+    if isinstance(stale_periods, bool) or not isinstance(stale_periods, int) or stale_periods < 1:
+        raise InvalidArgument(f"--stale-periods must be a whole number >= 1, got {stale_periods!r}")
+    if not (start_tolerance >= 0 and math.isfinite(start_tolerance)):
+        raise InvalidArgument(f"--start-tolerance must be a finite number >= 0, got {start_tolerance}")
+    if wait_for_states is not None and not (math.isfinite(wait_for_states) and wait_for_states > 0):
+        raise InvalidArgument(f"--wait-for-states must be a finite number > 0 [s], got {wait_for_states!r}")
+
+
 def run_controller(scenario, options: ControllerOptions, log=None) -> int:
     """Run the node until the move ends, or a signal; 0 when it stopped as asked, 1 after a drive fault.
 
@@ -84,20 +99,16 @@ def run_controller(scenario, options: ControllerOptions, log=None) -> int:
     period = scenario.control_period
     if options.diagnostics_rate <= 0 or not math.isfinite(options.diagnostics_rate):
         raise InvalidArgument(f"--diagnostics-rate must be a finite number > 0 [Hz], got {options.diagnostics_rate}")
-    if not (options.start_tolerance >= 0 and math.isfinite(options.start_tolerance)):
-        raise InvalidArgument(f"--start-tolerance must be a finite number >= 0, got {options.start_tolerance}")
+    check_arm_options(
+        stale_periods=options.stale_periods,
+        start_tolerance=options.start_tolerance,
+        wait_for_states=options.wait_for_states,
+    )
     estimator = _estimator(options.estimator, robot, period)
     # Everything checkable is checked before ROS starts: bad input is one line, no node made.
     CommandPacker(robot.joint_names, options.command_joints)
-    stale = options.stale_periods
-    if isinstance(stale, bool) or not isinstance(stale, int) or stale < 1:
-        raise InvalidArgument(f"--stale-periods must be a whole number >= 1, got {stale!r}")
     if options.duration is not None and not (math.isfinite(options.duration) and options.duration > 0):
         raise InvalidArgument(f"--duration must be a finite number > 0 [s], got {options.duration!r}")
-    if options.wait_for_states is not None and not (
-        math.isfinite(options.wait_for_states) and options.wait_for_states > 0
-    ):
-        raise InvalidArgument(f"--wait-for-states must be a finite number > 0 [s], got {options.wait_for_states!r}")
     if options.safe_state not in ("damping", "zero"):
         raise InvalidArgument(f"unknown safe state {options.safe_state!r}; known: damping, zero")
     if options.trajectory_topic is None:
