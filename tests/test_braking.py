@@ -44,7 +44,8 @@ constant is about one tick (the iiwa's joint 5: ``m / b = 1.1 ms``, ``m = 1 / (H
 plant integrates its friction inside the RK4 stages (second order, exact for a held torque on one
 joint), and ten steps a period move no ratio of the table by more than 0.011 (UR5e wrist 3 with
 the friction known: 0.879 at one, 0.876 at ten). The implicit Euler viscous step this plant once
-had needed ten (0.47 of the iiwa joint 5's speed taken off a tick against 0.59)."""
+had needed ten (0.47 of the iiwa joint 5's speed taken off a tick against 0.59). Set it to 10 and run
+``main()`` to repeat that comparison."""
 UNKNOWN_FRICTION_FLOOR = 0.65
 """The lowest travel ratio on the realistic plant when the controller's model has no friction:
 the plant's friction, which the braking does not count on, stops a joint early where it is large

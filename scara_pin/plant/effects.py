@@ -294,11 +294,6 @@ class JointFriction:
         """``f(v)`` for ``v != 0`` (0 where ``v = 0``: the set-valued part is the projection's)."""
         return self.viscous * velocity + self.level(velocity) * np.sign(velocity)
 
-    @property
-    def damps(self) -> bool:
-        """Whether any joint has viscous friction."""
-        return bool(np.any(self.viscous > 0))
-
     def dry_step(
         self, velocity: np.ndarray, flow: ViscousFlow, h: float, start: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
