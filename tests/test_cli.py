@@ -224,6 +224,12 @@ def test_an_interrupt_while_writing_leaves_no_file(tmp_path, capsys, monkeypatch
 
 @pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_a_signal_during_a_run_is_one_line_and_writes_nothing(tmp_path, signum, code):
+    """The signal is sent once the run has started: the line it prints just before simulating.
+
+    A switching gain above joint 7's effort limit (12 N m) makes ``simulate`` print one finding
+    before the run, the fact this test waits for (a fixed sleep let a quiet machine finish the
+    120 s Panda run, 2.7 s at 45x real time, before the signal came).
+    """
     proc = subprocess.Popen(
         [
             sys.executable,
@@ -232,6 +238,10 @@ def test_a_signal_during_a_run_is_one_line_and_writes_nothing(tmp_path, signum, 
             "simulate",
             "--robot",
             "panda",
+            "--controller",
+            "vs",
+            "--u0",
+            "80,80,80,80,10,10,13",
             "--duration",
             "120",
             "--out",
@@ -241,11 +251,13 @@ def test_a_signal_during_a_run_is_one_line_and_writes_nothing(tmp_path, signum, 
         stdout=subprocess.PIPE,
         text=True,
     )
-    time.sleep(4.0)  # imports, model loading, default gains: the run is under way by now
+    first = proc.stderr.readline()  # blocks until the pre-run finding (or the end of the stream)
+    assert "panda_joint7's switching gain 13 is above its effort limit" in first, first
     proc.send_signal(signum)
-    _, err = proc.communicate(timeout=60)
-    assert proc.returncode == code, err
-    assert "Traceback" not in err and err.count("\n") == 1 and "nothing was written" in err
+    out, rest = proc.communicate(timeout=60)
+    assert proc.returncode == code, first + rest
+    assert "Traceback" not in rest and rest.count("\n") == 1 and "nothing was written" in rest, rest
+    assert out == ""
     assert files_in(tmp_path) == []
 
 
@@ -260,7 +272,7 @@ def test_ctrl_c_at_any_moment_is_one_line_exit_130_and_nothing_written(tmp_path,
     ours runs: 40 ms idle, up to 150 ms measured at a load of 3 on 2 cores.
     """
     proc = subprocess.Popen(
-        [sys.executable, "-m", "scara_pin.cli", "simulate", "--duration", "120", "--out", str(tmp_path / "run.npz")],
+        [sys.executable, "-m", "scara_pin.cli", "simulate", "--duration", "600", "--out", str(tmp_path / "run.npz")],
         stderr=subprocess.PIPE,
         stdout=subprocess.PIPE,
         text=True,

@@ -64,6 +64,28 @@ class Processes:
                 raise AssertionError(f"{name} never printed {text!r}:\n{self.log(name)}")
             time.sleep(0.05)
 
+    def watch_clock(self, until: float) -> subprocess.Popen:
+        """A client that exits once the arm's clock reaches ``until`` [s]; returned once it hears the arm.
+
+        Start it after the lockstep arm and before the controller: the arm's clock moves only with the
+        controller's commands, so the watcher sees every stamp, however fast the pair runs.
+        """
+        from scara_pin.ros.dds import LOOPBACK_PROFILE
+
+        script = self.tmp / "clock_watch.py"
+        script.write_text(CLOCK_WATCH)
+        out = open(self.tmp / "watch.log", "w")
+        watcher = subprocess.Popen(
+            [sys.executable, str(script), str(until)],
+            env=self.env(FASTDDS_DEFAULT_PROFILES_FILE=LOOPBACK_PROFILE),
+            stdout=out,
+            stderr=subprocess.STDOUT,
+        )
+        watcher.name = "watch"  # type: ignore[attr-defined]
+        self.started.append(watcher)
+        self.wait_for("watch", "matched", timeout=60)
+        return watcher
+
     def finish(self, process: subprocess.Popen, timeout: float = 60.0) -> int:
         try:
             return process.wait(timeout)
@@ -77,6 +99,33 @@ class Processes:
             if process.poll() is None:
                 process.kill()
                 process.wait()
+
+
+CLOCK_WATCH = textwrap.dedent(
+    """
+    import sys, time
+    import rclpy
+    from sensor_msgs.msg import JointState
+    rclpy.init()
+    node = rclpy.create_node("clock_watch")
+    until = float(sys.argv[1])
+    first, seen = [], [-1.0]  # the stamps start at the arm's epoch: its clock is the time since the first
+    def stamp(message):
+        ns = message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
+        first[:] = first or [ns]
+        seen[0] = max(seen[0], 1e-9 * (ns - first[0]))
+    subscription = node.create_subscription(JointState, "/joint_states", stamp, 100)
+    end = time.monotonic() + 60
+    while subscription.get_publisher_count() == 0 and time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    print("matched", flush=True)
+    while seen[0] < until and time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.01)
+    print(f"clock at {seen[0]:.3f}", flush=True)
+    sys.exit(0 if seen[0] >= until else 1)
+    """
+)
+"""Exits once the arm's /joint_states stamps are ``argv[1]`` seconds past its first (its clock, not the wall's)."""
 
 
 @pytest.fixture
@@ -167,15 +216,14 @@ def test_the_watchdog_trips_when_the_arm_dies_mid_move_and_only_a_reset_resumes(
 
     stale = 25
     procs.start("ros-sim", "--lockstep", name="sim")
+    # Lockstep runs as fast as the two processes can (3.5x real time on an idle CI machine, slower under
+    # load): the kill waits for the arm's clock to pass 0.6 s, whatever the speed.
+    watcher = procs.watch_clock(0.6)
     controller = procs.start(
         "ros-controller", "--out", "ctl.npz", "--stale-periods", str(stale), "--timing", "times.npz",
         "--duration", "600", name="ctl",  # the move, then its goal held: it runs until stopped
     )  # fmt: skip
-    procs.wait_for("ctl", "running")
-    # Lockstep runs as fast as the two processes can: 3.5x real time on an idle CI machine (a kill
-    # after 0.7 s of wall time came after the 1.9 s move), slower under load. After 0.25 s the arm
-    # is 0.6-0.8 s into the move (measured idle and with both cores loaded).
-    time.sleep(0.25)
+    assert procs.finish(watcher) == 0, procs.log("watch")
     procs.started[0].kill()  # SIGKILL: no goodbye from the arm
     procs.started[0].wait()
     procs.wait_for("ctl", "stale guard tripped")
@@ -228,9 +276,9 @@ def test_a_signal_before_the_first_state_shows_in_the_exit_code_and_writes_nothi
 @pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM])
 def test_sigint_and_sigterm_end_both_nodes_cleanly(procs, tmp_path, stop):
     sim = procs.start("ros-sim", "--lockstep", "--out", "sim.npz", name="sim")
+    watcher = procs.watch_clock(0.5)  # the signal comes mid-move, however fast lockstep runs
     controller = procs.start("ros-controller", "--out", "ctl.npz", "--stale-periods", "2000", name="ctl")
-    procs.wait_for("ctl", "running")
-    time.sleep(0.5)
+    assert procs.finish(watcher) == 0, procs.log("watch")
     controller.send_signal(stop)
     assert procs.finish(controller) == 0, procs.log("ctl")
     time.sleep(0.3)

@@ -555,6 +555,16 @@ def running(pid: int) -> bool:
         return False
 
 
+def has_imported(pid, library):
+    """Whether process ``pid`` has a shared library whose path holds ``library`` mapped."""
+    from pathlib import Path
+
+    try:
+        return library in Path(f"/proc/{pid}/maps").read_text()
+    except OSError:
+        return False
+
+
 @pytest.mark.parametrize("where", ["local pool", "cluster without workers"])
 def test_one_sigint_ends_a_study_at_once_and_writes_nothing(tmp_path, cluster_of, where):
     import signal
@@ -565,10 +575,10 @@ def test_one_sigint_ends_a_study_at_once_and_writes_nothing(tmp_path, cluster_of
     if where == "local pool":
         proc = study(tmp_path, "--workers", "2", *common)
         deadline = time.monotonic() + 60
-        while len(children_of(proc.pid)) < 2:  # the pool's processes (and the resource tracker) are up
+        # The pool's workers have imported the library (Pinocchio is mapped in them): they are running tasks.
+        while sum(has_imported(pid, "pinocchio") for pid in children_of(proc.pid)) < 2:
             assert time.monotonic() < deadline and proc.poll() is None
             time.sleep(0.05)
-        time.sleep(3.0)  # the workers have imported and are running tasks
         children = children_of(proc.pid)
     else:
         cluster = cluster_of(1)
@@ -588,7 +598,9 @@ def test_one_sigint_ends_a_study_at_once_and_writes_nothing(tmp_path, cluster_of
     assert proc.returncode == 130, err
     assert err == "scara-pin: interrupted; nothing was written\n"
     assert list(tmp_path.iterdir()) == []
-    time.sleep(0.5)
+    deadline = time.monotonic() + 10  # the pool's processes are reaped after the parent's exit
+    while [pid for pid in children if running(pid)] and time.monotonic() < deadline:
+        time.sleep(0.05)
     assert [pid for pid in children if running(pid)] == []
 
 
