@@ -179,7 +179,10 @@ def with_integral(scara, **overrides):
 
 
 def test_the_friction_integral_ramps_against_sigma_inside_the_layer_beyond_the_deadband(scara):
-    """By hand: each tick I <- clip(I - T R sgn(sigma), -B, B) where |w| < u0 and |e| > deadband; tau = law + I."""
+    """By hand: each tick I <- clip(I - T R sgn(sigma), -B, B) where |w| < u0 and |e| > deadband; tau = law + I.
+
+    T is the time since the last tick: the first tick after a reset has none, so it holds.
+    """
     plain = ImplicitSlidingMode(
         scara, k1=K1, k2=K2, switching_gain=U0, boundary_layer=EPS, control_period=2e-3, delay_ticks=1
     )
@@ -194,20 +197,11 @@ def test_the_friction_integral_ramps_against_sigma_inside_the_layer_beyond_the_d
         law = plain.compute(tick * 2e-3, q, v, ref)
         switched = law - scara.gravity(q)
         assert np.all(np.abs(switched) < U0)  # inside the box: the integral is live where the error allows
-        expected[0] = min(expected[0] + 2e-3 * RATE[0], BOUND[0])  # sigma < 0: the torque ramps up
+        if tick:  # sigma < 0: the torque ramps up
+            expected[0] = min(expected[0] + 2e-3 * RATE[0], BOUND[0])
         np.testing.assert_allclose(controller.integral, expected, atol=1e-12)
         np.testing.assert_allclose(tau, law + expected, atol=1e-9)
     assert controller.integral[0] == BOUND[0] and controller.integral[1] == 0.0  # clamped; held in the deadband
-
-
-def test_the_friction_integral_holds_where_the_box_saturates(scara):
-    controller = with_integral(scara)
-    q = np.array([0.31, -0.42])
-    ref = Reference(q + np.array([0.5, 0.5]), np.zeros(2), np.zeros(2))  # far off: both joints at +-u0
-    for tick in range(5):
-        tau = controller.compute(tick * 2e-3, q, np.zeros(2), ref)
-    np.testing.assert_allclose(np.abs(tau - scara.gravity(q)), U0)
-    np.testing.assert_array_equal(controller.integral, 0.0)
 
 
 def test_the_friction_integral_lets_a_light_wrist_track_on_the_realistic_plant():

@@ -21,24 +21,12 @@ model over one tick (Brogliato and Polyakov, Int. J. Robust Nonlinear Control 20
   ``w_i = -u0_i sat(sigma_free_i / (eps_i + c_i T (H^-1)_ii u0_i))``; coupled, it is solved by an
   active-set method (exact, a few small solves), :func:`solve_box_qp`.
 
-Friction on light joints (``integral_rate``, ``integral_bound``): inside the layer the law is a spring
-whose stiffness the sampled loop caps (:func:`scara_pin.tuning.loop_design`), and a joint whose friction
-exceeds the spring's force lags until the error makes up the difference (SO-101's wrist roll: 0.6 rad
-on the realistic plant). Friction is a bounded disturbance, piecewise constant in sign, so the law
-adds a conditional integral torque ``I`` that estimates it (Seshagiri and Khalil 2005, sliding mode
-with integral action, in the super-twisting's relay form): each tick
-``I <- clip(I - T R sgn(sigma), -B, B)``, integrated only while the joint's switched torque is inside
-its box (``|w| < u0``: no windup while saturated) and its error is beyond the deadband ``delta``
-(below it the integral holds: on a joint without friction the relay would only dither it, and
-through the coupling shake the joints that carry it: Alicia-D's base swept 9.3 effort ranges a
-second on its own model without the deadband, 1.6 with it), bounded by ``B`` (the friction it is
-there to cancel). Sigma and the error are the ones the law acts on, predicted through the delay. The
-torque is ``G + w + I``; the delay prediction keeps to the model's view (``G + w``), as if ``I``
-cancels the friction it estimates (with ``I`` in it, the model, which knows no friction, has the
-joint moving under a torque that friction holds, and the integral stalls: SO-101's wrist roll
-0.12 rad off). The relay integral ramps the torque at ``R`` [N m/s] whatever the error's size: a
-small error builds the breakaway in ``B / R``, where a linear integral of the same loop would need
-the error first (a linear one at the stiffest stable rate left that wrist 0.22 rad off).
+Friction on light joints (``integral_rate``, ``integral_bound``, ``integral_deadband``): the shared
+conditional integral of :mod:`scara_pin.controllers.friction_integral`. Sigma and the error are the
+ones the law acts on, predicted through the delay. The torque is ``G + w + I``; the delay prediction
+keeps to the model's view (``G + w``), as if ``I`` cancels the friction it estimates (with ``I`` in it, the model, which
+knows no friction, has the joint moving under a torque that friction holds, and the integral stalls:
+SO-101's wrist roll 0.12 rad off).
 
 With ``eps = 0`` the law reaches ``sigma+ = 0`` whenever ``u0`` can, and otherwise saturates: the
 relay's sliding without its chattering. ``coupled=False`` uses the per-joint closed form with the
@@ -79,24 +67,6 @@ class ImplicitSlidingMode(SlidingModeController):
     gains = (
         *SlidingModeController.gains,
         Gain("coupled", "coupled", "vs-implicit: solve the projection through H (not per joint)", flag=True),
-        Gain(
-            "integral_rate",
-            "integral-rate",
-            "vs-implicit: rate of the friction integral, >= 0 (0 = none) [N m/s or N/s]",
-            allow_zero=True,
-        ),
-        Gain(
-            "integral_bound",
-            "integral-bound",
-            "vs-implicit: bound of the friction integral, >= 0 [N m or N]",
-            allow_zero=True,
-        ),
-        Gain(
-            "integral_deadband",
-            "integral-deadband",
-            "vs-implicit: error below which the friction integral holds, >= 0 [rad or m]",
-            allow_zero=True,
-        ),
     )
 
     def __init__(
@@ -122,16 +92,15 @@ class ImplicitSlidingMode(SlidingModeController):
             switching_gain=switching_gain,
             boundary_layer=boundary_layer,
             gravity_compensation=gravity_compensation,
+            integral_rate=integral_rate,
+            integral_bound=integral_bound,
+            integral_deadband=integral_deadband,
         )
         if isinstance(delay_ticks, bool) or not isinstance(delay_ticks, (int, np.integer)) or delay_ticks < 0:
             raise InvalidArgument(f"delay_ticks must be a whole number >= 0, got {delay_ticks!r}")
         self.control_period = self._period(control_period)
         self.coupled = self._flag("coupled", coupled)
         self.delay_ticks = int(delay_ticks)
-        self.integral_rate = self._gain("integral_rate", integral_rate)
-        self.integral_bound = self._gain("integral_bound", integral_bound)
-        self.integral_deadband = self._gain("integral_deadband", integral_deadband)
-        self._integral = self._zeros()
         self._pending: list[np.ndarray] = []
         self._parts: tuple | None = None
         period = self.control_period
@@ -143,12 +112,11 @@ class ImplicitSlidingMode(SlidingModeController):
         super().reset(batch)
         self._pending = []
         self._parts = None
-        self._integral = self._zeros()
 
     @property
     def integral(self) -> np.ndarray:
-        """The friction integral ``I`` [N m or N] (a copy)."""
-        return self._integral.copy()
+        """The friction integral ``I`` [N m or N] (a copy): :attr:`friction_integral`."""
+        return self.friction_integral
 
     def _control(self, t, q, v, ref: Reference):
         robot, dynamics = self.robot, self._dynamics
@@ -178,14 +146,10 @@ class ImplicitSlidingMode(SlidingModeController):
         torque = switched + gravity if self.gravity_compensation else switched
         if self.delay_ticks:  # what the model will feel: the torque as compute() will clamp it, without I
             self._pending = [*self._pending, np.clip(torque, -self._limit, self._limit)][-self.delay_ticks :]
-        if not np.any(self.integral_rate):
+        if not self._friction_integral.enabled:
             return torque
         sigma = self.k1 * error + self.k2 * (v - ref.v)
-        # No windup where the box saturates; nothing to hold below the deadband.
-        active = (np.abs(switched) < u0) & (np.abs(error) > self.integral_deadband)
-        step = np.where(active, period * self.integral_rate * np.sign(sigma), 0.0)
-        self._integral = np.clip(self._integral - step, -self.integral_bound, self.integral_bound)
-        return torque + self._integral
+        return self._friction_integral.add(t, torque, sigma, error, self._limit)
 
     @property
     def sigma(self) -> np.ndarray:

@@ -9,6 +9,7 @@ import numpy as np
 from ..robot import Robot
 from ..trajectories import Reference
 from .base import Controller, Gain
+from .friction_integral import INTEGRAL_GAINS, FrictionIntegral
 
 __all__ = ["EquivalentControlSlidingMode", "SlidingModeController"]
 
@@ -26,7 +27,9 @@ class SlidingModeController(Controller):
     ``sigma = k1 e + k2 e'`` with ``e = actual - desired`` (18)-(19); ``u = -u0 sat(sigma / eps)``
     (9)-(10), ``sgn`` where ``eps = 0`` (8); plus ``G(q)`` by RNEA when ``gravity_compensation``
     (the paper assumes gravity is computed and cancelled; it is zero in its planar case).
-    On the surface the error decays as ``e' = -(k1 / k2) e`` (21)-(22).
+    On the surface the error decays as ``e' = -(k1 / k2) e`` (21)-(22). Beyond the paper, a
+    conditional friction integral (:mod:`~scara_pin.controllers.friction_integral`; off at its
+    default rate 0, as in the paper's gains) rejects the friction the layer's spring cannot beat.
 
     Args:
         robot: the controller's model.
@@ -35,12 +38,16 @@ class SlidingModeController(Controller):
         switching_gain: ``u0``, the switched torque amplitude, per joint, > 0 [N m or N].
         boundary_layer: ``eps``, the boundary-layer width in units of sigma, >= 0.
         gravity_compensation: add ``G(q)``.
+        integral_rate: ``R``, the friction integral's rate per joint, >= 0 (0: none) [N m/s or N/s].
+        integral_bound: ``B``, its bound per joint, >= 0 [N m or N].
+        integral_deadband: ``delta``, the position error below which it holds, >= 0 [rad or m].
     """
 
     name = "vs"
     gains: ClassVar[tuple[Gain, ...]] = (
         *_SURFACE_GAINS,
         Gain("gravity_compensation", "gravity-compensation", "add G(q) by RNEA", flag=True),
+        *INTEGRAL_GAINS,
     )
 
     def __init__(
@@ -52,6 +59,9 @@ class SlidingModeController(Controller):
         switching_gain,
         boundary_layer,
         gravity_compensation: bool = True,
+        integral_rate=0.0,
+        integral_bound=0.0,
+        integral_deadband=0.0,
     ) -> None:
         super().__init__(robot)
         self.k1 = self._gain("k1", k1)
@@ -59,6 +69,10 @@ class SlidingModeController(Controller):
         self.switching_gain = self._gain("switching_gain", switching_gain)
         self.boundary_layer = self._gain("boundary_layer", boundary_layer)
         self.gravity_compensation = self._flag("gravity_compensation", gravity_compensation)
+        self.integral_rate = self._gain("integral_rate", integral_rate)
+        self.integral_bound = self._gain("integral_bound", integral_bound)
+        self.integral_deadband = self._gain("integral_deadband", integral_deadband)
+        self._friction_integral = FrictionIntegral(self.integral_rate, self.integral_bound, self.integral_deadband)
         ideal = self.boundary_layer == 0
         # sat(sigma / eps) = clip(k1/eps e + k2/eps e', -1, 1): the gains are pre-divided by eps.
         # An ideal relay (eps = 0, eq. 8) takes a finite slope large enough to switch on any
@@ -69,16 +83,24 @@ class SlidingModeController(Controller):
         self._negative_u0 = -self.switching_gain
         self._ones, self._negative_ones = np.ones(robot.nv), -np.ones(robot.nv)  # arrays: faster than floats
         self._sigma_scale = np.where(ideal, 1e-12, self.boundary_layer)
-        self._scaled_sigma = self._zeros()
+        self.reset()
 
     def reset(self, batch: int | None = None) -> None:
-        """Forget the last sigma, torque and saturation (``batch``: see the base class)."""
+        """Forget the last sigma, torque, saturation and friction integral (``batch``: see the base class)."""
         super().reset(batch)
         self._scaled_sigma = self._zeros()
+        self._error = self._zeros()
+        self._friction_integral.reset(self._zeros())
+
+    @property
+    def friction_integral(self) -> np.ndarray:
+        """The friction integral's torque ``I`` [N m or N] (a copy; zeros where it is off)."""
+        return self._friction_integral.value.copy()
 
     def _switched(self, q, v, ref: Reference) -> np.ndarray:
         """``-u0 sat(sigma / eps)``; records sigma."""
         error = q - ref.q if self._plain_error else self.robot.position_error(q, ref.q)
+        self._error = error
         scaled_sigma = self._scaled_k1 * error
         scaled_sigma += self._scaled_k2 * (v - ref.v)
         self._scaled_sigma = scaled_sigma
@@ -91,7 +113,13 @@ class SlidingModeController(Controller):
         switch = self._switched(q, v, ref)
         if self.gravity_compensation:
             switch += self._dynamics.gravity(q)
-        return switch
+        return self._integrated(t, switch)
+
+    def _integrated(self, t, torque: np.ndarray) -> np.ndarray:
+        """``torque`` plus the friction integral (on the sign of sigma: the scaled one has it)."""
+        if not self._friction_integral.enabled:
+            return torque
+        return self._friction_integral.add(t, torque, self._scaled_sigma, self._error, self._limit)
 
     @property
     def sigma(self) -> np.ndarray:
@@ -117,13 +145,25 @@ class EquivalentControlSlidingMode(SlidingModeController):
     model term keeps the state on the surface, the switched term only has to reject the model
     error, so a smaller ``u0`` and a thinner boundary layer give less chattering than the paper's
     purely switched law.
-    Same arguments as :class:`SlidingModeController` (gravity is always in the model term).
+    Same arguments as :class:`SlidingModeController` (gravity is always in the model term), the
+    friction integral included.
     """
 
     name = "vs-eq"
-    gains = _SURFACE_GAINS
+    gains = (*_SURFACE_GAINS, *INTEGRAL_GAINS)
 
-    def __init__(self, robot: Robot, *, k1, k2, switching_gain, boundary_layer) -> None:
+    def __init__(
+        self,
+        robot: Robot,
+        *,
+        k1,
+        k2,
+        switching_gain,
+        boundary_layer,
+        integral_rate=0.0,
+        integral_bound=0.0,
+        integral_deadband=0.0,
+    ) -> None:
         super().__init__(
             robot,
             k1=k1,
@@ -131,6 +171,9 @@ class EquivalentControlSlidingMode(SlidingModeController):
             switching_gain=switching_gain,
             boundary_layer=boundary_layer,
             gravity_compensation=False,
+            integral_rate=integral_rate,
+            integral_bound=integral_bound,
+            integral_deadband=integral_deadband,
         )
         self._lambda = self.k1 / self.k2
 
@@ -139,4 +182,4 @@ class EquivalentControlSlidingMode(SlidingModeController):
         velocity_error = v - ref.v
         tau = self._dynamics.rnea(q, v, ref.a - self._lambda * velocity_error)
         tau += switched
-        return self._add_friction_feedforward(tau, ref)
+        return self._integrated(t, self._add_friction_feedforward(tau, ref))

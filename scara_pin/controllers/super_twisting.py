@@ -23,6 +23,15 @@ the same sign.
 Anti-windup under effort limits: each joint's ``|z|`` stays within its effort room over its
 inertia (``(effort - |G|) / H_ii``), and ``z`` does not integrate further into a side where the
 joint's torque is at its limit.
+
+Friction: ``z`` follows the command that makes the model's ``sigma+`` zero, so where the model
+predicts sliding (``z <- nu``) a disturbance the model does not know is never integrated: a joint
+that dry friction holds sits in the deadbeat spring ``H k1 / ((k1 T + k2) T)``, which on a light
+joint is weak (SO-101's wrist roll 0.69 rad behind on the realistic plant). The law therefore carries
+the conditional friction integral of :mod:`scara_pin.controllers.friction_integral` on the measured
+sigma (not the one predicted through the delay, which is the model's view of a joint friction
+holds); as for ``vs-implicit``, the delay
+prediction keeps to the model's view (``G + H nu``).
 """
 
 from __future__ import annotations
@@ -33,6 +42,7 @@ from ..errors import InvalidArgument, InvalidGain
 from ..robot import Robot
 from ..trajectories import Reference
 from .base import Controller, Gain, matrix_times
+from .friction_integral import INTEGRAL_GAINS, FrictionIntegral
 
 _MAX_SQUARE = 1e300
 """Largest ``(g alpha)^2`` the step takes: a double's range (1.8e308) with room for the ``4 |r|`` beside it."""
@@ -66,6 +76,9 @@ class SuperTwistingController(Controller):
         delay_ticks: whole ticks between measuring and the torque acting in the controller's own
             loop; the law then acts on the state the model predicts for when its torque acts
             (driven by the torques still in flight), as ``vs-implicit`` does.
+        integral_rate: ``R``, the friction integral's rate per joint, >= 0 (0: none) [N m/s or N/s].
+        integral_bound: ``B``, its bound per joint, >= 0 [N m or N].
+        integral_deadband: ``delta``, the position error below which it holds, >= 0 [rad or m].
     """
 
     name = "sta"
@@ -75,6 +88,7 @@ class SuperTwistingController(Controller):
         Gain("alpha", "alpha", "sta: square-root gain, > 0 [rad/s^2 / sqrt(rad/s)]"),
         Gain("beta", "beta", "sta: integral gain, > 0 [rad/s^3]"),
         Gain("gravity_compensation", "gravity-compensation", "add G(q) by RNEA", flag=True),
+        *INTEGRAL_GAINS,
     )
 
     def __init__(
@@ -88,6 +102,9 @@ class SuperTwistingController(Controller):
         gravity_compensation: bool = True,
         control_period: float = 1e-3,
         delay_ticks: int = 0,
+        integral_rate=0.0,
+        integral_bound=0.0,
+        integral_deadband=0.0,
     ) -> None:
         super().__init__(robot)
         if isinstance(delay_ticks, bool) or not isinstance(delay_ticks, (int, np.integer)) or delay_ticks < 0:
@@ -99,6 +116,10 @@ class SuperTwistingController(Controller):
         self.beta = self._gain("beta", beta)
         self.gravity_compensation = self._flag("gravity_compensation", gravity_compensation)
         self.control_period = self._period(control_period)
+        self.integral_rate = self._gain("integral_rate", integral_rate)
+        self.integral_bound = self._gain("integral_bound", integral_bound)
+        self.integral_deadband = self._gain("integral_deadband", integral_deadband)
+        self._friction_integral = FrictionIntegral(self.integral_rate, self.integral_bound, self.integral_deadband)
         self._c = self.k1 * self.control_period + self.k2
         self._g = self._c * self.control_period
         self._alpha = self.alpha / np.sqrt(self.k2)
@@ -118,11 +139,17 @@ class SuperTwistingController(Controller):
         self.reset()
 
     def reset(self, batch: int | None = None) -> None:
-        """Zero the integral state ``z``; forget sigma, torque and saturation (``batch``: see base)."""
+        """Zero ``z`` and the friction integral; forget sigma, torque and saturation (``batch``: see base)."""
         super().reset(batch)
         self._z = self._zeros()
         self._sigma = self._zeros()
         self._pending: list[np.ndarray] = []
+        self._friction_integral.reset(self._zeros())
+
+    @property
+    def friction_integral(self) -> np.ndarray:
+        """The friction integral's torque ``I`` [N m or N] (a copy; zeros where it is off)."""
+        return self._friction_integral.value.copy()
 
     @property
     def sigma(self) -> np.ndarray:
@@ -136,6 +163,7 @@ class SuperTwistingController(Controller):
 
     def _control(self, t, q, v, ref: Reference):
         dynamics, period = self._dynamics, self.control_period
+        measured = (q, v, ref)
         if self.delay_ticks:  # act on the state and reference of when this torque will act
             q, v = self._predict_through_delay(q, v, self._pending, period)
             shift = self.delay_ticks * period
@@ -157,4 +185,12 @@ class SuperTwistingController(Controller):
         self._z = np.clip(np.where(pushing_out, z, z_next), -room, room)
         if self.delay_ticks:  # what the plant will feel: the torque as compute() will clamp it
             self._pending = [*self._pending, np.clip(torque, -self._limit, self._limit)][-self.delay_ticks :]
-        return torque
+        if not self._friction_integral.enabled:
+            return torque
+        # On the measured state: the prediction through the delay is the model's, which has a joint
+        # that friction holds moving under the torque in flight (SO-101's wrist roll held 0.035 rad
+        # ahead, its predicted sigma of the other sign winding the integral the wrong way).
+        q, v, ref = measured
+        error = q - ref.q if self._plain_error else self.robot.position_error(q, ref.q)
+        sigma = self.k1 * error + self.k2 * (v - ref.v)
+        return self._friction_integral.add(t, torque, sigma, error, self._limit)

@@ -194,7 +194,13 @@ def layer_stiffness(controller: str, parameters: dict, mobility, control_period:
     Explicit laws (``vs``, ``vs-eq``): ``u0 k1 / eps`` (inside the layer ``u = -(u0 / eps) sigma``);
     ``vs-implicit``: ``u0 k1 / (eps + c T h u0)``, its layer in the predicted sigma, at the joint's
     worst mobility ``h`` (the lightest configuration). The reciprocal of ``layer_bound / u0``.
+    ``sta``: its deadbeat spring ``k1 / ((k1 T + k2) T h)``: where the model predicts sliding, the
+    command is the acceleration ``nu = -sigma_free / ((k1 T + k2) T)`` that zeroes the predicted sigma
+    (:mod:`scara_pin.controllers.super_twisting`), a torque ``H nu``.
     """
+    if controller == "sta":
+        k1, k2 = np.asarray(parameters["k1"], dtype=float), np.asarray(parameters["k2"], dtype=float)
+        return k1 / ((k1 * control_period + k2) * control_period * np.asarray(mobility, dtype=float))
     if "boundary_layer" not in parameters:
         return None
     k1, k2 = np.asarray(parameters["k1"], dtype=float), np.asarray(parameters["k2"], dtype=float)

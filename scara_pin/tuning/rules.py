@@ -165,23 +165,18 @@ def rule_gains(
             # rho of the one-tick correction it applies is c T h u0 / (eps + c T h u0).
             c = k1 * control_period + k2
             eps = c * control_period * envelope.mobility * u0 * (1.0 / design.loop_gain - 1.0)
-            gains = {
-                "k1": k1.tolist(),
-                "k2": k2.tolist(),
-                "switching_gain": u0.tolist(),
-                "boundary_layer": eps.tolist(),
-            }
-            limits = robot.working_limits()
-            return {**gains, **_friction_integral(gains, envelope, limits.effort, limits.velocity, control_period)}
         else:
             velocity_gain = 1.0 / envelope.mobility  # the layer's K, scaled over the coupled sampled loop
             velocity_gain *= design.loop_gain / sampled_loop_gain(envelope, velocity_gain, control_period)
             eps = u0 * k2 / velocity_gain
-        return {"k1": k1.tolist(), "k2": k2.tolist(), "switching_gain": u0.tolist(), "boundary_layer": eps.tolist()}
+        gains = {"k1": k1.tolist(), "k2": k2.tolist(), "switching_gain": u0.tolist(), "boundary_layer": eps.tolist()}
+        return {**gains, **_friction_integral(controller, gains, envelope, robot, control_period)}
     from ..controllers import CONTROLLERS
 
     if controller == "sta":
-        return _super_twisting_rule(robot, reference, control_period, model_error)
+        gains = _super_twisting_rule(robot, reference, control_period, model_error)
+        envelope = dynamics_envelope(robot, reference)
+        return {**gains, **_friction_integral(controller, gains, envelope, robot, control_period)}
     raise InvalidArgument(f"no gain rule for controller '{controller}'; known: {', '.join(CONTROLLERS)}")
 
 
@@ -204,22 +199,27 @@ def stick_slip_lurch() -> float:
     return (FRICTION_BREAKAWAY_SHARE - FRICTION_COULOMB_SHARE) / FRICTION_VISCOUS_SHARE
 
 
-def _friction_integral(gains: dict, envelope: DynamicsEnvelope, effort, velocity_limit, control_period: float) -> dict:
-    """``vs-implicit``'s friction integral: on the joints whose layer alone friction holds off (module doc).
+def _friction_integral(
+    controller: str, gains: dict, envelope: DynamicsEnvelope, robot: Robot, control_period: float
+) -> dict:
+    """A sliding-mode law's friction integral: on the joints whose layer alone friction holds off.
 
-    A joint whose own friction allowance ``F`` (:func:`friction_allowance`) over the layer's stiffness
-    ``S`` (:func:`layer_stiffness`) exceeds :data:`TOLERANCE_FLOOR` gets ``R = F / FRICTION_BUILD_TIME``
+    Every sliding-mode law carries it (:mod:`scara_pin.controllers.friction_integral`). A joint whose
+    own friction allowance ``F`` (:func:`friction_allowance`) over the law's layer stiffness ``S``
+    (:func:`layer_stiffness`) exceeds :data:`TOLERANCE_FLOOR` gets ``R = F / FRICTION_BUILD_TIME``
     and ``B = F``, with the deadband :data:`FRICTION_DEADBAND`; the others none: the layer holds their
     friction within 0.01 rad already, and an error from another cause (a fast move, the model's error)
     is not theirs to wind up. The joint's own allowance, not its coupled share (what ``u0`` covers):
     sized by the share, the integral hunted on the joint that carries the arm (Kinova Gen3 x1.2's
-    joint 1, 0.21 rad off). Nor where breaking free (:func:`stick_slip_lurch`, above the reference's
-    peak speed) would pass the joint's velocity limit: Kinova's wrists (0.84 rad/s) tripped the loop's
-    velocity guard with it; without it they lag and the scenario's friction finding says by how much.
+    joint 1, 0.21 rad off under ``vs-implicit``). Nor where breaking free (:func:`stick_slip_lurch`,
+    above the reference's peak speed) would pass the joint's velocity limit: Kinova's wrists
+    (0.84 rad/s) tripped the loop's velocity guard with it; without it they lag and the scenario's
+    friction finding says by how much.
     """
-    friction = friction_allowance(effort, envelope.peak_velocity)
-    stiffness = layer_stiffness("vs-implicit", gains, envelope.mobility, control_period)
-    room = envelope.peak_velocity + stick_slip_lurch() < np.asarray(velocity_limit, dtype=float)
+    limits = robot.working_limits()
+    friction = friction_allowance(limits.effort, envelope.peak_velocity)
+    stiffness = layer_stiffness(controller, gains, envelope.mobility, control_period)
+    room = envelope.peak_velocity + stick_slip_lurch() < np.asarray(limits.velocity, dtype=float)
     held = (friction / stiffness > TOLERANCE_FLOOR) & room
     return {
         "integral_rate": np.where(held, friction / FRICTION_BUILD_TIME, 0.0).tolist(),
