@@ -422,9 +422,9 @@ def layer_bound_of(simulation):
     return layer_bound("vs-implicit", c.robot, simulation.reference, c.parameters(), 1e-3)
 
 
-@pytest.mark.parametrize("controller, gains", [("vs-implicit", {"integral_rate": 0.0}), ("vs", {})])
-def test_the_scenarios_warning_gives_the_error_friction_holds_a_light_joint_at(controller, gains):
-    realistic = {"preset": "realistic"}
+@pytest.mark.parametrize("controller", ["vs-implicit", "vs"])
+def test_the_scenarios_warning_gives_the_error_friction_holds_a_light_joint_at(controller):
+    realistic, gains = {"preset": "realistic"}, {"integral_rate": 0.0}  # the layer alone
     simulation = Scenario(robot="so101", controller=controller, plant=realistic, gains=gains).build()
     findings = [w for w in simulation.warnings if "expect it up to" in w]
     assert [w.split(":")[0] for w in findings] == ["joint wrist_flex", "joint wrist_roll"]
@@ -452,7 +452,8 @@ def test_with_its_friction_integral_vs_implicit_expects_and_shows_a_light_wrist_
     np.testing.assert_allclose(parameters["integral_bound"], np.where(held, friction, 0.0))
     # Its stick-slip by hand: the 5 mrad deadband, the reference's peak acceleration (5 rad/s^2) for the
     # F / R = 50 ms the integral takes to break the joint free, then the 0.75 rad/s lurch while it unwinds
-    # the drop from breakaway (4.5 % of 10 N m) to dry friction (3 %), out and back.
+    # the drop from breakaway (4.5 % of 10 N m) to dry friction (3 %), out and back (at R: the 4 R release
+    # lets the joint stick again sooner and slip more often, so the estimate keeps R, measured 1.4x below).
     slip = 2 * 0.75 * (0.015 * 10.0) / rate[held]
     stick_slip = 0.005 + 0.5 * 5.0 * 0.05**2 + slip
     np.testing.assert_allclose(limit.error[held], np.minimum(spring[held], stick_slip), rtol=1e-6)
