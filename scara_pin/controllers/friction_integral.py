@@ -32,7 +32,7 @@ import numpy as np
 
 from .base import Gain
 
-__all__ = ["INTEGRAL_GAINS", "RELEASE_FACTOR", "FrictionIntegral"]
+__all__ = ["INTEGRAL_GAINS", "RELEASE_FACTOR", "FrictionIntegral", "WithFrictionIntegral"]
 
 RELEASE_FACTOR = 4.0
 """How much faster than ``R`` the integral unwinds (a step that shrinks ``|I|``) than it builds.
@@ -104,3 +104,24 @@ class FrictionIntegral:
         step = np.where(step * self.value > 0, RELEASE_FACTOR * step, step)  # unwinding: RELEASE_FACTOR
         self.value = np.clip(self.value - step, -self._bound, self._bound)
         return torque + self.value
+
+
+class WithFrictionIntegral:
+    """What a law that carries the integral shares: its three gains, validated, and ``friction_integral``.
+
+    For :class:`~scara_pin.controllers.Controller` subclasses that declare :data:`INTEGRAL_GAINS`.
+    """
+
+    _friction_integral: FrictionIntegral
+
+    def _init_friction_integral(self, rate, bound, deadband) -> None:
+        """Validate the declared gains (``_gain`` names the offending one) and build the integral."""
+        self.integral_rate = self._gain("integral_rate", rate)  # type: ignore[attr-defined]
+        self.integral_bound = self._gain("integral_bound", bound)  # type: ignore[attr-defined]
+        self.integral_deadband = self._gain("integral_deadband", deadband)  # type: ignore[attr-defined]
+        self._friction_integral = FrictionIntegral(self.integral_rate, self.integral_bound, self.integral_deadband)
+
+    @property
+    def friction_integral(self) -> np.ndarray:
+        """The friction integral's torque ``I`` [N m or N] (a copy; zeros where it is off)."""
+        return self._friction_integral.value.copy()

@@ -9,7 +9,7 @@ import numpy as np
 from ..robot import Robot
 from ..trajectories import Reference
 from .base import Controller, Gain
-from .friction_integral import INTEGRAL_GAINS, FrictionIntegral
+from .friction_integral import INTEGRAL_GAINS, WithFrictionIntegral
 
 __all__ = ["EquivalentControlSlidingMode", "SlidingModeController"]
 
@@ -21,7 +21,7 @@ _SURFACE_GAINS = (
 )
 
 
-class SlidingModeController(Controller):
+class SlidingModeController(WithFrictionIntegral, Controller):
     """Decoupled per-joint sliding-mode control with a boundary layer.
 
     ``sigma = k1 e + k2 e'`` with ``e = actual - desired`` (18)-(19); ``u = -u0 sat(sigma / eps)``
@@ -69,10 +69,7 @@ class SlidingModeController(Controller):
         self.switching_gain = self._gain("switching_gain", switching_gain)
         self.boundary_layer = self._gain("boundary_layer", boundary_layer)
         self.gravity_compensation = self._flag("gravity_compensation", gravity_compensation)
-        self.integral_rate = self._gain("integral_rate", integral_rate)
-        self.integral_bound = self._gain("integral_bound", integral_bound)
-        self.integral_deadband = self._gain("integral_deadband", integral_deadband)
-        self._friction_integral = FrictionIntegral(self.integral_rate, self.integral_bound, self.integral_deadband)
+        self._init_friction_integral(integral_rate, integral_bound, integral_deadband)
         ideal = self.boundary_layer == 0
         # sat(sigma / eps) = clip(k1/eps e + k2/eps e', -1, 1): the gains are pre-divided by eps.
         # An ideal relay (eps = 0, eq. 8) takes a finite slope large enough to switch on any
@@ -91,11 +88,6 @@ class SlidingModeController(Controller):
         self._scaled_sigma = self._zeros()
         self._error = self._zeros()
         self._friction_integral.reset(self._zeros())
-
-    @property
-    def friction_integral(self) -> np.ndarray:
-        """The friction integral's torque ``I`` [N m or N] (a copy; zeros where it is off)."""
-        return self._friction_integral.value.copy()
 
     def _switched(self, q, v, ref: Reference) -> np.ndarray:
         """``-u0 sat(sigma / eps)``; records sigma."""

@@ -42,7 +42,7 @@ from ..errors import InvalidArgument, InvalidGain
 from ..robot import Robot
 from ..trajectories import Reference
 from .base import Controller, Gain, matrix_times
-from .friction_integral import INTEGRAL_GAINS, FrictionIntegral
+from .friction_integral import INTEGRAL_GAINS, WithFrictionIntegral
 
 _MAX_SQUARE = 1e300
 """Largest ``(g alpha)^2`` the step takes: a double's range (1.8e308) with room for the ``4 |r|`` beside it."""
@@ -62,7 +62,7 @@ def _scalar_step(sigma_free, g, alpha, step, z):
     return np.where(sliding, nu, z_next - alpha * x * sign), z_next
 
 
-class SuperTwistingController(Controller):
+class SuperTwistingController(WithFrictionIntegral, Controller):
     """Super-twisting on the paper's surface, decoupled through the model's ``H``, implicit.
 
     Args:
@@ -116,10 +116,7 @@ class SuperTwistingController(Controller):
         self.beta = self._gain("beta", beta)
         self.gravity_compensation = self._flag("gravity_compensation", gravity_compensation)
         self.control_period = self._period(control_period)
-        self.integral_rate = self._gain("integral_rate", integral_rate)
-        self.integral_bound = self._gain("integral_bound", integral_bound)
-        self.integral_deadband = self._gain("integral_deadband", integral_deadband)
-        self._friction_integral = FrictionIntegral(self.integral_rate, self.integral_bound, self.integral_deadband)
+        self._init_friction_integral(integral_rate, integral_bound, integral_deadband)
         self._c = self.k1 * self.control_period + self.k2
         self._g = self._c * self.control_period
         self._alpha = self.alpha / np.sqrt(self.k2)
@@ -145,11 +142,6 @@ class SuperTwistingController(Controller):
         self._sigma = self._zeros()
         self._pending: list[np.ndarray] = []
         self._friction_integral.reset(self._zeros())
-
-    @property
-    def friction_integral(self) -> np.ndarray:
-        """The friction integral's torque ``I`` [N m or N] (a copy; zeros where it is off)."""
-        return self._friction_integral.value.copy()
 
     @property
     def sigma(self) -> np.ndarray:
